@@ -1,0 +1,123 @@
+"""`Agent`: the component that runs on each robot board.  No I/O: runtimes feed it.
+
+Each `step(now, readings)` fuses the sensors (S11), checks the watchdog, applies the
+latest station command to the robot automaton (S13), runs the control law the automaton
+selects and returns the velocity for the driver and the state to publish.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from agents.automaton import ControlLaw, RobotAutomaton
+from agents.config import AgentConfig
+from agents.control import MotionLimits, SlotReference, make_controller
+from agents.driver import SensorReadings
+from agents.geometry import Pose
+from agents.localisation.fusion import PoseFusion
+from agents.watchdog import LinkTimes, halt_reason
+from agents.wire.messages import (
+    GroupCommand,
+    HaltReason,
+    Pose2D,
+    RobotState,
+    SlotCommand,
+    StationHeartbeat,
+    VelocityCommand,
+)
+
+
+@dataclass(frozen=True)
+class AgentOutput:
+    velocity: VelocityCommand
+    state: RobotState
+    scan_to_forward: object | None = None
+
+
+class Agent:
+    def __init__(self, cfg: AgentConfig):
+        self.cfg = cfg
+        p = cfg.initial_pose
+        self.fusion = PoseFusion(Pose(p.x_m, p.y_m, p.yaw_rad), cfg.fusion)
+        self.automaton = RobotAutomaton()
+        self._track = make_controller(cfg.control.track)
+        self._reform = make_controller(cfg.control.reform)
+        self._limits = MotionLimits(cfg.limits.v_max_mps, cfg.limits.omega_max_radps)
+        self._command: SlotCommand | None = None
+        self._command_at: float | None = None
+        self._heartbeat_at: float | None = None
+        self._odometry_at: float | None = None
+        self._estop = False
+        self._group_seq = -1
+        self.rejected_commands = 0
+        self._v = 0.0
+        self._omega = 0.0
+
+    # -- inbox: called by the runtime when a message arrives (in the agent's clock) --
+    def on_command(self, cmd: SlotCommand, now: float) -> bool:
+        """Accept a command for this robot that is newer than the last and not expired."""
+        if cmd.robot_id != self.cfg.robot_id or now > cmd.deadline_s:
+            self.rejected_commands += 1
+            return False
+        if self._command is not None and cmd.seq <= self._command.seq and cmd.stamp_s <= self._command.stamp_s:
+            self.rejected_commands += 1
+            return False
+        self._command, self._command_at = cmd, now
+        return True
+
+    def on_heartbeat(self, hb: StationHeartbeat, now: float) -> None:
+        self._heartbeat_at = now
+
+    def on_group(self, cmd: GroupCommand, now: float) -> None:
+        if cmd.seq > self._group_seq or cmd.estop:
+            self._group_seq = max(cmd.seq, self._group_seq)
+            self._estop = cmd.estop
+
+    # -- the loop --
+    def step(self, now: float, readings: SensorReadings, dropped: int = 0) -> AgentOutput:
+        for odo in readings.odometry:
+            self.fusion.on_odometry(odo.x_m, odo.y_m, odo.yaw_rad)
+            self._odometry_at = now
+        for fix in readings.gps:
+            self.fusion.on_position_fix(fix.x_m, fix.y_m, fix.std_m)
+        if readings.odometry:
+            last = readings.odometry[-1]
+            self._v, self._omega = last.v_mps, last.omega_radps
+
+        cmd = self._command
+        halt = halt_reason(
+            now,
+            LinkTimes(self._heartbeat_at, self._command_at, cmd.deadline_s if cmd else None, self._odometry_at),
+            self._estop, self.cfg.watchdog.timeout_s, self.cfg.watchdog.sensor_timeout_s,
+        )
+        if halt is HaltReason.ESTOP:
+            self.automaton.apply_pause()
+        elif cmd is not None and halt is HaltReason.NONE:
+            self.automaton.apply(cmd.mode)
+
+        est = self.fusion.estimate
+        pose = est.pose
+        v = omega = 0.0
+        at_slot = False
+        if cmd is not None:
+            at_slot = pose.distance_to(cmd.target.x_m, cmd.target.y_m) <= self.cfg.control.slot_tolerance_m
+        law = self.automaton.law
+        if halt is HaltReason.NONE and cmd is not None and law is not ControlLaw.HOLD:
+            ref = SlotReference(Pose(cmd.target.x_m, cmd.target.y_m, cmd.target.yaw_rad),
+                                cmd.v_ref_mps, cmd.omega_ref_radps)
+            limits = MotionLimits(min(self._limits.v_max_mps, cmd.speed_limit_mps), self._limits.omega_max_radps)
+            controller = self._track if law is ControlLaw.TRACK else self._reform
+            v, omega = controller.compute(pose, ref, limits)
+
+        velocity = VelocityCommand(stamp_s=now, deadline_s=now + self.cfg.watchdog.timeout_s,
+                                   robot_id=self.cfg.robot_id, v_mps=v, omega_radps=omega)
+        state = RobotState(
+            stamp_s=now, robot_id=self.cfg.robot_id, role=self.cfg.role,
+            pose=Pose2D(x_m=pose.x, y_m=pose.y, yaw_rad=pose.yaw),
+            v_mps=self._v, omega_radps=self._omega,
+            var_x_m2=est.var_xy_m2, var_y_m2=est.var_xy_m2, var_yaw_rad2=est.var_yaw_rad2,
+            automaton=self.automaton.state, at_slot=at_slot, halt=halt,
+            cmd_v_mps=v, cmd_omega_radps=omega,
+            last_cmd_seq=cmd.seq if cmd else -1,
+            dropped_messages=dropped + self.rejected_commands,
+        )
+        return AgentOutput(velocity, state, readings.scan)

@@ -1,0 +1,111 @@
+"""The Zenoh bus: sessions built from config, typed publish/subscribe, presence by liveliness.
+
+Tests and single-machine runs use peer mode on explicit loopback endpoints with scouting
+off (nothing listens beyond 127.0.0.1); deployments use ``client`` mode towards a router
+on the station, or ``router`` mode on the station itself.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import threading
+from typing import Callable, Literal, TypeVar
+
+import zenoh
+from pydantic import Field
+
+from agents.config_file import FrozenConfig
+from agents.wire.codec import DropCounter, encode
+from agents.wire.messages import WireModel
+
+log = logging.getLogger(__name__)
+M = TypeVar("M", bound=WireModel)
+
+
+class BusConfig(FrozenConfig):
+    """``[bus]`` table of every process's config."""
+
+    mode: Literal["peer", "client", "router"] = "peer"
+    # Zenoh endpoints such as "tcp/127.0.0.1:7447".
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    multicast_scouting: bool = False
+    gossip_scouting: bool = False
+    fleet: str = Field(default="default", pattern=r"^[A-Za-z0-9_\-]+$")
+
+
+def zenoh_config(cfg: BusConfig) -> zenoh.Config:
+    zc = zenoh.Config()
+    zc.insert_json5("mode", json.dumps(cfg.mode))
+    zc.insert_json5("listen/endpoints", json.dumps(list(cfg.listen)))
+    zc.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
+    zc.insert_json5("scouting/multicast/enabled", json.dumps(cfg.multicast_scouting))
+    zc.insert_json5("scouting/gossip/enabled", json.dumps(cfg.gossip_scouting))
+    return zc
+
+
+class Bus:
+    """One Zenoh session with typed helpers.  Callbacks run on Zenoh's threads."""
+
+    def __init__(self, cfg: BusConfig):
+        self.cfg = cfg
+        self.session = zenoh.open(zenoh_config(cfg))
+        self.drops = DropCounter()
+        self._publishers: dict[tuple[str, bool], zenoh.Publisher] = {}
+        self._keep: list[object] = []
+        self._lock = threading.Lock()
+
+    def publish(self, key: str, msg: WireModel, reliable: bool = True) -> None:
+        """Put ``msg`` on ``key``.  ``reliable`` blocks under congestion instead of dropping:
+        use it for commands and events; high-rate data where the newest wins uses ``False``."""
+        self.put_bytes(key, encode(msg), reliable)
+
+    def put_bytes(self, key: str, payload: bytes, reliable: bool = True) -> None:
+        with self._lock:
+            pub = self._publishers.get((key, reliable))
+            if pub is None:
+                cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
+                pub = self.session.declare_publisher(key, congestion_control=cc)
+                self._publishers[(key, reliable)] = pub
+        pub.put(payload)
+
+    def subscribe(self, key: str, expected: type[M], callback: Callable[[str, M], None]) -> None:
+        """Call ``callback(key_expr, message)`` for each valid message; bad ones are counted in `drops`."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            key_expr = str(sample.key_expr)
+            msg = self.drops.decode(key_expr, sample.payload.to_bytes(), expected)
+            if msg is None:
+                return
+            try:
+                callback(key_expr, msg)
+            except Exception:  # a handler bug must not kill Zenoh's thread
+                log.exception("handler for %s failed", key_expr)
+
+        self._keep.append(self.session.declare_subscriber(key, on_sample))
+
+    def subscribe_raw(self, key: str, callback: Callable[[str, bytes], None]) -> None:
+        self._keep.append(self.session.declare_subscriber(
+            key, lambda s: callback(str(s.key_expr), s.payload.to_bytes())))
+
+    def declare_presence(self, key: str) -> zenoh.LivelinessToken:
+        token = self.session.liveliness().declare_token(key)
+        self._keep.append(token)
+        return token
+
+    def watch_presence(self, key: str, on_change: Callable[[str, bool], None]) -> None:
+        """Call ``on_change(key_expr, alive)`` for tokens already present and each later change."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                on_change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+            except Exception:
+                log.exception("presence handler for %s failed", sample.key_expr)
+
+        self._keep.append(self.session.liveliness().declare_subscriber(key, on_sample, history=True))
+
+    def close(self) -> None:
+        self._keep.clear()
+        self._publishers.clear()
+        if not self.session.is_closed():
+            self.session.close()

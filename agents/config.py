@@ -1,0 +1,54 @@
+"""The agent's config file (TOML), documented in docs/config.md."""
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from agents.bus import BusConfig
+from agents.config_file import FrozenConfig
+from agents.localisation.fusion import FusionConfig
+from agents.wire.messages import RobotRole
+
+
+class InitialPose(FrozenConfig):
+    x_m: float = 0.0
+    y_m: float = 0.0
+    yaw_rad: float = 0.0
+
+
+class LimitsConfig(FrozenConfig):
+    v_max_mps: float = Field(default=1.0, gt=0)
+    omega_max_radps: float = Field(default=1.5, gt=0)
+
+
+class WatchdogConfig(FrozenConfig):
+    # No valid command or station heartbeat for this long -> zero velocity.
+    timeout_s: float = Field(default=0.5, gt=0)
+    # No odometry for this long -> zero velocity (driver fault).
+    sensor_timeout_s: float = Field(default=0.5, gt=0)
+
+
+class ControlConfig(FrozenConfig):
+    track: str = "slot_pursuit"
+    reform: str = "slot_pursuit"
+    # A robot within this distance of its slot reports at_slot (success_p / success_m).
+    slot_tolerance_m: float = Field(default=0.25, gt=0)
+
+
+class DriverConfig(FrozenConfig):
+    name: str = "sim"
+
+
+class AgentConfig(FrozenConfig):
+    robot_id: str = Field(default="r1", pattern=r"^[A-Za-z0-9_\-]+$")
+    role: RobotRole = RobotRole.FOLLOWER
+    loop_hz: float = Field(default=25.0, gt=0, le=500)
+    clock: Literal["sim", "wall"] = "wall"
+    bus: BusConfig = BusConfig()
+    driver: DriverConfig = DriverConfig()
+    initial_pose: InitialPose = InitialPose()
+    limits: LimitsConfig = LimitsConfig()
+    watchdog: WatchdogConfig = WatchdogConfig()
+    control: ControlConfig = ControlConfig()
+    fusion: FusionConfig = FusionConfig()

@@ -1,0 +1,1 @@
+"""Localisation: fusing wheel odometry, GPS and the drone camera into one pose estimate (S11)."""

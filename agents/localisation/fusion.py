@@ -1,0 +1,110 @@
+"""`PoseFusion`: dead reckoning from wheel odometry, corrected by GPS (and camera) fixes with S11.
+
+Between fixes the pose is propagated by the odometry increments and its variance grows
+with the distance travelled and the heading uncertainty.  At each fix the propagated
+position (variance d_odo), the GPS fix (d_gps) and, when given, the camera fix (d_cam)
+are combined by inverse-variance weights.  Heading has no direct sensor here: it is
+propagated by odometry and corrected, the same way, by the course over ground between two
+GPS fixes when the robot drives straight far enough for that course to be informative.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from agents.geometry import Pose, wrap_angle
+from agents.localisation.inverse_variance import fuse
+from agents.config_file import FrozenConfig
+
+
+class FusionConfig(FrozenConfig):
+    """Noise model of the odometry as random walks: the 1-sigma error grows with the square
+    root of the distance (m per sqrt(m)) and of the turn (rad per sqrt(rad)) travelled."""
+
+    odom_dist_std_sqrt_m: float = 0.02
+    odom_yaw_std_sqrt_rad: float = 0.02
+    odom_yaw_std_sqrt_m: float = 0.005
+    initial_std_m: float = 0.2
+    initial_yaw_std_rad: float = 0.05
+    # Course over ground is used only when the robot drove straight at least this far.
+    course_min_distance_m: float = 1.0
+    course_max_turn_rad: float = 0.05
+
+
+@dataclass(frozen=True, slots=True)
+class PoseEstimate:
+    pose: Pose
+    var_xy_m2: float
+    var_yaw_rad2: float
+
+
+class PoseFusion:
+    """Stateful estimator; feed it odometry and fixes in time order."""
+
+    def __init__(self, initial: Pose, cfg: FusionConfig = FusionConfig()):
+        self.cfg = cfg
+        self._pose = initial
+        self._var_xy = cfg.initial_std_m ** 2
+        self._var_yaw = cfg.initial_yaw_std_rad ** 2
+        self._last_odom: tuple[float, float, float] | None = None
+        # Course-over-ground bookkeeping: last fix and the turn accumulated since it.
+        self._course_anchor: tuple[float, float, float] | None = None  # x, y, variance
+        self._turn_since_anchor = 0.0
+
+    @property
+    def estimate(self) -> PoseEstimate:
+        return PoseEstimate(self._pose, self._var_xy, self._var_yaw)
+
+    def on_odometry(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        """An odometry pose in the drifting odom frame; only its increment is used."""
+        if self._last_odom is None:
+            self._last_odom = (x_m, y_m, yaw_rad)
+            return
+        px, py, pyaw = self._last_odom
+        self._last_odom = (x_m, y_m, yaw_rad)
+        c, s = math.cos(pyaw), math.sin(pyaw)
+        dx, dy = x_m - px, y_m - py
+        ds = c * dx + s * dy                      # forward distance in the body frame
+        dyaw = wrap_angle(yaw_rad - pyaw)
+        p = self._pose
+        heading = p.yaw + 0.5 * dyaw
+        self._pose = Pose(p.x + ds * math.cos(heading), p.y + ds * math.sin(heading), wrap_angle(p.yaw + dyaw))
+        cfg = self.cfg
+        self._var_yaw += cfg.odom_yaw_std_sqrt_rad ** 2 * abs(dyaw) + cfg.odom_yaw_std_sqrt_m ** 2 * abs(ds)
+        self._var_xy += cfg.odom_dist_std_sqrt_m ** 2 * abs(ds) + ds * ds * self._var_yaw
+        self._turn_since_anchor += abs(dyaw)
+
+    def on_position_fix(self, x_m: float, y_m: float, std_m: float, camera: tuple[float, float, float] | None = None) -> None:
+        """A GPS fix (world frame), optionally with a camera fix ``(x_m, y_m, std_m)`` of the same instant."""
+        values = [(self._pose.x, self._pose.y), (x_m, y_m)]
+        variances = [self._var_xy, std_m * std_m]
+        if camera is not None:
+            values.append(camera[:2])
+            variances.append(camera[2] ** 2)
+        (fx, fy), var = fuse(values, variances)
+        self._correct_heading_from_course(x_m, y_m, std_m * std_m)
+        self._pose = Pose(float(fx), float(fy), self._pose.yaw)
+        self._var_xy = var
+
+    def _correct_heading_from_course(self, x_m: float, y_m: float, var_fix: float) -> None:
+        anchor = self._course_anchor
+        if anchor is None or self._turn_since_anchor > self.cfg.course_max_turn_rad:
+            self._course_anchor = (x_m, y_m, var_fix)
+            self._turn_since_anchor = 0.0
+            return
+        ax, ay, avar = anchor
+        dist = math.hypot(x_m - ax, y_m - ay)
+        if dist < self.cfg.course_min_distance_m:
+            return
+        course = math.atan2(y_m - ay, x_m - ax)
+        innovation = wrap_angle(course - self._pose.yaw)
+        if abs(innovation) > math.pi / 2:   # reversing: the course is the heading's opposite
+            self._course_anchor = (x_m, y_m, var_fix)
+            self._turn_since_anchor = 0.0
+            return
+        var_course = (avar + var_fix) / (dist * dist)
+        (correction,), var = fuse([(0.0,), (innovation,)], [self._var_yaw, var_course])
+        self._pose = Pose(self._pose.x, self._pose.y, wrap_angle(self._pose.yaw + float(correction)))
+        self._var_yaw = var
+        self._course_anchor = (x_m, y_m, var_fix)
+        self._turn_since_anchor = 0.0

@@ -1,0 +1,113 @@
+"""The agent process: wires an `Agent` to the bus, its driver and a clock.
+
+Station messages arrive on Zenoh threads and go into the agent's inbox under a lock; the
+loop thread ticks at ``loop_hz`` on the fleet clock, reads the driver, steps the agent,
+commands the driver and publishes the state (and, for a lidar robot, the scan).
+"""
+from __future__ import annotations
+
+import logging
+import threading
+
+from agents.agent import Agent
+from agents.bus import Bus
+from agents.clock import BusClock, Clock, WallClock
+from agents.config import AgentConfig
+from agents.driver import RobotDriver, driver_factory
+from agents.wire.keys import FleetKeys
+from agents.wire.messages import GroupCommand, SimClock, SlotCommand, StationHeartbeat, VelocityCommand
+
+log = logging.getLogger(__name__)
+
+
+class AgentRuntime:
+    def __init__(self, cfg: AgentConfig, bus: Bus | None = None, driver: RobotDriver | None = None):
+        self.cfg = cfg
+        self.bus = bus or Bus(cfg.bus)
+        self.keys = FleetKeys(cfg.bus.fleet)
+        self.agent = Agent(cfg)
+        self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
+        if isinstance(self.clock, BusClock):
+            bus_clock = self.clock
+            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s))
+        self.driver = driver or driver_factory(cfg.driver.name)(self.bus, cfg.robot_id)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        rid = cfg.robot_id
+        self.bus.subscribe(self.keys.robot_cmd(rid), SlotCommand, self._on_command)
+        self.bus.subscribe(self.keys.station_heartbeat, StationHeartbeat, self._on_heartbeat)
+        self.bus.subscribe(self.keys.group_cmd, GroupCommand, self._on_group)
+        self.last_state = None
+
+    def _on_command(self, _key: str, msg: SlotCommand) -> None:
+        with self._lock:
+            self.agent.on_command(msg, self.clock.now())
+
+    def _on_heartbeat(self, _key: str, msg: StationHeartbeat) -> None:
+        with self._lock:
+            self.agent.on_heartbeat(msg, self.clock.now())
+
+    def _on_group(self, _key: str, msg: GroupCommand) -> None:
+        with self._lock:
+            self.agent.on_group(msg, self.clock.now())
+        if msg.estop:  # e-stop acts now, not at the next tick
+            now = self.clock.now()
+            self.driver.set_velocity(VelocityCommand(stamp_s=now, deadline_s=now + self.cfg.watchdog.timeout_s,
+                                                     robot_id=self.cfg.robot_id, v_mps=0.0, omega_radps=0.0))
+
+    def tick(self) -> None:
+        readings = self.driver.read()
+        with self._lock:
+            out = self.agent.step(self.clock.now(), readings, dropped=self.bus.drops.total)
+        self.driver.set_velocity(out.velocity)
+        self.bus.publish(self.keys.robot_state(self.cfg.robot_id), out.state, reliable=False)
+        if out.scan_to_forward is not None:
+            self.bus.publish(self.keys.robot_scan(self.cfg.robot_id), out.scan_to_forward, reliable=False)
+        self.last_state = out.state
+
+    def run(self) -> None:
+        """Loop until `stop`; announces presence while running."""
+        self.bus.declare_presence(self.keys.alive_agent(self.cfg.robot_id))
+        period = 1.0 / self.cfg.loop_hz
+        next_t = None
+        while not self._stop.is_set():
+            if next_t is None:
+                if isinstance(self.clock, BusClock) and not self.clock.started:
+                    self._stop.wait(0.02)
+                    continue
+                next_t = self.clock.now()
+            if not self.clock.wait_until(next_t, self._stop):
+                break
+            try:
+                self.tick()
+            except Exception:
+                log.exception("agent tick failed; holding the robot")
+                self._hold()
+            next_t += period
+            now = self.clock.now()
+            if now > next_t + 5 * period:  # fell far behind (e.g. clock jump): resynchronise
+                next_t = now
+        self._hold()
+
+    def _hold(self) -> None:
+        now = self.clock.now()
+        try:
+            self.driver.set_velocity(VelocityCommand(stamp_s=now, deadline_s=now + self.cfg.watchdog.timeout_s,
+                                                     robot_id=self.cfg.robot_id, v_mps=0.0, omega_radps=0.0))
+        except Exception:
+            log.exception("could not command zero velocity")
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self.run, name=f"agent-{self.cfg.robot_id}", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+    def close(self) -> None:
+        self.stop()
+        self.driver.close()
+        self.bus.close()

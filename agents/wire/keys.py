@@ -1,0 +1,105 @@
+"""Every key expression of the bus, in one place.  All are namespaced by fleet name.
+
+=========================================  ==================  ==========================
+key expression                             message             publisher -> subscriber
+=========================================  ==================  ==========================
+fleet/<f>/robot/<id>/state                 RobotState          agent -> station
+fleet/<f>/robot/<id>/cmd                   SlotCommand         station -> agent
+fleet/<f>/robot/<id>/scan                  LidarScan (binary)  agent (leader) -> station
+fleet/<f>/group/cmd                        GroupCommand        station -> every agent
+fleet/<f>/station/heartbeat                StationHeartbeat    station -> every agent
+fleet/<f>/sim/clock                        SimClock            simulator -> all
+fleet/<f>/sim/truth                        SimTruth            simulator -> tests, tools
+fleet/<f>/sim/collision                    CollisionEvent      simulator -> station, tests
+fleet/<f>/sim/robot/<id>/odom              Odometry            simulated robot -> its driver
+fleet/<f>/sim/robot/<id>/gps               GpsFix              simulated robot -> its driver
+fleet/<f>/sim/robot/<id>/scan              LidarScan (binary)  simulated robot -> its driver
+fleet/<f>/sim/robot/<id>/cmd_vel           VelocityCommand     driver -> simulated robot
+=========================================  ==================  ==========================
+
+Presence is by liveliness tokens: ``fleet/<f>/alive/station``, ``fleet/<f>/alive/agent/<id>``
+and ``fleet/<f>/alive/sim``; a token disappears when its process dies or loses the bus.
+The ``sim/robot`` keys are what a hardware driver would be: only the simulated driver uses them.
+"""
+from __future__ import annotations
+
+import re
+
+_NAME = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+
+def _check(name: str, what: str) -> str:
+    if not _NAME.match(name):
+        raise ValueError(f"{what} {name!r} must match [A-Za-z0-9_-]+ (it becomes a key expression chunk)")
+    return name
+
+
+class FleetKeys:
+    """Key expressions for one fleet."""
+
+    def __init__(self, fleet: str):
+        self.fleet = _check(fleet, "fleet name")
+        self.root = f"fleet/{fleet}"
+
+    def robot_state(self, robot_id: str = "*") -> str:
+        return f"{self.root}/robot/{robot_id}/state"
+
+    def robot_cmd(self, robot_id: str) -> str:
+        return f"{self.root}/robot/{_check(robot_id, 'robot id')}/cmd"
+
+    def robot_scan(self, robot_id: str = "*") -> str:
+        return f"{self.root}/robot/{robot_id}/scan"
+
+    @property
+    def group_cmd(self) -> str:
+        return f"{self.root}/group/cmd"
+
+    @property
+    def station_heartbeat(self) -> str:
+        return f"{self.root}/station/heartbeat"
+
+    @property
+    def sim_clock(self) -> str:
+        return f"{self.root}/sim/clock"
+
+    @property
+    def sim_truth(self) -> str:
+        return f"{self.root}/sim/truth"
+
+    @property
+    def sim_collision(self) -> str:
+        return f"{self.root}/sim/collision"
+
+    def sim_sensor(self, robot_id: str, sensor: str) -> str:
+        if sensor not in ("odom", "gps", "scan"):
+            raise ValueError(f"unknown sensor {sensor!r}: one of odom, gps, scan")
+        return f"{self.root}/sim/robot/{robot_id}/{sensor}"
+
+    def sim_cmd_vel(self, robot_id: str) -> str:
+        return f"{self.root}/sim/robot/{robot_id}/cmd_vel"
+
+    # Presence (liveliness tokens)
+    @property
+    def alive_station(self) -> str:
+        return f"{self.root}/alive/station"
+
+    def alive_agent(self, robot_id: str = "*") -> str:
+        return f"{self.root}/alive/agent/{robot_id}"
+
+    @property
+    def alive_sim(self) -> str:
+        return f"{self.root}/alive/sim"
+
+    @property
+    def alive_all(self) -> str:
+        return f"{self.root}/alive/**"
+
+    def robot_id_from(self, key_expr: str) -> str | None:
+        """The ``<id>`` chunk of a ``.../robot/<id>/...`` or ``alive/agent/<id>`` key."""
+        parts = key_expr.split("/")
+        for marker in ("robot", "agent"):
+            if marker in parts:
+                i = parts.index(marker)
+                if i + 1 < len(parts):
+                    return parts[i + 1]
+        return None

@@ -1,0 +1,245 @@
+"""Typed wire messages.
+
+Conventions, the same for every message:
+
+* ``stamp_s`` comes first: seconds on the fleet clock (the simulator's clock in
+  simulation, UTC epoch seconds on hardware with NTP-synced boards).
+* units are in field names (``x_m``, ``yaw_rad``, ``v_mps``); poses are in the local
+  ENU ``world`` frame unless a field says ``frame`` otherwise; yaw is counter-clockwise
+  from +x (east).
+* ``schema`` is the schema version; a receiver drops a message whose version it does not
+  speak (see `agents.wire.codec`).
+
+Small messages travel as JSON; the lidar scan travels as a small JSON header plus a
+float32 array (`agents.wire.scan`).
+"""
+from __future__ import annotations
+
+import enum
+import math
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+SCHEMA_VERSION = 1
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+RobotId = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
+
+
+class WireModel(BaseModel):
+    """Base of every message: frozen, unknown fields rejected, NaN/inf rejected."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    schema_: int = Field(default=SCHEMA_VERSION, alias="schema")
+
+    @field_validator("schema_")
+    @classmethod
+    def _known_version(cls, v: int) -> int:
+        if v != SCHEMA_VERSION:
+            raise ValueError(f"schema version {v} not supported (this build speaks {SCHEMA_VERSION})")
+        return v
+
+
+class AutomatonInput(str, enum.Enum):
+    """Inputs of the robot automaton (S13): pause u0, movement u1, transform u2."""
+
+    PAUSE = "pause"
+    MOVEMENT = "movement"
+    TRANSFORM = "transform"
+
+
+class RobotAutomatonState(str, enum.Enum):
+    """States of the robot automaton (S13): stationary x0, in formation x1, re-forming x2."""
+
+    STATIONARY = "stationary"
+    FORMATION = "formation"
+    REFORMING = "reforming"
+
+
+class RobotRole(str, enum.Enum):
+    LEADER = "leader"
+    FOLLOWER = "follower"
+
+
+class HaltReason(str, enum.Enum):
+    """Why an agent holds its robot at zero velocity regardless of the automaton."""
+
+    NONE = "none"
+    NO_COMMAND = "no_command"          # no valid command, or the last one expired
+    STATION_LOST = "station_lost"      # no station heartbeat within the timeout
+    ESTOP = "estop"                    # a group e-stop is latched
+    DRIVER_FAULT = "driver_fault"      # the driver reports no fresh sensor data
+
+
+class Pose2D(BaseModel):
+    """A planar pose in the world frame: metres and radians."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    x_m: Finite
+    y_m: Finite
+    yaw_rad: Finite
+
+
+class RobotState(WireModel):
+    """What an agent reports about its robot, at its loop rate (>= 20 Hz)."""
+
+    kind: Literal["robot_state"] = "robot_state"
+    stamp_s: Finite
+    robot_id: RobotId
+    role: RobotRole
+    pose: Pose2D
+    v_mps: Finite
+    omega_radps: Finite
+    # Variances of the fused estimate: x, y in m^2 and yaw in rad^2.
+    var_x_m2: NonNegative
+    var_y_m2: NonNegative
+    var_yaw_rad2: NonNegative
+    automaton: RobotAutomatonState
+    at_slot: bool = False
+    halt: HaltReason = HaltReason.NONE
+    # The velocity the agent last sent to its driver.
+    cmd_v_mps: Finite = 0.0
+    cmd_omega_radps: Finite = 0.0
+    last_cmd_seq: int = -1
+    dropped_messages: int = 0
+
+
+class SlotCommand(WireModel):
+    """Station -> one agent: the automaton input and the slot to hold, valid until ``deadline_s``.
+
+    ``target`` is where the robot must be now; ``v_ref_mps``/``omega_ref_radps`` are the
+    slot's own velocity (feed-forward), zero for a stationary target.
+    """
+
+    kind: Literal["slot_command"] = "slot_command"
+    stamp_s: Finite
+    deadline_s: Finite
+    seq: int = Field(ge=0)
+    robot_id: RobotId
+    mode: AutomatonInput
+    target: Pose2D
+    v_ref_mps: Finite = 0.0
+    omega_ref_radps: Finite = 0.0
+    speed_limit_mps: NonNegative = 1.0
+
+
+class VelocityCommand(WireModel):
+    """Body-frame velocity for a driver: forward speed and yaw rate, valid until ``deadline_s``."""
+
+    kind: Literal["velocity_command"] = "velocity_command"
+    stamp_s: Finite
+    deadline_s: Finite
+    robot_id: RobotId
+    v_mps: Finite
+    omega_radps: Finite
+
+
+class GroupCommand(WireModel):
+    """Station -> every agent of the fleet.  ``estop`` latches until a command with ``estop=False``."""
+
+    kind: Literal["group_command"] = "group_command"
+    stamp_s: Finite
+    seq: int = Field(ge=0)
+    estop: bool
+    reason: str = Field(default="", max_length=200)
+
+
+class StationHeartbeat(WireModel):
+    """The station's liveness, published at >= 10 Hz; agents stop their robots without it."""
+
+    kind: Literal["station_heartbeat"] = "station_heartbeat"
+    stamp_s: Finite
+    station_id: str = Field(min_length=1, max_length=64)
+    coordinator_state: str
+    seq: int = Field(ge=0)
+
+
+class Odometry(WireModel):
+    """Wheel odometry: the pose integrated from the wheels in the robot's ``odom`` frame.
+
+    The ``odom`` frame starts at the robot's start pose and drifts; only increments
+    between two messages carry information.
+    """
+
+    kind: Literal["odometry"] = "odometry"
+    stamp_s: Finite
+    robot_id: RobotId
+    x_m: Finite
+    y_m: Finite
+    yaw_rad: Finite
+    v_mps: Finite
+    omega_radps: Finite
+
+
+class GpsFix(WireModel):
+    """A position fix converted to the local ENU world frame, with its 1-sigma error."""
+
+    kind: Literal["gps_fix"] = "gps_fix"
+    stamp_s: Finite
+    robot_id: RobotId
+    x_m: Finite
+    y_m: Finite
+    std_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
+class LidarScan(WireModel):
+    """A 2D scan in the robot's ``base`` frame: beam k points at angle_min + k*increment."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
+
+    kind: Literal["lidar_scan"] = "lidar_scan"
+    stamp_s: Finite
+    robot_id: RobotId
+    angle_min_rad: Finite
+    angle_increment_rad: Finite
+    range_max_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    # Ranges in metres; a beam with no return holds +inf.  Kept as a tuple so the model stays
+    # hashable and frozen; `agents.wire.scan` packs it as float32.
+    ranges_m: tuple[float, ...]
+
+    @field_validator("ranges_m")
+    @classmethod
+    def _no_nan(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        if any(math.isnan(r) or r < 0.0 for r in v):
+            raise ValueError("ranges must be >= 0 or +inf, never NaN")
+        return v
+
+
+class SimClock(WireModel):
+    """The simulator's clock: simulated seconds and the speed factor it runs at."""
+
+    kind: Literal["sim_clock"] = "sim_clock"
+    stamp_s: Finite
+    speed_factor: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
+class TruthRobot(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    robot_id: RobotId
+    pose: Pose2D
+    v_mps: Finite
+    omega_radps: Finite
+
+
+class SimTruth(WireModel):
+    """Ground truth from the simulator (for tests, metrics and display; never for control)."""
+
+    kind: Literal["sim_truth"] = "sim_truth"
+    stamp_s: Finite
+    robots: tuple[TruthRobot, ...]
+    collisions: int = 0
+
+
+class CollisionEvent(WireModel):
+    """The simulator saw a contact begin: two robots, or a robot and an obstacle."""
+
+    kind: Literal["collision"] = "collision"
+    stamp_s: Finite
+    a: str
+    b: str
+    what: Literal["robot", "obstacle", "bounds"]

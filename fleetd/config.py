@@ -1,0 +1,81 @@
+"""The station's config file (TOML), documented in docs/config.md."""
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from agents.bus import BusConfig
+from agents.config_file import FrozenConfig
+from fleetd.mapping.polygon import Polygon
+from fleetd.mapping.world_map import Obstacle, WorldMap
+
+
+class ApiConfig(FrozenConfig):
+    host: str = "127.0.0.1"
+    port: int = Field(default=8080, ge=0, le=65535)
+    stream_hz: float = Field(default=10.0, gt=0, le=100)
+
+
+class ObstacleConfig(FrozenConfig):
+    name: str
+    polygon_m: Annotated[list[tuple[float, float]], Field(min_length=3)]
+
+
+class MapConfig(FrozenConfig):
+    """The prior map: world bounds (x_min, y_min, x_max, y_max, metres) and known obstacles."""
+
+    bounds_m: tuple[float, float, float, float] = (-50.0, -50.0, 50.0, 50.0)
+    obstacles: list[ObstacleConfig] = []
+
+    @model_validator(mode="after")
+    def _valid(self) -> "MapConfig":
+        self.world_map()
+        return self
+
+    def world_map(self) -> WorldMap:
+        x0, y0, x1, y1 = self.bounds_m
+        if not (x1 > x0 and y1 > y0):
+            raise ValueError("bounds_m must be [x_min, y_min, x_max, y_max] with max > min")
+        return WorldMap(x0, y0, x1, y1, tuple(Obstacle(o.name, Polygon(tuple(o.polygon_m))) for o in self.obstacles))
+
+
+class MissionConfig(FrozenConfig):
+    formation: Literal["wedge"] = "wedge"
+    spacing_m: float = Field(default=2.0, gt=0)
+    leader_speed_mps: float = Field(default=0.6, gt=0)
+    follower_speed_mps: float = Field(default=1.0, gt=0)
+    # The leader has reached a goal within this distance.
+    goal_tolerance_m: float = Field(default=0.4, gt=0)
+    # A goal must be at least this far from obstacles and the world's edge.
+    goal_clearance_m: float = Field(default=0.5, ge=0)
+    # The leader slows down when a follower is farther than this from its slot ...
+    lag_slowdown_m: float = Field(default=0.8, gt=0)
+    # ... and waits (speed limit 0) when one is farther than this.
+    lag_stop_m: float = Field(default=2.5, gt=0)
+
+
+class SafetyConfig(FrozenConfig):
+    # Every slot command expires this long after it was sent.
+    command_ttl_s: float = Field(default=0.5, gt=0)
+    heartbeat_hz: float = Field(default=10.0, gt=0)
+
+
+class StationConfig(FrozenConfig):
+    station_id: str = "station"
+    loop_hz: float = Field(default=20.0, gt=0, le=200)
+    clock: Literal["sim", "wall"] = "wall"
+    planner: str = "straight_line"
+    bus: BusConfig = BusConfig()
+    api: ApiConfig = ApiConfig()
+    map: MapConfig = MapConfig()
+    mission: MissionConfig = MissionConfig()
+    safety: SafetyConfig = SafetyConfig()
+
+    @model_validator(mode="after")
+    def _known_planner(self) -> "StationConfig":
+        from fleetd.planning import PLANNERS
+
+        if self.planner not in PLANNERS:
+            raise ValueError(f"unknown planner {self.planner!r}; known: {', '.join(sorted(PLANNERS))}")
+        return self

@@ -1,0 +1,266 @@
+"""`Station`: the ground-station component.  No I/O: a runtime feeds it and sends what it returns.
+
+It keeps the fleet registry, the mission, the coordinator automaton (S13) and the
+formation, and at each `step` turns them into one slot command per robot, the station
+heartbeat and, when it changes, the group command (e-stop).
+
+What the group does in each coordinator state:
+
+* initial / stop: every robot is told ``pause`` and to hold where it is.
+* reform: the formation is anchored at the leader's pose, facing the current goal; every
+  robot is told ``transform`` towards its slot; when all report ``at_slot`` -> success_p.
+* keep_formation: the leader is sent along the planned route to the current goal at a
+  speed that drops while followers lag; followers are told ``movement`` towards their
+  slots around the leader's reported pose.  At the last goal, once every robot holds its
+  slot -> success_m, the mission is done.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from agents.geometry import Pose
+from agents.wire.messages import (
+    AutomatonInput,
+    GroupCommand,
+    Pose2D,
+    RobotAutomatonState,
+    RobotState,
+    SlotCommand,
+    StationHeartbeat,
+)
+from fleetd.config import StationConfig
+from fleetd.coordinator import TRANSITIONS, CoordinatorAutomaton, CoordinatorInput, CoordinatorState, Transition
+from fleetd.formation.wedge import wedge_offsets
+from fleetd.mapping.world_map import GoalRejected
+from fleetd.mission import Mission, Point
+from fleetd.planning import make_planner
+from fleetd.registry import FleetRegistry, RobotRecord
+
+log = logging.getLogger(__name__)
+CS = CoordinatorState
+
+
+class CommandRefused(Exception):
+    """A control-centre command the coordinator's state (or the mission) does not allow now."""
+
+    def __init__(self, command: str, state: CoordinatorState, why: str):
+        super().__init__(f"cannot {command}: {why} (coordinator state '{state.value}')")
+        self.command = command
+        self.state = state
+        self.why = why
+
+
+@dataclass
+class StationOutput:
+    commands: list[SlotCommand] = field(default_factory=list)
+    heartbeat: StationHeartbeat | None = None
+    group: GroupCommand | None = None
+
+
+@dataclass(frozen=True)
+class Slot:
+    pose: Pose
+    v_ref: float = 0.0
+    omega_ref: float = 0.0
+    speed_limit: float = 1.0
+
+
+class Station:
+    def __init__(self, cfg: StationConfig):
+        self.cfg = cfg
+        self.world = cfg.map.world_map()
+        self.registry = FleetRegistry()
+        self.coordinator = CoordinatorAutomaton()
+        self.mission = Mission()
+        self.planner = make_planner(cfg.planner)
+        self.transitions: deque[Transition] = deque(maxlen=1000)
+        self.route: list[Point] = []
+        self.slot_errors: dict[str, float] = {}
+        self.now = 0.0
+        self._anchor: Pose | None = None
+        self._seq = 0
+        self._estop = False
+        self._group_seq = 0
+        self._group_due = True
+        self._last_group_t = -math.inf
+        self._last_heartbeat_t = -math.inf
+        self._heartbeat_seq = 0
+
+    # ---------------------------------------------------------------- control centre
+    def set_goals(self, goals: list[Point], append: bool = False) -> None:
+        """Replace (or extend) the goal queue; raises `GoalRejected` naming the first bad point."""
+        for i, (x, y) in enumerate(goals):
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise GoalRejected(i, (x, y), "is not a finite point")
+            self.world.check_goal(i, x, y, self.cfg.mission.goal_clearance_m)
+        if append:
+            self.mission.append_goals(goals)
+        else:
+            self.mission.set_goals(goals)
+        self.route = []
+
+    def start(self, now: float) -> None:
+        if self.coordinator.state is not CS.INITIAL:
+            raise CommandRefused("start", self.coordinator.state, "a mission is already under way; stop it first")
+        if self.mission.remaining <= 0:
+            raise CommandRefused("start", self.coordinator.state, "no goals queued; POST /api/v1/mission/goals first")
+        if self.registry.leader() is None:
+            raise CommandRefused("start", self.coordinator.state, "no leader robot is online")
+        self._set_estop(False)
+        self._fire(CoordinatorInput.MOVEMENT, now)
+
+    def pause(self, now: float) -> None:
+        self._fire_or_refuse("pause", CoordinatorInput.PAUSE_P, now)
+
+    def resume(self, now: float) -> None:
+        if self.coordinator.state is not CS.STOP:
+            raise CommandRefused("resume", self.coordinator.state, "only a paused mission can resume")
+        self._fire(CoordinatorInput.MOVEMENT, now)
+
+    def stop(self, now: float) -> None:
+        """Abort: every robot stops now (group e-stop) and the coordinator returns to initial."""
+        self._set_estop(True)
+        self._fire(CoordinatorInput.WAIT, now)
+
+    def _fire_or_refuse(self, command: str, inp: CoordinatorInput, now: float) -> None:
+        if not self.coordinator.allows(inp):
+            raise CommandRefused(command, self.coordinator.state,
+                                 f"'{inp.value}' is allowed only in " + ", ".join(
+                                     sorted(s.value for s in CS if (s, inp) in TRANSITIONS)))
+        self._fire(inp, now)
+
+    def _fire(self, inp: CoordinatorInput, now: float) -> Transition:
+        t = self.coordinator.fire(inp, now)
+        self.transitions.append(t)
+        log.info("coordinator %s --%s--> %s (robots: %s)", t.source.value, t.input.value, t.target.value, t.output.value)
+        if t.target is not CS.REFORM:
+            self._anchor = None
+        return t
+
+    def _set_estop(self, on: bool) -> None:
+        if on != self._estop:
+            self._estop = on
+            self._group_seq += 1
+            self._group_due = True
+
+    # ---------------------------------------------------------------- robots
+    def on_robot_state(self, state: RobotState, now: float) -> None:
+        self.registry.on_state(state, now)
+
+    def on_presence(self, robot_id: str, online: bool, now: float) -> None:
+        self.registry.set_presence(robot_id, online, now)
+        log.info("robot %s %s", robot_id, "online" if online else "offline")
+
+    # ---------------------------------------------------------------- the loop
+    def step(self, now: float) -> StationOutput:
+        self.now = now
+        out = StationOutput()
+        slots = self._slots(now)
+        mode = self.coordinator.output
+        ttl = self.cfg.safety.command_ttl_s
+        for rec in self.registry.active():
+            slot = slots.get(rec.robot_id) or _hold(rec)
+            self._seq += 1
+            out.commands.append(SlotCommand(
+                stamp_s=now, deadline_s=now + ttl, seq=self._seq, robot_id=rec.robot_id, mode=mode,
+                target=Pose2D(x_m=slot.pose.x, y_m=slot.pose.y, yaw_rad=slot.pose.yaw),
+                v_ref_mps=slot.v_ref, omega_ref_radps=slot.omega_ref, speed_limit_mps=slot.speed_limit))
+        if now - self._last_heartbeat_t >= 1.0 / self.cfg.safety.heartbeat_hz - 1e-9:
+            self._last_heartbeat_t = now
+            self._heartbeat_seq += 1
+            out.heartbeat = StationHeartbeat(stamp_s=now, station_id=self.cfg.station_id,
+                                             coordinator_state=self.coordinator.state.value, seq=self._heartbeat_seq)
+        if self._group_due or now - self._last_group_t >= 1.0:
+            self._group_due = False
+            self._last_group_t = now
+            out.group = GroupCommand(stamp_s=now, seq=self._group_seq, estop=self._estop,
+                                     reason="operator stop" if self._estop else "")
+        return out
+
+    def _slots(self, now: float) -> dict[str, Slot]:
+        state = self.coordinator.state
+        leader = self.registry.leader()
+        if leader is None or state in (CS.INITIAL, CS.STOP):
+            self.slot_errors = {}
+            return {}
+        if state is CS.REFORM:
+            return self._reform_slots(leader, now)
+        return self._formation_slots(leader, now)
+
+    def _follower_offsets(self) -> list[tuple[RobotRecord, tuple[float, float]]]:
+        followers = self.registry.followers()
+        return list(zip(followers, wedge_offsets(len(followers), self.cfg.mission.spacing_m)))
+
+    def _reform_slots(self, leader: RobotRecord, now: float) -> dict[str, Slot]:
+        lp = _pose(leader)
+        if self._anchor is None:
+            goal = self.mission.current
+            yaw = math.atan2(goal[1] - lp.y, goal[0] - lp.x) if goal and lp.distance_to(*goal) > 0.5 else lp.yaw
+            self._anchor = Pose(lp.x, lp.y, yaw)
+        anchor = self._anchor
+        fast = self.cfg.mission.follower_speed_mps
+        slots = {leader.robot_id: Slot(anchor, speed_limit=self.cfg.mission.leader_speed_mps)}
+        for rec, (dx, dy) in self._follower_offsets():
+            slots[rec.robot_id] = Slot(Pose(*anchor.compose(dx, dy), anchor.yaw), speed_limit=fast)
+        self._record_errors(slots)
+        robots = self.registry.active()
+        if all(r.state.automaton is RobotAutomatonState.REFORMING and r.state.at_slot for r in robots):
+            self._fire(CoordinatorInput.SUCCESS_P, now)
+        return slots
+
+    def _formation_slots(self, leader: RobotRecord, now: float) -> dict[str, Slot]:
+        m = self.cfg.mission
+        lp = _pose(leader)
+        goal = self.mission.current
+        if goal is not None and lp.distance_to(*goal) <= m.goal_tolerance_m and not self.mission.on_last_goal:
+            self.mission.advance(now)
+            log.info("goal %d reached at t=%.1f s", self.mission.index, now)
+            self.route = []
+            goal = self.mission.current
+        if goal is None:   # goals replaced by an empty list mid-mission: hold here
+            goal = (lp.x, lp.y)
+        if not self.route or self.route[-1] != goal:
+            self.route = self.planner.plan(self.world, (lp.x, lp.y), goal)
+        waypoint = self.route[0]
+        if len(self.route) > 1 and lp.distance_to(*waypoint) <= m.goal_tolerance_m:
+            self.route.pop(0)
+            waypoint = self.route[0]
+
+        followers = self._follower_offsets()
+        slots: dict[str, Slot] = {}
+        for rec, (dx, dy) in followers:
+            slots[rec.robot_id] = Slot(Pose(*lp.compose(dx, dy), lp.yaw), leader.state.v_mps,
+                                       leader.state.omega_radps, m.follower_speed_mps)
+        self._record_errors(slots)
+        lag = max(self.slot_errors.values(), default=0.0)
+        factor = min(1.0, max(0.0, (m.lag_stop_m - lag) / (m.lag_stop_m - m.lag_slowdown_m))) \
+            if m.lag_stop_m > m.lag_slowdown_m else float(lag < m.lag_stop_m)
+        yaw = math.atan2(waypoint[1] - lp.y, waypoint[0] - lp.x) if lp.distance_to(*waypoint) > 0.2 else lp.yaw
+        slots[leader.robot_id] = Slot(Pose(waypoint[0], waypoint[1], yaw), speed_limit=m.leader_speed_mps * factor)
+
+        at_goal = self.mission.on_last_goal and lp.distance_to(*goal) <= m.goal_tolerance_m
+        settled = all(r.state.at_slot and r.state.automaton is RobotAutomatonState.FORMATION for r, _ in followers)
+        if at_goal and settled and abs(leader.state.v_mps) < 0.05:
+            self.mission.advance(now)
+            self._fire(CoordinatorInput.SUCCESS_M, now)
+        return slots
+
+    def _record_errors(self, slots: dict[str, Slot]) -> None:
+        errors = {}
+        for rec in self.registry.followers():
+            slot = slots.get(rec.robot_id)
+            if slot is not None:
+                errors[rec.robot_id] = _pose(rec).distance_to(slot.pose.x, slot.pose.y)
+        self.slot_errors = errors
+
+
+def _pose(rec: RobotRecord) -> Pose:
+    p = rec.state.pose
+    return Pose(p.x_m, p.y_m, p.yaw_rad)
+
+
+def _hold(rec: RobotRecord) -> Slot:
+    return Slot(_pose(rec), speed_limit=0.0)

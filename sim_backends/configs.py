@@ -1,0 +1,40 @@
+"""Station and agent configs derived from a scenario, for both runtimes and the launcher.
+
+A scenario says what the world and robots are; the station learns only the prior map
+(bounds and obstacles present at t=0) and the mission parameters, each agent only its
+robot's id, role, start pose and limits.
+"""
+from __future__ import annotations
+
+from agents.bus import BusConfig
+from agents.config import AgentConfig, InitialPose, LimitsConfig
+from agents.config_file import parse_config
+from fleetd.config import StationConfig
+from sim_backends.scenario import RobotSpec, Scenario
+
+
+def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: str = "sim",
+                       api_port: int = 8080) -> StationConfig:
+    m = scenario.mission
+    prior = scenario.prior_map()
+    raw = {
+        "clock": clock,
+        "bus": (bus or BusConfig()).model_dump(),
+        "api": {"port": api_port},
+        "map": {
+            "bounds_m": [prior.x_min, prior.y_min, prior.x_max, prior.y_max],
+            "obstacles": [{"name": o.name, "polygon_m": [list(v) for v in o.polygon.vertices]} for o in prior.obstacles],
+        },
+        "mission": {"formation": m.formation, "spacing_m": m.spacing_m, "leader_speed_mps": m.leader_speed_mps,
+                    "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots)},
+    }
+    return parse_config(raw, StationConfig, source=f"scenario {scenario.scenario.name}")
+
+
+def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None = None, clock: str = "sim") -> AgentConfig:
+    x, y, yaw = robot.pose
+    return AgentConfig(
+        robot_id=robot.id, role=robot.role, clock=clock, bus=bus or BusConfig(),
+        initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
+        limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps),
+    )

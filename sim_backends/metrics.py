@@ -1,0 +1,33 @@
+"""Mission metrics from ground truth: formation error, separation, goals, collisions."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from agents.geometry import Pose
+from agents.wire.messages import SimTruth
+from fleetd.formation.wedge import wedge_offsets
+
+
+@dataclass
+class FormationErrorStats:
+    """Distances (m) of each follower's true position from its slot around the leader's true pose."""
+
+    samples: int = 0
+    total: float = 0.0
+    max: float = 0.0
+
+    def add(self, truth: SimTruth, leader_id: str, follower_ids: list[str], spacing_m: float) -> None:
+        poses = {r.robot_id: r.pose for r in truth.robots}
+        lp = poses[leader_id]
+        leader = Pose(lp.x_m, lp.y_m, lp.yaw_rad)
+        for rid, (dx, dy) in zip(sorted(follower_ids), wedge_offsets(len(follower_ids), spacing_m)):
+            sx, sy = leader.compose(dx, dy)
+            e = math.hypot(poses[rid].x_m - sx, poses[rid].y_m - sy)
+            self.samples += 1
+            self.total += e
+            self.max = max(self.max, e)
+
+    @property
+    def mean(self) -> float:
+        return self.total / self.samples if self.samples else 0.0
