@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Protocol
+from typing import Callable, Protocol
 
 
 class Clock(Protocol):
@@ -60,3 +60,29 @@ class BusClock:
                     return True
                 self._cond.wait(0.05)
         return False
+
+
+def run_periodic(clock: Clock, hz: float, stop: threading.Event, tick: Callable[[], None],
+                 on_error: Callable[[BaseException], None]) -> None:
+    """Call ``tick`` every ``1/hz`` seconds of ``clock`` until ``stop`` is set.
+
+    A bus clock that has not started yet is waited for; a loop that falls more than five
+    periods behind (overload, a clock jump) resynchronises instead of bursting.
+    """
+    period = 1.0 / hz
+    next_t: float | None = None
+    while not stop.is_set():
+        if next_t is None:
+            if isinstance(clock, BusClock) and not clock.started:
+                stop.wait(0.02)
+                continue
+            next_t = clock.now()
+        if not clock.wait_until(next_t, stop):
+            break
+        try:
+            tick()
+        except Exception as exc:  # a bad tick must not end the loop
+            on_error(exc)
+        next_t += period
+        if clock.now() > next_t + 5 * period:
+            next_t = clock.now()

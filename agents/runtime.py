@@ -11,7 +11,7 @@ import threading
 
 from agents.agent import Agent
 from agents.bus import Bus
-from agents.clock import BusClock, Clock, WallClock
+from agents.clock import BusClock, Clock, WallClock, run_periodic
 from agents.config import AgentConfig
 from agents.driver import RobotDriver, driver_factory
 from agents.wire.keys import FleetKeys
@@ -69,25 +69,11 @@ class AgentRuntime:
     def run(self) -> None:
         """Loop until `stop`; announces presence while running."""
         self.bus.declare_presence(self.keys.alive_agent(self.cfg.robot_id))
-        period = 1.0 / self.cfg.loop_hz
-        next_t = None
-        while not self._stop.is_set():
-            if next_t is None:
-                if isinstance(self.clock, BusClock) and not self.clock.started:
-                    self._stop.wait(0.02)
-                    continue
-                next_t = self.clock.now()
-            if not self.clock.wait_until(next_t, self._stop):
-                break
-            try:
-                self.tick()
-            except Exception:
-                log.exception("agent tick failed; holding the robot")
-                self._hold()
-            next_t += period
-            now = self.clock.now()
-            if now > next_t + 5 * period:  # fell far behind (e.g. clock jump): resynchronise
-                next_t = now
+        run_periodic(self.clock, self.cfg.loop_hz, self._stop, self.tick, self._on_tick_error)
+        self._hold()
+
+    def _on_tick_error(self, exc: BaseException) -> None:
+        log.error("agent tick failed (%s); holding the robot", exc, exc_info=exc)
         self._hold()
 
     def _hold(self) -> None:

@@ -77,10 +77,14 @@ class DropCounter:
         try:
             return decode(payload, expected)
         except WireError as exc:
-            with self._lock:
-                self._counts[(key_expr, exc.reason)] += 1
-                self.last_error = f"{key_expr}: {exc}"
+            self.count(key_expr, exc.reason, str(exc))
             return None
+
+    def count(self, key_expr: str, reason: str, detail: str = "") -> None:
+        """Count a message dropped for a reason found after decoding (e.g. an id that does not match its key)."""
+        with self._lock:
+            self._counts[(key_expr, reason)] += 1
+            self.last_error = f"{key_expr}: {detail or reason}"
 
     @property
     def total(self) -> int:

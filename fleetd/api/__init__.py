@@ -1,0 +1,1 @@
+"""The REST + WebSocket API under /api/v1 (FastAPI); OpenAPI at /docs."""

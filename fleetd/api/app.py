@@ -1,0 +1,111 @@
+"""The FastAPI application: REST under /api/v1, the state stream on /api/v1/stream.
+
+Every error is JSON (`ErrorOut`) naming the problem: a bad field -> 422 with the field,
+a goal the map refuses -> 422 naming the point, an unknown robot -> 404, a command the
+coordinator's state does not allow -> 409 with the current state.
+"""
+from __future__ import annotations
+
+import asyncio
+import logging
+
+from fastapi import APIRouter, FastAPI, Request, WebSocket, WebSocketDisconnect
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from fleetd.api.schemas import ErrorOut, FleetOut, GoalsRequest, MissionOut, RobotOut
+from fleetd.api.views import fleet_view, mission_view, robot_view
+from fleetd.mapping.world_map import GoalRejected
+from fleetd.runtime import StationRuntime
+from fleetd.station import CommandRefused
+
+log = logging.getLogger(__name__)
+
+ERRORS = {404: {"model": ErrorOut}, 409: {"model": ErrorOut}, 422: {"model": ErrorOut}}
+
+
+def _error(status: int, code: str, message: str, **extra: str | None) -> JSONResponse:
+    return JSONResponse(status_code=status, content=ErrorOut(error=code, message=message, **extra).model_dump())
+
+
+def create_app(rt: StationRuntime) -> FastAPI:
+    app = FastAPI(title="fleetd", version="1", description="Ground station of a drone-guided robot group.")
+    api = APIRouter(prefix="/api/v1")
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_req: Request, exc: RequestValidationError) -> JSONResponse:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        return _error(422, "invalid_request", f"{where}: {err['msg']}", field=where)
+
+    @app.exception_handler(GoalRejected)
+    async def _goal(_req: Request, exc: GoalRejected) -> JSONResponse:
+        return _error(422, "goal_rejected", str(exc), field=f"body.goals.{exc.index}")
+
+    @app.exception_handler(CommandRefused)
+    async def _refused(_req: Request, exc: CommandRefused) -> JSONResponse:
+        return _error(409, "not_allowed_in_state", str(exc), state=exc.state.value)
+
+    @api.get("/fleet", response_model=FleetOut)
+    def get_fleet() -> FleetOut:
+        with rt.lock:
+            return fleet_view(rt)
+
+    @api.get("/robots", response_model=list[RobotOut])
+    def get_robots() -> list[RobotOut]:
+        with rt.lock:
+            return fleet_view(rt).robots
+
+    @api.get("/robots/{robot_id}", response_model=RobotOut, responses=ERRORS)
+    def get_robot(robot_id: str):
+        with rt.lock:
+            rec = rt.station.registry.robots.get(robot_id)
+            if rec is None:
+                known = ", ".join(sorted(rt.station.registry.robots)) or "none"
+                return _error(404, "unknown_robot", f"no robot {robot_id!r} in fleet (known: {known})")
+            return robot_view(rt, rec)
+
+    @api.get("/mission", response_model=MissionOut)
+    def get_mission() -> MissionOut:
+        with rt.lock:
+            return mission_view(rt)
+
+    @api.post("/mission/goals", response_model=MissionOut, responses=ERRORS)
+    def post_goals(req: GoalsRequest) -> MissionOut:
+        with rt.lock:
+            rt.station.set_goals([(g.x_m, g.y_m) for g in req.goals], append=req.append)
+            return mission_view(rt)
+
+    def _command(name: str):
+        def handler() -> MissionOut:
+            with rt.lock:
+                getattr(rt.station, name)(rt.now())
+                return mission_view(rt)
+        handler.__name__ = f"mission_{name}"
+        return handler
+
+    for name, doc in (("start", "Start the queued mission (from initial)."),
+                      ("pause", "Pause: every robot stops and holds (from reform or keep_formation)."),
+                      ("resume", "Resume a paused mission (from stop)."),
+                      ("stop", "Abort: group e-stop, every robot stops now; allowed in every state.")):
+        api.add_api_route(f"/mission/{name}", _command(name), methods=["POST"], response_model=MissionOut,
+                          responses=ERRORS, summary=doc)
+
+    @api.websocket("/stream")
+    async def stream(ws: WebSocket) -> None:
+        """Pushes `FleetOut` as JSON at the configured rate (default 10 Hz)."""
+        await ws.accept()
+        period = 1.0 / rt.cfg.api.stream_hz
+        try:
+            while True:
+                with rt.lock:
+                    payload = fleet_view(rt).model_dump_json()
+                await ws.send_text(payload)
+                await asyncio.sleep(period)
+        except WebSocketDisconnect:
+            return
+        except Exception as exc:  # the client went away mid-send
+            log.debug("stream client gone: %s", exc)
+
+    app.include_router(api)
+    return app

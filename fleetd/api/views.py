@@ -1,0 +1,42 @@
+"""Build API responses from the station's state (call with the runtime's lock held)."""
+from __future__ import annotations
+
+from fleetd.api.schemas import FleetOut, MissionOut, Point, PoseOut, RobotOut, TransitionOut
+from fleetd.registry import RobotRecord
+from fleetd.runtime import StationRuntime
+
+
+def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:
+    s = rec.state
+    if s is None:
+        return RobotOut(robot_id=rec.robot_id, online=rec.online)
+    return RobotOut(
+        robot_id=rec.robot_id, online=rec.online, role=s.role.value,
+        pose=PoseOut(x_m=s.pose.x_m, y_m=s.pose.y_m, yaw_rad=s.pose.yaw_rad),
+        v_mps=s.v_mps, omega_radps=s.omega_radps, var_x_m2=s.var_x_m2, var_y_m2=s.var_y_m2,
+        var_yaw_rad2=s.var_yaw_rad2, automaton=s.automaton.value, at_slot=s.at_slot, halt=s.halt.value,
+        slot_error_m=rt.station.slot_errors.get(rec.robot_id), stamp_s=s.stamp_s, dropped_messages=s.dropped_messages)
+
+
+def mission_view(rt: StationRuntime) -> MissionOut:
+    st = rt.station
+    m = st.mission
+    return MissionOut(
+        state=st.coordinator.state.value,
+        goals=[Point(x_m=x, y_m=y) for x, y in m.goals],
+        current_goal_index=m.index, goals_reached=len(m.reached),
+        route=[Point(x_m=x, y_m=y) for x, y in st.route],
+        formation=st.cfg.mission.formation,
+        transitions=[TransitionOut(stamp_s=t.stamp_s, source=t.source.value, input=t.input.value,
+                                   target=t.target.value, output=t.output.value) for t in st.transitions],
+    )
+
+
+def fleet_view(rt: StationRuntime) -> FleetOut:
+    st = rt.station
+    robots = [robot_view(rt, r) for r in sorted(st.registry.robots.values(), key=lambda r: r.robot_id)]
+    return FleetOut(
+        fleet=rt.keys.fleet, station_id=st.cfg.station_id, clock_s=rt.now(),
+        coordinator_state=st.coordinator.state.value, simulator_online=rt.sim_online,
+        robots_online=sum(r.online for r in robots), robots=robots, collisions=len(rt.collisions),
+        bus_dropped=rt.bus.drops.by_reason(), mission=mission_view(rt))

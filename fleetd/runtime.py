@@ -1,0 +1,94 @@
+"""The station process's runtime: a `Station` wired to the bus, on the fleet clock.
+
+Bus callbacks (robot states, presence, scans, collisions) feed the station under a lock;
+the loop thread steps it at ``loop_hz`` and publishes its slot commands, heartbeat and
+group command.  The API reads and commands the station through the same lock.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+from collections import Counter
+
+from agents.bus import Bus
+from agents.clock import BusClock, Clock, WallClock, run_periodic
+from agents.wire.keys import FleetKeys
+from agents.wire.messages import CollisionEvent, LidarScan, RobotState, SimClock
+from fleetd.config import StationConfig
+from fleetd.station import Station
+
+log = logging.getLogger(__name__)
+
+
+class StationRuntime:
+    def __init__(self, cfg: StationConfig, bus: Bus | None = None):
+        self.cfg = cfg
+        self.bus = bus or Bus(cfg.bus)
+        self.keys = FleetKeys(cfg.bus.fleet)
+        self.station = Station(cfg)
+        self.lock = threading.RLock()
+        self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
+        self.collisions: list[CollisionEvent] = []
+        self.scans: Counter[str] = Counter()
+        self.sim_online = False
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        if isinstance(self.clock, BusClock):
+            bus_clock = self.clock
+            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s))
+        self.bus.subscribe(self.keys.robot_state("*"), RobotState, self._on_state)
+        self.bus.subscribe(self.keys.robot_scan("*"), LidarScan, self._on_scan)
+        self.bus.subscribe(self.keys.sim_collision, CollisionEvent, self._on_collision)
+        self.bus.watch_presence(self.keys.alive_all, self._on_presence)
+
+    def now(self) -> float:
+        return self.clock.now()
+
+    def _on_state(self, key: str, msg: RobotState) -> None:
+        if self.keys.robot_id_from(key) != msg.robot_id:
+            self.bus.drops.count(key, "wrong_robot", f"robot_id {msg.robot_id!r} does not match its key")
+            return
+        with self.lock:
+            self.station.on_robot_state(msg, self.now())
+
+    def _on_scan(self, key: str, msg: LidarScan) -> None:
+        with self.lock:
+            self.scans[msg.robot_id] += 1
+
+    def _on_collision(self, _key: str, ev: CollisionEvent) -> None:
+        with self.lock:
+            self.collisions.append(ev)
+
+    def _on_presence(self, key: str, alive: bool) -> None:
+        with self.lock:
+            if key == self.keys.alive_sim:
+                self.sim_online = alive
+                return
+            rid = self.keys.robot_id_from(key)
+            if rid is not None and key.startswith(self.keys.alive_agent("")):
+                self.station.on_presence(rid, alive, self.now())
+
+    def tick(self) -> None:
+        with self.lock:
+            out = self.station.step(self.now())
+        for cmd in out.commands:
+            self.bus.publish(self.keys.robot_cmd(cmd.robot_id), cmd, reliable=True)
+        if out.heartbeat is not None:
+            self.bus.publish(self.keys.station_heartbeat, out.heartbeat, reliable=True)
+        if out.group is not None:
+            self.bus.publish(self.keys.group_cmd, out.group, reliable=True)
+
+    def run(self) -> None:
+        self.bus.declare_presence(self.keys.alive_station)
+        run_periodic(self.clock, self.cfg.loop_hz, self._stop, self.tick,
+                     lambda exc: log.error("station tick failed: %s", exc, exc_info=exc))
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self.run, name="station", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self.bus.close()

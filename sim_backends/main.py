@@ -1,0 +1,103 @@
+"""``fleet-sim``: the simulated backend.
+
+* ``fleet-sim run --scenario FILE --headless`` runs the mission in-process on a simulated
+  clock and prints one JSON object of metrics as its last line (exit 0 on success, 1 on
+  failure).
+* ``fleet-sim run --scenario FILE`` starts the distributed stack (simulator, agents,
+  fleetd with its API) as separate processes and runs the mission until Ctrl-C.
+* ``fleet-sim serve --scenario FILE`` runs only the simulator process on the bus.
+* ``fleet-sim list`` lists the shipped scenarios.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+import threading
+
+from agents.config_file import ConfigError
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from sim_backends.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.headless:
+        from sim_backends.inprocess import InProcessRuntime
+
+        metrics = InProcessRuntime(scenario, seed=args.seed).run(args.time_limit)
+        print(json.dumps(metrics.as_dict()))
+        return 0 if metrics.success else 1
+    from sim_backends.launch import run_demo
+
+    return run_demo(args.scenario, args.run_dir, args.port, args.speed, auto_start=not args.no_start)
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from agents.bus import BusConfig
+    from sim_backends.scenario import load_scenario
+    from sim_backends.server import SimServer
+
+    scenario = load_scenario(args.scenario)
+    bus = BusConfig(fleet=args.fleet, listen=tuple(args.listen), connect=tuple(args.connect))
+    server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: server.stop())
+    thread = threading.Thread(target=server.run, name="sim", daemon=True)
+    thread.start()
+    while thread.is_alive():
+        thread.join(0.2)
+    server.close()
+    return 0
+
+
+def _cmd_list(_args: argparse.Namespace) -> int:
+    from sim_backends.scenario import load_scenario, shipped_scenarios
+
+    for path in shipped_scenarios():
+        sc = load_scenario(path)
+        print(f"{path.stem:20s} {sc.scenario.description}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="fleet-sim", description="The fleetd simulated backend.")
+    ap.add_argument("--log-level", default="WARNING")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scenario's mission")
+    run.add_argument("--scenario", default="default", help="a scenario file, or the name of a shipped one")
+    run.add_argument("--headless", action="store_true", help="in-process on a simulated clock; print metrics JSON")
+    run.add_argument("--seed", type=int, help="override the scenario's seed")
+    run.add_argument("--time-limit", type=float, help="override the scenario's time limit (simulated s)")
+    run.add_argument("--speed", type=float, help="speed factor of the distributed run (default: the scenario's)")
+    run.add_argument("--port", type=int, default=8080, help="fleetd API port of the distributed run")
+    run.add_argument("--run-dir", default="runs/demo", help="where the distributed run writes configs and logs")
+    run.add_argument("--no-start", action="store_true", help="do not start the mission; wait for the API")
+    run.set_defaults(func=_cmd_run)
+
+    serve = sub.add_parser("serve", help="run the simulator process on the bus")
+    serve.add_argument("--scenario", default="default")
+    serve.add_argument("--speed", type=float, help="simulated seconds per wall second")
+    serve.add_argument("--seed", type=int)
+    serve.add_argument("--fleet", default="default")
+    serve.add_argument("--listen", nargs="*", default=["tcp/127.0.0.1:7447"])
+    serve.add_argument("--connect", nargs="*", default=[])
+    serve.set_defaults(func=_cmd_serve)
+
+    lst = sub.add_parser("list", help="list the shipped scenarios")
+    lst.set_defaults(func=_cmd_list)
+
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"fleet-sim: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
