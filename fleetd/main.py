@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import signal
 import sys
 
 from agents.config_file import ConfigError, load_config, parse_config
@@ -29,10 +31,19 @@ def main(argv: list[str] | None = None) -> int:
     from fleetd.api.app import create_app
     from fleetd.runtime import StationRuntime
 
+    class Server(uvicorn.Server):
+        @contextlib.contextmanager
+        def capture_signals(self):
+            # uvicorn re-raises SIGTERM after its shutdown, which would kill us before the
+            # station closes its bus session: take the signals ourselves instead.
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, self.handle_exit)
+            yield
+
     runtime = StationRuntime(cfg)
     runtime.start()
     app = create_app(runtime)
-    server = uvicorn.Server(uvicorn.Config(app, host=cfg.api.host, port=cfg.api.port, log_level="warning"))
+    server = Server(uvicorn.Config(app, host=cfg.api.host, port=cfg.api.port, log_level="warning"))
     logging.getLogger("fleetd").info("API on http://%s:%d/api/v1 (docs: /docs)", cfg.api.host, cfg.api.port)
     try:
         server.run()   # returns on SIGINT/SIGTERM

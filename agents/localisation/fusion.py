@@ -1,7 +1,9 @@
 """`PoseFusion`: dead reckoning from wheel odometry, corrected by GPS (and camera) fixes with S11.
 
-Between fixes the pose is propagated by the odometry increments and its variance grows
-with the distance travelled and the heading uncertainty.  At each fix the propagated
+Between fixes the pose is propagated by the odometry increments.  Its variance grows with
+the distance travelled (wheel noise, a random walk) and with the square of that distance
+times the heading variance: a heading error acts as a bias until the next fix, so the
+position error it causes grows linearly with distance, not with its square root.  At each fix the propagated
 position (variance d_odo), the GPS fix (d_gps) and, when given, the camera fix (d_cam)
 are combined by inverse-variance weights.  Heading has no direct sensor here: it is
 propagated by odometry and corrected, the same way, by the course over ground between two
@@ -44,12 +46,18 @@ class PoseFusion:
     def __init__(self, initial: Pose, cfg: FusionConfig = FusionConfig()):
         self.cfg = cfg
         self._pose = initial
-        self._var_xy = cfg.initial_std_m ** 2
+        self._var_xy_at_fix = cfg.initial_std_m ** 2
+        self._dist_since_fix = 0.0
         self._var_yaw = cfg.initial_yaw_std_rad ** 2
         self._last_odom: tuple[float, float, float] | None = None
         # Course-over-ground bookkeeping: last fix and the turn accumulated since it.
         self._course_anchor: tuple[float, float, float] | None = None  # x, y, variance
         self._turn_since_anchor = 0.0
+
+    @property
+    def _var_xy(self) -> float:
+        d = self._dist_since_fix
+        return self._var_xy_at_fix + self.cfg.odom_dist_std_sqrt_m ** 2 * d + d * d * self._var_yaw
 
     @property
     def estimate(self) -> PoseEstimate:
@@ -71,7 +79,7 @@ class PoseFusion:
         self._pose = Pose(p.x + ds * math.cos(heading), p.y + ds * math.sin(heading), wrap_angle(p.yaw + dyaw))
         cfg = self.cfg
         self._var_yaw += cfg.odom_yaw_std_sqrt_rad ** 2 * abs(dyaw) + cfg.odom_yaw_std_sqrt_m ** 2 * abs(ds)
-        self._var_xy += cfg.odom_dist_std_sqrt_m ** 2 * abs(ds) + ds * ds * self._var_yaw
+        self._dist_since_fix += abs(ds)
         self._turn_since_anchor += abs(dyaw)
 
     def on_position_fix(self, x_m: float, y_m: float, std_m: float, camera: tuple[float, float, float] | None = None) -> None:
@@ -84,7 +92,8 @@ class PoseFusion:
         (fx, fy), var = fuse(values, variances)
         self._correct_heading_from_course(x_m, y_m, std_m * std_m)
         self._pose = Pose(float(fx), float(fy), self._pose.yaw)
-        self._var_xy = var
+        self._var_xy_at_fix = var
+        self._dist_since_fix = 0.0
 
     def _correct_heading_from_course(self, x_m: float, y_m: float, var_fix: float) -> None:
         anchor = self._course_anchor

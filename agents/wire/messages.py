@@ -31,7 +31,7 @@ RobotId = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-
 class WireModel(BaseModel):
     """Base of every message: frozen, unknown fields rejected, NaN/inf rejected."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_by_name=True, serialize_by_alias=True)
 
     schema_: int = Field(default=SCHEMA_VERSION, alias="schema")
 
@@ -188,8 +188,6 @@ class GpsFix(WireModel):
 
 class LidarScan(WireModel):
     """A 2D scan in the robot's ``base`` frame: beam k points at angle_min + k*increment."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
 
     kind: Literal["lidar_scan"] = "lidar_scan"
     stamp_s: Finite

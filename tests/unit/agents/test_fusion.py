@@ -1,0 +1,63 @@
+import math
+
+import numpy as np
+import pytest
+
+from agents.geometry import Pose
+from agents.localisation.fusion import FusionConfig, PoseFusion
+
+
+def _drive(fusion: PoseFusion, rng, steps: int, ds: float, gps_std: float, truth0=(0.0, 0.0), yaw=0.0,
+           odom_bias_yaw: float = 0.0):
+    """Straight drive along ``yaw``; odometry has a heading bias, GPS is noisy; returns the true end point."""
+    x, y = truth0
+    ox = oy = oyaw = 0.0
+    fusion.on_odometry(ox, oy, oyaw)
+    for k in range(steps):
+        x += ds * math.cos(yaw)
+        y += ds * math.sin(yaw)
+        oyaw += odom_bias_yaw
+        ox += ds * math.cos(oyaw)
+        oy += ds * math.sin(oyaw)
+        fusion.on_odometry(ox, oy, oyaw)
+        if k % 10 == 9:
+            n = rng.normal(0.0, gps_std, size=2)
+            fusion.on_position_fix(x + n[0], y + n[1], gps_std)
+    return x, y
+
+
+def test_dead_reckoning_alone_follows_odometry():
+    f = PoseFusion(Pose(1.0, 2.0, math.pi / 2))
+    f.on_odometry(0.0, 0.0, 0.0)
+    f.on_odometry(1.0, 0.0, 0.0)   # 1 m forward in the odom frame
+    p = f.estimate.pose
+    assert (p.x, p.y) == pytest.approx((1.0, 3.0), abs=1e-9)
+    assert f.estimate.var_xy_m2 > FusionConfig().initial_std_m ** 2
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_gps_bounds_the_drift_of_odometry(seed):
+    """A heading drift of 0.1 rad per 20 m (inside the noise model) against 0.3 m GPS."""
+    rng = np.random.default_rng(seed)
+    fused = PoseFusion(Pose(0.0, 0.0, 0.0), FusionConfig(odom_yaw_std_sqrt_m=0.02))
+    x, y = _drive(fused, rng, steps=2000, ds=0.02, gps_std=0.3, odom_bias_yaw=0.00005)
+    # Odometry alone ends 40 m * sin(0.2 rad) / 2 ~ 4 m off here.
+    odometry_alone_err = 40.0 * math.sin(0.2) / 2
+    err = math.hypot(fused.estimate.pose.x - x, fused.estimate.pose.y - y)
+    assert err < 0.5 < odometry_alone_err / 4
+    # The reported variance is honest: the error is within 3 sigma.
+    assert err < 3 * math.sqrt(fused.estimate.var_xy_m2)
+
+
+def test_course_over_ground_corrects_a_wrong_initial_heading():
+    rng = np.random.default_rng(2)
+    f = PoseFusion(Pose(0.0, 0.0, 0.4), FusionConfig(initial_yaw_std_rad=0.5))
+    _drive(f, rng, steps=600, ds=0.02, gps_std=0.1, yaw=0.0)
+    assert abs(f.estimate.pose.yaw) < 0.1
+
+
+def test_camera_fix_enters_with_its_own_weight():
+    f = PoseFusion(Pose(0.0, 0.0, 0.0), FusionConfig(initial_std_m=10.0))
+    f.on_position_fix(10.0, 0.0, std_m=1.0, camera=(0.0, 0.0, 0.1))
+    # the camera (variance 0.01) dominates GPS (1.0) and the poor prior (100).
+    assert f.estimate.pose.x == pytest.approx(10.0 * (1.0 / 1.0) / (1 / 100 + 1 / 1.0 + 1 / 0.01), rel=1e-6)

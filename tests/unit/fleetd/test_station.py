@@ -1,0 +1,183 @@
+import math
+
+import numpy as np
+import pytest
+
+from agents.wire.messages import AutomatonInput, Pose2D, RobotAutomatonState as RA, RobotRole, RobotState
+from fleetd.config import StationConfig
+from fleetd.coordinator import CoordinatorState as CS
+from fleetd.formation.wedge import wedge_offsets
+from fleetd.mapping.world_map import GoalRejected
+from fleetd.station import CommandRefused, Station
+
+CFG = StationConfig.model_validate({
+    "map": {"bounds_m": [-20, -20, 40, 20], "obstacles": [{"name": "rock", "polygon_m": [[10, 5], [12, 5], [12, 7]]}]},
+    "mission": {"spacing_m": 2.0, "leader_speed_mps": 0.5},
+})
+
+
+def state(rid, x, y, yaw=0.0, role=RobotRole.FOLLOWER, automaton=RA.STATIONARY, at_slot=False, v=0.0, t=0.0):
+    return RobotState(stamp_s=t, robot_id=rid, role=role, pose=Pose2D(x_m=x, y_m=y, yaw_rad=yaw), v_mps=v,
+                      omega_radps=0.0, var_x_m2=0.01, var_y_m2=0.01, var_yaw_rad2=0.001, automaton=automaton,
+                      at_slot=at_slot)
+
+
+def station_with_fleet(n_followers=3):
+    st = Station(CFG)
+    st.on_presence("r1", True, 0.0)
+    st.on_robot_state(state("r1", 0, 0, role=RobotRole.LEADER), 0.0)
+    for k in range(n_followers):
+        rid = f"r{k + 2}"
+        st.on_presence(rid, True, 0.0)
+        st.on_robot_state(state(rid, -2.0 * (k + 1), 0), 0.0)
+    return st
+
+
+def test_goals_are_validated_and_name_the_bad_point():
+    st = station_with_fleet()
+    with pytest.raises(GoalRejected) as err:
+        st.set_goals([(5, 0), (11.5, 5.5)])
+    assert err.value.index == 1 and "rock" in str(err.value)
+    assert st.mission.goals == []
+    with pytest.raises(GoalRejected, match="outside"):
+        st.set_goals([(100, 0)])
+    with pytest.raises(GoalRejected, match="finite"):
+        st.set_goals([(math.nan, 0)])
+
+
+def test_start_needs_goals_and_a_leader():
+    st = Station(CFG)
+    st.set_goals([(5, 0)])
+    with pytest.raises(CommandRefused, match="no leader"):
+        st.start(0.0)
+    st = station_with_fleet()
+    with pytest.raises(CommandRefused, match="no goals"):
+        st.start(0.0)
+
+
+def test_commands_refused_by_state_name_the_state():
+    st = station_with_fleet()
+    with pytest.raises(CommandRefused) as err:
+        st.pause(0.0)
+    assert err.value.state is CS.INITIAL and "initial" in str(err.value)
+    with pytest.raises(CommandRefused, match="only a paused mission"):
+        st.resume(0.0)
+    st.set_goals([(10, 0)])
+    st.start(0.0)
+    with pytest.raises(CommandRefused, match="already under way"):
+        st.start(0.1)
+
+
+def test_every_command_has_a_deadline_and_the_state_output():
+    st = station_with_fleet()
+    out = st.step(1.0)
+    assert {c.robot_id for c in out.commands} == {"r1", "r2", "r3", "r4"}
+    assert all(c.deadline_s == pytest.approx(1.0 + CFG.safety.command_ttl_s) for c in out.commands)
+    assert all(c.mode is AutomatonInput.PAUSE for c in out.commands)
+    assert out.heartbeat is not None and out.heartbeat.coordinator_state == "initial"
+    seqs = [c.seq for c in out.commands] + [c.seq for c in st.step(1.05).commands]
+    assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+
+
+def test_offline_robots_get_no_commands():
+    st = station_with_fleet()
+    st.on_presence("r3", False, 1.0)
+    assert {c.robot_id for c in st.step(1.0).commands} == {"r1", "r2", "r4"}
+
+
+def test_reform_then_keep_formation_then_success():
+    st = station_with_fleet()
+    st.set_goals([(10, 0), (20, 0)])
+    st.start(0.0)
+    out = st.step(0.1)
+    assert st.coordinator.state is CS.REFORM
+    targets = {c.robot_id: c.target for c in out.commands}
+    assert all(c.mode is AutomatonInput.TRANSFORM for c in out.commands)
+    for rid, (dx, dy) in zip(["r2", "r3", "r4"], wedge_offsets(3, 2.0)):
+        assert (targets[rid].x_m, targets[rid].y_m) == pytest.approx((dx, dy))
+    # Everyone reports at its slot -> success_p -> keep formation.
+    for rid, t in targets.items():
+        role = RobotRole.LEADER if rid == "r1" else RobotRole.FOLLOWER
+        st.on_robot_state(state(rid, t.x_m, t.y_m, role=role, automaton=RA.REFORMING, at_slot=True, t=0.2), 0.2)
+    st.step(0.2)
+    assert st.coordinator.state is CS.KEEP_FORMATION
+    out = st.step(0.25)
+    leader_cmd = next(c for c in out.commands if c.robot_id == "r1")
+    assert (leader_cmd.target.x_m, leader_cmd.target.y_m) == (10, 0)
+    assert all(c.mode is AutomatonInput.MOVEMENT for c in out.commands)
+    # The leader reaches goal 1 -> heads for goal 2.
+    st.on_robot_state(state("r1", 9.9, 0.1, role=RobotRole.LEADER, automaton=RA.FORMATION, v=0.5, t=0.3), 0.3)
+    out = st.step(0.3)
+    assert st.mission.index == 1
+    leader_cmd = next(c for c in out.commands if c.robot_id == "r1")
+    assert (leader_cmd.target.x_m, leader_cmd.target.y_m) == (20, 0)
+    # At the last goal with everyone at its slot and the leader still -> success_m -> initial.
+    st.on_robot_state(state("r1", 20.0, 0.0, role=RobotRole.LEADER, automaton=RA.FORMATION, t=0.4), 0.4)
+    for rid in ("r2", "r3", "r4"):
+        st.on_robot_state(state(rid, 0, 0, automaton=RA.FORMATION, at_slot=True, t=0.4), 0.4)
+    st.step(0.4)
+    assert st.coordinator.state is CS.INITIAL
+    assert st.mission.remaining == 0
+    assert [t.input.value for t in st.transitions] == ["movement", "success_p", "success_m"]
+
+
+def test_the_leader_waits_for_lagging_followers():
+    st = station_with_fleet(1)
+    st.set_goals([(10, 0)])
+    st.start(0.0)
+    st.step(0.05)
+    st.on_robot_state(state("r1", 0, 0, role=RobotRole.LEADER, automaton=RA.REFORMING, at_slot=True), 0.1)
+    st.on_robot_state(state("r2", -1.41, 1.41, automaton=RA.REFORMING, at_slot=True), 0.1)
+    st.step(0.1)
+    assert st.coordinator.state is CS.KEEP_FORMATION
+    lead = lambda out: next(c for c in out.commands if c.robot_id == "r1")
+    assert lead(st.step(0.15)).speed_limit_mps == pytest.approx(0.5)
+    st.on_robot_state(state("r2", -8.0, 0.0, automaton=RA.FORMATION), 0.2)   # far behind its slot
+    assert lead(st.step(0.2)).speed_limit_mps == 0.0
+
+
+def test_stop_latches_estop_and_start_releases_it():
+    st = station_with_fleet()
+    st.set_goals([(10, 0)])
+    st.start(0.0)
+    st.stop(0.5)
+    out = st.step(0.5)
+    assert st.coordinator.state is CS.INITIAL
+    assert out.group is not None and out.group.estop
+    assert all(c.mode is AutomatonInput.PAUSE for c in out.commands)
+    st.start(1.0)
+    out = st.step(1.0)
+    assert out.group is not None and not out.group.estop and out.group.seq > 0
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_no_sequence_of_inputs_moves_a_robot_in_stop_or_initial(seed):
+    """Random operator commands and robot reports: in stop/initial every command is pause with a still target."""
+    rng = np.random.default_rng(seed)
+    st = station_with_fleet()
+    st.set_goals([(10, 0), (15, 5)])
+    t = 0.0
+    for _ in range(300):
+        t += 0.05
+        op = rng.integers(0, 8)
+        try:
+            if op == 0:
+                st.start(t)
+            elif op == 1:
+                st.pause(t)
+            elif op == 2:
+                st.resume(t)
+            elif op == 3:
+                st.stop(t)
+            elif op == 4:
+                st.set_goals([(10, 0)])
+        except CommandRefused:
+            pass
+        for rid in ("r1", "r2", "r3", "r4"):
+            role = RobotRole.LEADER if rid == "r1" else RobotRole.FOLLOWER
+            st.on_robot_state(state(rid, *rng.uniform(-5, 15, 2), role=role, automaton=list(RA)[rng.integers(0, 3)],
+                                    at_slot=bool(rng.integers(0, 2)), v=float(rng.uniform(0, 0.5)), t=t), t)
+        out = st.step(t)
+        if st.coordinator.state in (CS.STOP, CS.INITIAL):
+            assert all(c.mode is AutomatonInput.PAUSE and c.v_ref_mps == 0.0 and c.speed_limit_mps == 0.0
+                       for c in out.commands)

@@ -1,0 +1,55 @@
+"""The algorithm layer never does I/O, reads a clock or imports a transport (DESIGN.md, layers)."""
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+ALGORITHM_DIRS = ["agents/control", "agents/localisation", "fleetd/coordinator", "fleetd/formation",
+                  "fleetd/planning", "fleetd/mapping"]
+ALGORITHM_FILES = ["agents/automaton.py", "agents/watchdog.py", "agents/geometry.py",
+                   "sim_backends/kinematics.py", "sim_backends/lidar.py"]
+# Components: stateful, stepped with `now`, still no I/O.
+COMPONENT_FILES = ["agents/agent.py", "fleetd/station.py", "fleetd/mission.py", "fleetd/registry.py",
+                   "sim_backends/world.py"]
+FORBIDDEN = {"zenoh", "fastapi", "uvicorn", "pymavlink", "mavsdk", "asyncio", "socket", "threading", "time",
+             "subprocess", "random", "datetime", "agents.bus", "agents.runtime", "fleetd.runtime"}
+
+
+def _files():
+    for d in ALGORITHM_DIRS:
+        yield from sorted((ROOT / d).rglob("*.py"))
+    for f in ALGORITHM_FILES + COMPONENT_FILES:
+        yield ROOT / f
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+    return names
+
+
+@pytest.mark.parametrize("path", list(_files()), ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_io_or_clock_in_algorithms_and_components(path):
+    bad = {n for n in _imports(path) if n in FORBIDDEN or n.split(".")[0] in FORBIDDEN}
+    assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
+    text = path.read_text()
+    assert "np.random.default_rng(" not in text and "open(" not in text, "randomness and files come in from outside"
+
+
+def test_agent_package_does_not_import_station_or_simulator():
+    for path in (ROOT / "agents").rglob("*.py"):
+        bad = {n for n in _imports(path) if n.split(".")[0] in ("fleetd", "sim_backends", "fastapi", "uvicorn")}
+        assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+def test_no_module_is_too_long():
+    for pkg in ("agents", "fleetd", "sim_backends"):
+        for path in (ROOT / pkg).rglob("*.py"):
+            n = len(path.read_text().splitlines())
+            assert n <= 500, f"{path.relative_to(ROOT)} has {n} lines"
