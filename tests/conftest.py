@@ -42,24 +42,39 @@ def wait_for(predicate: Callable[[], object], timeout_s: float, what: str, poll_
         time.sleep(poll_s)
 
 
-@pytest.fixture
-def bus_mesh():
-    """Factory of `Bus` objects on loopback that all connect to each other (peer mode, no scouting)."""
-    from agents.bus import Bus, BusConfig
+class BusMesh:
+    """Buses and bus configs on loopback that all connect to each other (peer mode, no scouting)."""
 
-    buses: list[Bus] = []
-    endpoints: list[str] = []
+    def __init__(self) -> None:
+        self.buses = []
+        self.endpoints: list[str] = []
 
-    def make(fleet: str = "test") -> Bus:
+    def config(self, fleet: str = "test"):
+        """A config for a session made elsewhere (e.g. by a runtime under test), joined to the mesh."""
+        from agents.bus import BusConfig
+
         ep = f"tcp/127.0.0.1:{free_port()}"
-        bus = Bus(BusConfig(fleet=fleet, listen=(ep,), connect=tuple(endpoints)))
-        endpoints.append(ep)
-        buses.append(bus)
+        cfg = BusConfig(fleet=fleet, listen=(ep,), connect=tuple(self.endpoints))
+        self.endpoints.append(ep)
+        return cfg
+
+    def __call__(self, fleet: str = "test"):
+        from agents.bus import Bus
+
+        bus = Bus(self.config(fleet))
+        self.buses.append(bus)
         return bus
 
-    yield make
-    for bus in reversed(buses):
-        bus.close()
+    def close(self) -> None:
+        for bus in reversed(self.buses):
+            bus.close()
+
+
+@pytest.fixture
+def bus_mesh():
+    mesh = BusMesh()
+    yield mesh
+    mesh.close()
 
 
 @pytest.fixture

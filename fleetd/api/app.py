@@ -96,12 +96,15 @@ def create_app(rt: StationRuntime) -> FastAPI:
         """Pushes `FleetOut` as JSON at the configured rate (default 10 Hz)."""
         await ws.accept()
         period = 1.0 / rt.cfg.api.stream_hz
+        loop = asyncio.get_running_loop()
+        next_t = loop.time()
         try:
             while True:
                 with rt.lock:
                     payload = fleet_view(rt).model_dump_json()
                 await ws.send_text(payload)
-                await asyncio.sleep(period)
+                next_t += period   # absolute schedule: jitter does not lower the rate
+                await asyncio.sleep(max(0.0, next_t - loop.time()))
         except WebSocketDisconnect:
             return
         except Exception as exc:  # the client went away mid-send

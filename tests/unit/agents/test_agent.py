@@ -1,0 +1,91 @@
+import pytest
+
+from agents.agent import Agent
+from agents.config import AgentConfig
+from agents.driver import SensorReadings
+from agents.wire.messages import (
+    AutomatonInput,
+    GroupCommand,
+    HaltReason,
+    Odometry,
+    Pose2D,
+    RobotAutomatonState,
+    SlotCommand,
+    StationHeartbeat,
+)
+
+CFG = AgentConfig(robot_id="r2")
+
+
+def odo(t, x=0.0):
+    return SensorReadings(odometry=[Odometry(stamp_s=t, robot_id="r2", x_m=x, y_m=0.0, yaw_rad=0.0, v_mps=0.0, omega_radps=0.0)])
+
+
+def slot(t, seq, x=5.0, mode=AutomatonInput.TRANSFORM, robot="r2", ttl=0.5):
+    return SlotCommand(stamp_s=t, deadline_s=t + ttl, seq=seq, robot_id=robot, mode=mode,
+                       target=Pose2D(x_m=x, y_m=0.0, yaw_rad=0.0))
+
+
+def hb(t):
+    return StationHeartbeat(stamp_s=t, station_id="s", coordinator_state="reform", seq=1)
+
+
+def test_without_station_the_robot_holds():
+    a = Agent(CFG)
+    out = a.step(0.0, odo(0.0))
+    assert out.velocity.v_mps == 0.0 and out.state.halt is HaltReason.STATION_LOST
+
+
+def test_a_valid_command_drives_towards_the_slot():
+    a = Agent(CFG)
+    a.on_heartbeat(hb(0.0), 0.0)
+    assert a.on_command(slot(0.0, 1), 0.0)
+    out = a.step(0.04, odo(0.04))
+    assert out.state.halt is HaltReason.NONE
+    assert out.state.automaton is RobotAutomatonState.REFORMING
+    assert out.velocity.v_mps > 0.0
+    assert out.velocity.deadline_s == pytest.approx(0.04 + CFG.watchdog.timeout_s)
+    assert not out.state.at_slot
+
+
+def test_command_expiry_stops_the_robot_within_the_timeout():
+    a = Agent(CFG)
+    a.on_heartbeat(hb(0.0), 0.0)
+    a.on_command(slot(0.0, 1), 0.0)
+    assert a.step(0.4, odo(0.4)).velocity.v_mps > 0
+    for t in (0.6, 0.8):
+        a.on_heartbeat(hb(t), t)
+    out = a.step(0.8, odo(0.8))
+    assert out.velocity.v_mps == 0.0 and out.state.halt is HaltReason.NO_COMMAND
+
+
+def test_commands_for_others_stale_or_out_of_order_are_rejected():
+    a = Agent(CFG)
+    assert not a.on_command(slot(0.0, 1, robot="r3"), 0.0)
+    assert not a.on_command(slot(0.0, 1), 1.0)          # already expired
+    assert a.on_command(slot(1.0, 5), 1.0)
+    assert not a.on_command(slot(0.9, 4), 1.0)          # older
+    assert a.rejected_commands == 3
+
+
+def test_estop_latches_and_pauses_the_automaton():
+    a = Agent(CFG)
+    a.on_heartbeat(hb(0.0), 0.0)
+    a.on_command(slot(0.0, 1), 0.0)
+    a.on_group(GroupCommand(stamp_s=0.0, seq=1, estop=True), 0.0)
+    out = a.step(0.04, odo(0.04))
+    assert out.velocity.v_mps == 0.0 and out.state.halt is HaltReason.ESTOP
+    assert out.state.automaton is RobotAutomatonState.STATIONARY
+    a.on_command(slot(0.05, 2), 0.05)
+    assert a.step(0.08, odo(0.08)).state.halt is HaltReason.ESTOP   # still latched
+    a.on_group(GroupCommand(stamp_s=0.1, seq=2, estop=False), 0.1)
+    a.on_heartbeat(hb(0.1), 0.1)
+    assert a.step(0.12, odo(0.12)).state.halt is HaltReason.NONE
+
+
+def test_at_slot_is_reported():
+    a = Agent(CFG)
+    a.on_heartbeat(hb(0.0), 0.0)
+    a.on_command(slot(0.0, 1, x=0.1, mode=AutomatonInput.MOVEMENT), 0.0)
+    out = a.step(0.04, odo(0.04))
+    assert out.state.at_slot and out.state.automaton is RobotAutomatonState.FORMATION
