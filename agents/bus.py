@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
-from typing import Callable, Literal, TypeVar
+from typing import Callable, Generic, Literal, TypeVar
 
 import zenoh
 from pydantic import Field
@@ -42,6 +42,30 @@ def zenoh_config(cfg: BusConfig) -> zenoh.Config:
     zc.insert_json5("scouting/multicast/enabled", json.dumps(cfg.multicast_scouting))
     zc.insert_json5("scouting/gossip/enabled", json.dumps(cfg.gossip_scouting))
     return zc
+
+
+class Inbox(Generic[M]):
+    """Messages queued by Zenoh (no Python callback per message) and decoded when drained.
+
+    Cheaper than a callback subscription for high-rate data read once per loop tick: a
+    board's agent pays per tick, not per message.  The ring keeps the newest ``capacity``
+    messages; when it overflows the oldest are lost, which suits state-like data
+    (odometry poses, the latest command).
+    """
+
+    def __init__(self, sub: zenoh.Subscriber, expected: type[M], drops: DropCounter):
+        self._sub = sub
+        self._expected = expected
+        self._drops = drops
+
+    def drain(self) -> list[tuple[str, M]]:
+        out = []
+        while (sample := self._sub.try_recv()) is not None:
+            key = str(sample.key_expr)
+            msg = self._drops.decode(key, sample.payload.to_bytes(), self._expected)
+            if msg is not None:
+                out.append((key, msg))
+        return out
 
 
 class Bus:
@@ -83,6 +107,12 @@ class Bus:
                 log.exception("handler for %s failed", key_expr)
 
         self._keep.append(self.session.declare_subscriber(key, on_sample))
+
+    def inbox(self, key: str, expected: type[M], capacity: int = 64) -> "Inbox[M]":
+        """A queue of messages on ``key`` that the caller drains when it is ready (see `Inbox`)."""
+        sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(capacity))
+        self._keep.append(sub)
+        return Inbox(sub, expected, self.drops)
 
     def subscribe_raw(self, key: str, callback: Callable[[str, bytes], None]) -> None:
         self._keep.append(self.session.declare_subscriber(

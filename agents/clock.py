@@ -34,16 +34,28 @@ class WallClock:
 
 
 class BusClock:
-    """The simulator's clock as last heard on the bus (`agents.wire.SimClock`)."""
+    """The simulator's clock as heard on the bus (`agents.wire.SimClock`), extrapolated in between.
 
-    def __init__(self) -> None:
+    The simulator publishes its clock at about 20 Hz of wall time whatever its speed
+    factor; between two messages the clock runs on at the last speed factor for at most
+    ``max_extrapolation_s`` of wall time, so a stalled simulator stalls the clock too.
+    The clock never runs backwards.
+    """
+
+    def __init__(self, max_extrapolation_s: float = 0.1) -> None:
+        self._max_extra = max_extrapolation_s
         self._t: float | None = None
+        self._wall_at = 0.0
+        self._speed = 1.0
+        self._last = 0.0
         self._cond = threading.Condition()
 
-    def update(self, stamp_s: float) -> None:
+    def update(self, stamp_s: float, speed_factor: float = 1.0) -> None:
         with self._cond:
             if self._t is None or stamp_s > self._t:
                 self._t = stamp_s
+                self._wall_at = time.monotonic()
+                self._speed = speed_factor
                 self._cond.notify_all()
 
     @property
@@ -51,14 +63,24 @@ class BusClock:
         return self._t is not None
 
     def now(self) -> float:
-        return self._t if self._t is not None else 0.0
+        with self._cond:
+            return self._now_locked()
+
+    def _now_locked(self) -> float:
+        if self._t is None:
+            return 0.0
+        extra = min(time.monotonic() - self._wall_at, self._max_extra) * self._speed
+        self._last = max(self._last, self._t + extra)
+        return self._last
 
     def wait_until(self, t: float, stop: threading.Event) -> bool:
         with self._cond:
             while not stop.is_set():
-                if self._t is not None and self._t >= t:
+                now = self._now_locked()
+                if self._t is not None and now >= t:
                     return True
-                self._cond.wait(0.05)
+                wall = (t - now) / self._speed if self._t is not None else 0.05
+                self._cond.wait(min(max(wall, 0.0005), 0.05))
         return False
 
 

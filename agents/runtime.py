@@ -1,8 +1,9 @@
 """The agent process: wires an `Agent` to the bus, its driver and a clock.
 
-Station messages arrive on Zenoh threads and go into the agent's inbox under a lock; the
-loop thread ticks at ``loop_hz`` on the fleet clock, reads the driver, steps the agent,
-commands the driver and publishes the state (and, for a lidar robot, the scan).
+Station commands and heartbeats are queued by Zenoh and drained at each tick (no Python
+work per message between ticks); group commands (e-stop) are handled the moment they
+arrive.  The loop thread ticks at ``loop_hz`` on the fleet clock, reads the driver, steps
+the agent, commands the driver and publishes the state (and, for a lidar robot, the scan).
 """
 from __future__ import annotations
 
@@ -29,37 +30,32 @@ class AgentRuntime:
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
-            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s))
+            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor))
         self.driver = driver or driver_factory(cfg.driver.name)(self.bus, cfg.robot_id)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         rid = cfg.robot_id
-        self.bus.subscribe(self.keys.robot_cmd(rid), SlotCommand, self._on_command)
-        self.bus.subscribe(self.keys.station_heartbeat, StationHeartbeat, self._on_heartbeat)
+        self._commands = self.bus.inbox(self.keys.robot_cmd(rid), SlotCommand, capacity=8)
+        self._heartbeats = self.bus.inbox(self.keys.station_heartbeat, StationHeartbeat, capacity=8)
         self.bus.subscribe(self.keys.group_cmd, GroupCommand, self._on_group)
         self.last_state = None
-
-    def _on_command(self, _key: str, msg: SlotCommand) -> None:
-        with self._lock:
-            self.agent.on_command(msg, self.clock.now())
-
-    def _on_heartbeat(self, _key: str, msg: StationHeartbeat) -> None:
-        with self._lock:
-            self.agent.on_heartbeat(msg, self.clock.now())
 
     def _on_group(self, _key: str, msg: GroupCommand) -> None:
         with self._lock:
             self.agent.on_group(msg, self.clock.now())
         if msg.estop:  # e-stop acts now, not at the next tick
-            now = self.clock.now()
-            self.driver.set_velocity(VelocityCommand(stamp_s=now, deadline_s=now + self.cfg.watchdog.timeout_s,
-                                                     robot_id=self.cfg.robot_id, v_mps=0.0, omega_radps=0.0))
+            self._hold()
 
     def tick(self) -> None:
         readings = self.driver.read()
+        now = self.clock.now()
         with self._lock:
-            out = self.agent.step(self.clock.now(), readings, dropped=self.bus.drops.total)
+            for _key, hb in self._heartbeats.drain():
+                self.agent.on_heartbeat(hb, now)
+            for _key, cmd in self._commands.drain():
+                self.agent.on_command(cmd, now)
+            out = self.agent.step(now, readings, dropped=self.bus.drops.total)
         self.driver.set_velocity(out.velocity)
         self.bus.publish(self.keys.robot_state(self.cfg.robot_id), out.state, reliable=False)
         if out.scan_to_forward is not None:

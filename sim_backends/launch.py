@@ -145,9 +145,10 @@ class Stack:
         return body
 
 
-def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | None, auto_start: bool) -> int:
+def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | None, auto_start: bool,
+             bus_port: int = 17450) -> int:
     """Start the whole stack, start the scenario's mission, run until Ctrl-C / SIGTERM."""
-    stack = Stack(scenario_path, run_dir, api_port=api_port, speed_factor=speed)
+    stack = Stack(scenario_path, run_dir, base_port=bus_port, api_port=api_port, speed_factor=speed)
     stop = {"now": False}
 
     def on_signal(*_):

@@ -32,7 +32,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return 0 if metrics.success else 1
     from sim_backends.launch import run_demo
 
-    return run_demo(args.scenario, args.run_dir, args.port, args.speed, auto_start=not args.no_start)
+    return run_demo(args.scenario, args.run_dir, args.port, args.speed, auto_start=not args.no_start,
+                    bus_port=args.bus_port)
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -75,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--speed", type=float, help="speed factor of the distributed run (default: the scenario's)")
     run.add_argument("--port", type=int, default=8080, help="fleetd API port of the distributed run")
     run.add_argument("--run-dir", default="runs/demo", help="where the distributed run writes configs and logs")
+    run.add_argument("--bus-port", type=int, default=17450,
+                     help="first of the consecutive loopback ports the distributed run's processes listen on")
     run.add_argument("--no-start", action="store_true", help="do not start the mission; wait for the API")
     run.set_defaults(func=_cmd_run)
 

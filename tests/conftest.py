@@ -30,6 +30,20 @@ def free_port() -> int:
                 return port
 
 
+def free_port_range(n: int) -> int:
+    """The first of ``n`` consecutive free ports on 127.0.0.1."""
+    while True:
+        first = free_port()
+        ports = [first]
+        for _ in range(n - 1):
+            p = free_port()
+            if p != ports[-1] + 1:
+                break
+            ports.append(p)
+        if len(ports) == n:
+            return first
+
+
 def wait_for(predicate: Callable[[], object], timeout_s: float, what: str, poll_s: float = 0.02):
     """Poll ``predicate`` until it returns a truthy value; fail naming ``what`` after ``timeout_s``."""
     deadline = time.monotonic() + timeout_s

@@ -5,8 +5,6 @@ velocity commands with a deadline out.
 """
 from __future__ import annotations
 
-import threading
-
 from agents.bus import Bus
 from agents.driver import SensorReadings, register_driver
 from agents.wire.keys import FleetKeys
@@ -18,30 +16,17 @@ class SimBusDriver:
         self._bus = bus
         self._keys = FleetKeys(bus.cfg.fleet)
         self._robot_id = robot_id
-        self._lock = threading.Lock()
-        self._pending = SensorReadings()
-        bus.subscribe(self._keys.sim_sensor(robot_id, "odom"), Odometry, self._on_odom)
-        bus.subscribe(self._keys.sim_sensor(robot_id, "gps"), GpsFix, self._on_gps)
-        bus.subscribe(self._keys.sim_sensor(robot_id, "scan"), LidarScan, self._on_scan)
-
-    def _on_odom(self, _key: str, msg: Odometry) -> None:
-        with self._lock:
-            self._pending.odometry.append(msg)
-
-    def _on_gps(self, _key: str, msg: GpsFix) -> None:
-        with self._lock:
-            self._pending.gps.append(msg)
-
-    def _on_scan(self, _key: str, msg: LidarScan) -> None:
-        with self._lock:
-            self._pending.scan = msg
+        self._odom = bus.inbox(self._keys.sim_sensor(robot_id, "odom"), Odometry)
+        self._gps = bus.inbox(self._keys.sim_sensor(robot_id, "gps"), GpsFix)
+        self._scan = bus.inbox(self._keys.sim_sensor(robot_id, "scan"), LidarScan, capacity=2)
 
     def read(self) -> SensorReadings:
-        with self._lock:
-            out, self._pending = self._pending, SensorReadings()
-        out.odometry.sort(key=lambda m: m.stamp_s)
-        out.gps.sort(key=lambda m: m.stamp_s)
-        return out
+        scans = self._scan.drain()
+        return SensorReadings(
+            odometry=sorted((m for _, m in self._odom.drain()), key=lambda m: m.stamp_s),
+            gps=sorted((m for _, m in self._gps.drain()), key=lambda m: m.stamp_s),
+            scan=scans[-1][1] if scans else None,
+        )
 
     def set_velocity(self, cmd: VelocityCommand) -> None:
         self._bus.publish(self._keys.sim_cmd_vel(self._robot_id), cmd, reliable=True)

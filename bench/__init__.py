@@ -1,0 +1,1 @@
+"""Benchmarks (not tests): `make bench` runs them and writes bench/results/<machine>.{md,json}."""

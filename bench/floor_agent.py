@@ -1,0 +1,43 @@
+"""The transport floor of an agent: a process with the agent's subscriptions (the same
+mechanism: queued inboxes drained each tick, a callback for the clock and group
+commands) and publication rate (state and velocity each tick) but no logic (no fusion,
+automaton, control).  Reference for the agent's CPU figure.
+
+``python -m bench.floor_agent FLEET ROBOT_ID LISTEN CONNECT...``
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+
+import zenoh
+
+from agents.bus import Bus, BusConfig
+
+from agents.wire.keys import FleetKeys
+
+
+def main() -> None:
+    fleet, rid, listen, *connect = sys.argv[1:]
+    bus = Bus(BusConfig(fleet=fleet, listen=(listen,), connect=tuple(connect)))
+    keys = FleetKeys(fleet)
+    inboxes = [bus.session.declare_subscriber(key, zenoh.handlers.RingChannel(64)) for key in (keys.sim_sensor(rid, "odom"), keys.sim_sensor(rid, "gps"),
+                                                keys.sim_sensor(rid, "scan"), keys.robot_cmd(rid),
+                                                keys.station_heartbeat)]
+    for key in (keys.sim_clock, keys.group_cmd):
+        bus.subscribe_raw(key, lambda _k, _p: None)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    state, velocity = b"x" * 450, b"x" * 140   # the sizes of a RobotState and a VelocityCommand
+    while not stop.wait(1 / 25):
+        for inbox in inboxes:
+            while (sample := inbox.try_recv()) is not None:
+                sample.payload.to_bytes()
+        bus.put_bytes(f"{keys.root}/floor/{rid}/state", state, reliable=False)
+        bus.put_bytes(f"{keys.root}/floor/{rid}/cmd_vel", velocity, reliable=True)
+    bus.close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,89 @@
+"""Station -> agent command latency over Zenoh on loopback, beside raw Zenoh puts of the same bytes."""
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import numpy as np
+
+from agents.bus import Bus, BusConfig
+from agents.wire import SlotCommand, encode
+from agents.wire.messages import AutomatonInput, Pose2D
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _pair() -> tuple[Bus, Bus]:
+    a_ep = f"tcp/127.0.0.1:{_port()}"
+    station = Bus(BusConfig(fleet="bench", listen=(a_ep,)))
+    agent = Bus(BusConfig(fleet="bench", listen=(f"tcp/127.0.0.1:{_port()}",), connect=(a_ep,)))
+    return station, agent
+
+
+def _measure(station: Bus, agent: Bus, typed: bool, n: int, rate_hz: float) -> np.ndarray:
+    key = "fleet/bench/robot/r1/cmd" + ("" if typed else "_raw")
+    sent: dict[int, float] = {}
+    recv: dict[int, float] = {}
+    done = threading.Event()
+
+    def cmd(seq: int) -> SlotCommand:
+        return SlotCommand(stamp_s=time.time(), deadline_s=time.time() + 0.5, seq=seq, robot_id="r1",
+                           mode=AutomatonInput.MOVEMENT, target=Pose2D(x_m=1.0, y_m=2.0, yaw_rad=0.3))
+
+    if typed:
+        agent.subscribe(key, SlotCommand, lambda _k, m: (recv.__setitem__(m.seq, time.perf_counter()),
+                                                         m.seq == n - 1 and done.set()))
+    else:
+        def on_raw(_k: str, payload: bytes) -> None:
+            seq = int.from_bytes(payload[:4], "little")
+            recv[seq] = time.perf_counter()
+            if seq == n - 1:
+                done.set()
+        agent.subscribe_raw(key, on_raw)
+    template = encode(cmd(0))
+    # Warm up until the link carries messages.
+    deadline = time.monotonic() + 10
+    while not recv and time.monotonic() < deadline:
+        if typed:
+            station.publish(key, cmd(0))
+        else:
+            station.put_bytes(key, (0).to_bytes(4, "little") + template)
+        time.sleep(0.05)
+    recv.clear()
+    for seq in range(1, n):
+        t = time.perf_counter()
+        if typed:
+            station.publish(key, cmd(seq), reliable=True)
+        else:
+            station.put_bytes(key, seq.to_bytes(4, "little") + template, reliable=True)
+        sent[seq] = t
+        time.sleep(1.0 / rate_hz)
+    done.wait(5)
+    return np.array([(recv[s] - sent[s]) * 1e3 for s in sent if s in recv])
+
+
+def run(n: int = 2000, rate_hz: float = 200.0) -> list[dict]:
+    station, agent = _pair()
+    try:
+        ours = _measure(station, agent, typed=True, n=n, rate_hz=rate_hz)
+        raw = _measure(station, agent, typed=False, n=n, rate_hz=rate_hz)
+    finally:
+        agent.close()
+        station.close()
+    rows = []
+    for q in (50, 99):
+        o, r = float(np.percentile(ours, q)), float(np.percentile(raw, q))
+        rows.append({
+            "figure": f"station->agent SlotCommand latency p{q}, Zenoh loopback (encode+put+decode)",
+            "value": round(o, 3), "unit": "ms", "target": "p99 <= 5" if q == 99 else "",
+            "reference": "raw Zenoh put of the same bytes, no codec", "reference_value": round(r, 3),
+            "ratio": round(o / r, 2) if r > 0 else None,
+        })
+    rows.append({"figure": "commands delivered", "value": len(ours), "unit": f"of {n - 1}", "target": "all",
+                 "reference": "raw", "reference_value": len(raw), "ratio": None})
+    return rows

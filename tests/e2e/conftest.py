@@ -1,0 +1,63 @@
+"""Fixtures that start the real processes (simulator, agents, fleetd) on loopback."""
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+from agents.bus import Bus, BusConfig
+from agents.wire.keys import FleetKeys
+from agents.wire.messages import CollisionEvent, RobotState, SimTruth
+from sim_backends.launch import Stack
+from tests.conftest import free_port, free_port_range
+
+E2E_SPEED = 5.0
+
+
+class Observer:
+    """A bus session of the test's own that records ground truth, robot states and collisions."""
+
+    def __init__(self, stack: Stack):
+        keys = FleetKeys(stack.fleet)
+        self.bus = Bus(BusConfig(fleet=stack.fleet, listen=(f"tcp/127.0.0.1:{free_port()}",),
+                                 connect=tuple(stack.endpoints.values())))
+        self.lock = threading.Lock()
+        self.truth: list[SimTruth] = []
+        self.states: dict[str, list[RobotState]] = {}
+        self.collisions: list[CollisionEvent] = []
+        self.bus.subscribe(keys.sim_truth, SimTruth, self._on_truth)
+        self.bus.subscribe(keys.robot_state("*"), RobotState, self._on_state)
+        self.bus.subscribe(keys.sim_collision, CollisionEvent, lambda _k, m: self.collisions.append(m))
+
+    def _on_truth(self, _k, m: SimTruth) -> None:
+        with self.lock:
+            self.truth.append(m)
+
+    def _on_state(self, _k, m: RobotState) -> None:
+        with self.lock:
+            self.states.setdefault(m.robot_id, []).append(m)
+
+    def latest_truth(self) -> SimTruth | None:
+        with self.lock:
+            return self.truth[-1] if self.truth else None
+
+    def close(self) -> None:
+        self.bus.close()
+
+
+@pytest.fixture
+def stack(tmp_path):
+    """The default scenario's processes, started; stopped (and checked to stop cleanly) afterwards."""
+    base = free_port_range(8)
+    s = Stack("default", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
+              fleet=f"e2e{base}")
+    s.start()
+    yield s
+    s.stop()
+
+
+@pytest.fixture
+def observer(stack):
+    obs = Observer(stack)
+    yield obs
+    obs.close()

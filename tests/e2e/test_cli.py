@@ -1,0 +1,77 @@
+"""The console scripts as a user runs them."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import urllib.request
+
+import psutil
+import pytest
+
+from tests.conftest import free_port, free_port_range, wait_for
+
+pytestmark = pytest.mark.e2e
+PY = sys.executable
+REQUIRED = {"success", "sim_time_s", "wall_time_s", "goals_reached", "collisions", "min_robot_distance_m",
+            "formation_error_mean_m", "formation_error_max_m"}
+
+
+def test_headless_run_prints_metrics_json_last():
+    out = subprocess.run([PY, "-m", "sim_backends.main", "run", "--scenario", "default", "--headless"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    metrics = json.loads(out.stdout.strip().splitlines()[-1])
+    assert REQUIRED <= set(metrics)
+    assert metrics["success"] is True and metrics["collisions"] == 0 and metrics["goals_reached"] == 2
+
+
+def test_failed_mission_exits_nonzero():
+    out = subprocess.run([PY, "-m", "sim_backends.main", "run", "--headless", "--time-limit", "5"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    assert json.loads(out.stdout.strip().splitlines()[-1])["success"] is False
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["fleetd.main", "--config", "{bad}"], "key 'mission.speed' is not known"),
+    (["agents.main", "--robot-id", "r1", "--config", "{bad}"], "key 'mission' is not known"),
+    (["sim_backends.main", "run", "--headless", "--scenario", "{bad}"], "key 'mission.speed' is not known"),
+])
+def test_bad_config_names_file_and_key(tmp_path, argv, needle):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[mission]\nspeed = 3\n")
+    out = subprocess.run([PY, "-m", *[a.replace("{bad}", str(bad)) for a in argv]], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 2
+    assert str(bad) in out.stderr and needle in out.stderr
+
+
+def test_demo_runs_the_mission_and_shuts_every_child_down_on_sigterm(tmp_path):
+    port = free_port()
+    proc = subprocess.Popen([PY, "-m", "sim_backends.main", "run", "--scenario", "default", "--speed", "4",
+                             "--port", str(port), "--run-dir", str(tmp_path / "demo"),
+                             "--bus-port", str(free_port_range(7))],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        def started():
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/mission", timeout=2) as r:
+                    return json.loads(r.read())["state"] != "initial"
+            except OSError:
+                return False
+        wait_for(started, 90, "the demo's mission to start", poll_s=0.3)
+        children = psutil.Process(proc.pid).children(recursive=True)
+        assert len(children) >= 6   # simulator, fleetd, four agents
+        proc.send_signal(signal.SIGTERM)
+        output, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0
+    assert "http://127.0.0.1" in output and "mission started" in output
+    assert "stopped: sim=0, fleetd=0, r1=0, r2=0, r3=0, r4=0" in output
+    gone = wait_for(lambda: not any(c.is_running() and c.status() != psutil.STATUS_ZOMBIE for c in children), 10,
+                    "every child process to exit")
+    assert gone

@@ -1,0 +1,25 @@
+"""Every shipped scenario's mission succeeds in the in-process runtime, with no collision."""
+import pytest
+
+from sim_backends.inprocess import InProcessRuntime
+from sim_backends.scenario import load_scenario, shipped_scenarios
+
+
+@pytest.mark.parametrize("path", shipped_scenarios(), ids=lambda p: p.stem)
+def test_scenario_succeeds(path):
+    m = InProcessRuntime(load_scenario(path)).run()
+    assert m.success, m.as_dict()
+    assert m.collisions == 0 and m.goals_reached == m.goals_total
+    assert m.min_robot_clearance_m > 0
+
+
+def test_in_process_runs_are_deterministic_for_a_seed():
+    sc = load_scenario("default")
+    a = InProcessRuntime(sc, seed=11).run(time_limit_s=20).as_dict()
+    b = InProcessRuntime(sc, seed=11).run(time_limit_s=20).as_dict()
+    c = InProcessRuntime(sc, seed=12).run(time_limit_s=20).as_dict()
+    for d in (a, b, c):
+        d.pop("wall_time_s")
+        d.pop("speed_factor")
+    assert a == b
+    assert a != c
