@@ -18,6 +18,7 @@ from agents.watchdog import LinkTimes, halt_reason
 from agents.wire.messages import (
     GroupCommand,
     HaltReason,
+    LidarScan,
     Pose2D,
     RobotState,
     SlotCommand,
@@ -30,7 +31,7 @@ from agents.wire.messages import (
 class AgentOutput:
     velocity: VelocityCommand
     state: RobotState
-    scan_to_forward: object | None = None
+    scan_to_forward: LidarScan | None = None
 
 
 class Agent:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from agents.bus import BusConfig
 from agents.config_file import FrozenConfig
@@ -35,9 +35,29 @@ class ControlConfig(FrozenConfig):
     # A robot within this distance of its slot reports at_slot (success_p / success_m).
     slot_tolerance_m: float = Field(default=0.25, gt=0)
 
+    @field_validator("track", "reform")
+    @classmethod
+    def _known_controller(cls, name: str) -> str:
+        from agents.control import REGISTRY
+
+        if name not in REGISTRY:
+            raise ValueError(f"unknown controller {name!r}; known: {', '.join(sorted(REGISTRY))}")
+        return name
+
 
 class DriverConfig(FrozenConfig):
     name: str = "sim"
+
+    @field_validator("name")
+    @classmethod
+    def _known_driver(cls, name: str) -> str:
+        from agents.driver import DRIVERS, driver_factory
+
+        try:
+            driver_factory(name)
+        except ValueError:
+            raise ValueError(f"unknown driver {name!r}; known: {', '.join(sorted(DRIVERS))}") from None
+        return name
 
 
 class AgentConfig(FrozenConfig):

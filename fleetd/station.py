@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 from agents.geometry import Pose
 from agents.wire.messages import (
-    AutomatonInput,
     GroupCommand,
     Pose2D,
     RobotAutomatonState,

@@ -43,8 +43,8 @@ class PoseEstimate:
 class PoseFusion:
     """Stateful estimator; feed it odometry and fixes in time order."""
 
-    def __init__(self, initial: Pose, cfg: FusionConfig = FusionConfig()):
-        self.cfg = cfg
+    def __init__(self, initial: Pose, cfg: FusionConfig | None = None):
+        self.cfg = cfg = cfg or FusionConfig()
         self._pose = initial
         self._var_xy_at_fix = cfg.initial_std_m ** 2
         self._dist_since_fix = 0.0

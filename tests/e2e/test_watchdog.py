@@ -30,7 +30,7 @@ def test_killing_fleetd_stops_every_robot(stack, observer):
             last = {rid: observer.states[rid][-1] for rid in ids if observer.states.get(rid)}
         return len(last) == len(ids) and all(s.halt.value in ("station_lost", "no_command") and s.cmd_v_mps == 0.0
                                              for s in last.values()) and last
-    last = wait_for(all_halted, 30, "every agent to report a halt")
+    wait_for(all_halted, 30, "every agent to report a halt")
 
     # Each agent's first zero-velocity halt came within the timeout (plus one 25 Hz loop period).
     with observer.lock:

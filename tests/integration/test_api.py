@@ -150,3 +150,20 @@ def test_openapi_documents_the_api(api):
                  "/api/v1/mission/goals", "/api/v1/mission/start", "/api/v1/mission/stop"):
         assert path in spec["paths"], path
     assert client.get("/docs").status_code == 200
+
+
+def test_malformed_bus_messages_are_counted_and_fleetd_goes_on(api):
+    client, rt, robots = api
+    bring_online(client, robots, ids=("r1",))
+    for payload in (b"garbage", b"{}", b'{"schema": 9, "kind": "robot_state"}'):
+        robots.put_bytes(KEYS.robot_state("r1"), payload)
+    # A state whose robot id does not match its key is refused too.
+    robots.publish(KEYS.robot_state("r1"), RobotState(
+        stamp_s=time.time(), robot_id="r2", role=RobotRole.FOLLOWER, pose=Pose2D(x_m=0, y_m=0, yaw_rad=0),
+        v_mps=0, omega_radps=0, var_x_m2=0, var_y_m2=0, var_yaw_rad2=0, automaton=RobotAutomatonState.STATIONARY))
+    fleet = wait_for(lambda: (f := client.get("/api/v1/fleet").json()) and sum(f["bus_dropped"].values()) >= 4 and f,
+                     10, "the drops to be counted")
+    assert set(fleet["bus_dropped"]) >= {"malformed", "invalid", "wrong_robot"}
+    assert [r["robot_id"] for r in fleet["robots"]] == ["r1"]
+    report(robots, "r1", 3.0, 4.0, RobotRole.LEADER)
+    wait_for(lambda: client.get("/api/v1/robots/r1").json()["pose"]["x_m"] == 3.0, 10, "a good state after the bad ones")

@@ -1,4 +1,5 @@
 import pytest
+from pydantic import ValidationError
 
 from agents.config import AgentConfig
 from agents.config_file import ConfigError, load_config
@@ -46,5 +47,15 @@ def test_missing_file_and_bad_toml(tmp_path):
 
 def test_config_is_frozen():
     cfg = AgentConfig()
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         cfg.robot_id = "x"
+
+
+def test_unknown_controller_and_driver_names_list_the_known_ones(tmp_path):
+    p = tmp_path / "a.toml"
+    p.write_text('[control]\ntrack = "magic"\n[driver]\nname = "warp"\n')
+    with pytest.raises(ConfigError) as err:
+        load_config(p, AgentConfig)
+    msg = str(err.value)
+    assert "control.track" in msg and "slot_pursuit" in msg
+    assert "driver.name" in msg and "'sim'" not in msg and "known: sim" in msg

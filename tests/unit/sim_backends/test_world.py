@@ -79,10 +79,19 @@ def test_robot_robot_contact_and_min_distance():
 
 
 def test_obstacle_appears_at_its_time_and_the_lidar_sees_it():
-    w = world()
+    # The leader faces the late obstacle's edge x = -4 from x = 0: 4 m away once it exists.
+    w = world(robots=[{"id": "a", "role": "leader", "pose": [0, 3.5, math.pi],
+                       "lidar": {"beams": 8, "std_m": 0.0, "range_max_m": 8.0}}])
     assert [n for n, _ in w.active_obstacles()] == ["wall"]
-    run(w, 2.05)
+
+    def ahead_range(outs):
+        scan = [m for o in outs for _, _, m in o.sensors if isinstance(m, LidarScan)][-1]
+        return scan.ranges_m[round((0.0 - scan.angle_min_rad) / scan.angle_increment_rad)]
+
+    assert math.isinf(ahead_range(run(w, 1.9)))
+    outs = run(w, 0.3)
     assert sorted(n for n, _ in w.active_obstacles()) == ["late", "wall"]
+    assert ahead_range(outs) == pytest.approx(4.0, abs=1e-6)
 
 
 def test_lidar_sees_the_wall_at_the_right_range():
