@@ -87,3 +87,42 @@ def run(n: int = 2000, rate_hz: float = 200.0) -> list[dict]:
     rows.append({"figure": "commands delivered", "value": len(ours), "unit": f"of {n - 1}", "target": "all",
                  "reference": "raw", "reference_value": len(raw), "ratio": None})
     return rows
+
+
+def stream_rate(seconds: float = 5.0) -> list[dict]:
+    """Frames per second of /api/v1/stream from a fleetd process, against its configured rate."""
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    import websockets.sync.client
+
+    api_port = _port()
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = Path(tmp) / "fleetd.toml"
+        cfg.write_text(f'[bus]\nfleet = "benchws"\nlisten = ["tcp/127.0.0.1:{_port()}"]\n[api]\nport = {api_port}\n')
+        proc = subprocess.Popen([sys.executable, "-m", "fleetd.main", "--config", str(cfg), "--log-level", "WARNING"])
+        try:
+            deadline = time.monotonic() + 30
+            while True:
+                try:
+                    ws = websockets.sync.client.connect(f"ws://127.0.0.1:{api_port}/api/v1/stream")
+                    break
+                except OSError:
+                    if time.monotonic() > deadline:
+                        raise
+                    time.sleep(0.2)
+            with ws:
+                ws.recv(timeout=5)
+                n, t0 = 0, time.perf_counter()
+                while time.perf_counter() - t0 < seconds:
+                    ws.recv(timeout=5)
+                    n += 1
+                rate = n / (time.perf_counter() - t0)
+        finally:
+            proc.terminate()
+            proc.wait(10)
+    return [{"figure": "WebSocket /api/v1/stream frame rate", "value": round(rate, 2), "unit": "Hz",
+             "target": ">= 10", "reference": "configured api.stream_hz", "reference_value": 10.0,
+             "ratio": round(rate / 10.0, 3)}]

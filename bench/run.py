@@ -18,6 +18,7 @@ from bench import cpu, latency, runtime_speed
 GROUPS = {
     "runtime_speed": runtime_speed.run,
     "latency": latency.run,
+    "stream_rate": latency.stream_rate,
     "agent_cpu": cpu.agent_cpu,
     "fleetd_cpu": cpu.fleetd_cpu,
 }
@@ -66,6 +67,11 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = info["host"].replace("/", "_")
+    previous = out / f"{stem}.json"
+    if args.only and previous.exists():   # keep the other groups' rows from the last full run
+        ran = set(args.only)
+        kept = [r for r in json.loads(previous.read_text())["results"] if r["group"] not in ran]
+        rows = kept + rows
     (out / f"{stem}.json").write_text(json.dumps({"machine": info, "results": rows}, indent=2) + "\n")
     (out / f"{stem}.md").write_text(to_markdown(info, rows))
     print(f"wrote {out / (stem + '.md')}")

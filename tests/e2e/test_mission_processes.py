@@ -64,6 +64,13 @@ def test_mission_through_the_api(stack, observer):
         err = math.hypot(poses[rid].x_m - sx, poses[rid].y_m - sy)
         assert err < 0.6, f"{rid} is {err:.2f} m from its slot"
 
+    # Every agent published its state at >= 20 Hz of simulated time (stamps are on the sim clock).
+    with observer.lock:
+        for rid, states in observer.states.items():
+            t0 = states[0].stamp_s
+            window = [m for m in states if t0 + 1.0 <= m.stamp_s < t0 + 11.0]
+            assert len(window) >= 10 * 20, f"{rid}: {len(window)} states in 10 simulated seconds"
+
     # No collision, by the simulator's count and as reported to fleetd.
     assert final.collisions == 0 and not observer.collisions and fleet["collisions"] == 0
     assert fleet["bus_dropped"] == {}
