@@ -12,7 +12,7 @@ from agents.automaton import ControlLaw, RobotAutomaton
 from agents.config import AgentConfig
 from agents.control import MotionLimits, SlotReference, make_controller
 from agents.driver import SensorReadings
-from agents.geometry import Pose
+from agents.geometry import Pose, wrap_angle
 from agents.localisation.fusion import PoseFusion
 from agents.watchdog import LinkTimes, halt_reason
 from agents.wire.messages import (
@@ -100,7 +100,7 @@ class Agent:
         v = omega = 0.0
         at_slot = False
         if cmd is not None:
-            at_slot = pose.distance_to(cmd.target.x_m, cmd.target.y_m) <= self.cfg.control.slot_tolerance_m
+            at_slot = self._at_slot(pose, cmd)
         law = self.automaton.law
         if halt is HaltReason.NONE and cmd is not None and law is not ControlLaw.HOLD:
             ref = SlotReference(Pose(cmd.target.x_m, cmd.target.y_m, cmd.target.yaw_rad),
@@ -122,3 +122,10 @@ class Agent:
             dropped_messages=dropped + self.rejected_commands,
         )
         return AgentOutput(velocity, state, readings.scan)
+
+    def _at_slot(self, pose: Pose, cmd: SlotCommand) -> bool:
+        ctl = self.cfg.control
+        if pose.distance_to(cmd.target.x_m, cmd.target.y_m) > ctl.slot_tolerance_m:
+            return False
+        still = abs(cmd.v_ref_mps) < 0.02 and abs(cmd.omega_ref_radps) < 0.02
+        return not still or abs(wrap_angle(cmd.target.yaw_rad - pose.yaw)) <= ctl.slot_yaw_tolerance_rad

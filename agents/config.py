@@ -32,8 +32,10 @@ class WatchdogConfig(FrozenConfig):
 class ControlConfig(FrozenConfig):
     track: str = "slot_pursuit"
     reform: str = "slot_pursuit"
-    # A robot within this distance of its slot reports at_slot (success_p / success_m).
+    # A robot within this distance of its slot reports at_slot (success_p / success_m) ...
     slot_tolerance_m: float = Field(default=0.25, gt=0)
+    # ... and, when the slot is still, within this heading of the slot's.
+    slot_yaw_tolerance_rad: float = Field(default=0.15, gt=0)
 
     @field_validator("track", "reform")
     @classmethod

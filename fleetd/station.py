@@ -237,10 +237,13 @@ class Station:
         lag = max(self.slot_errors.values(), default=0.0)
         factor = min(1.0, max(0.0, (m.lag_stop_m - lag) / (m.lag_stop_m - m.lag_slowdown_m))) \
             if m.lag_stop_m > m.lag_slowdown_m else float(lag < m.lag_stop_m)
-        yaw = math.atan2(waypoint[1] - lp.y, waypoint[0] - lp.x) if lp.distance_to(*waypoint) > 0.2 else lp.yaw
-        slots[leader.robot_id] = Slot(Pose(waypoint[0], waypoint[1], yaw), speed_limit=m.leader_speed_mps * factor)
-
         at_goal = self.mission.on_last_goal and lp.distance_to(*goal) <= m.goal_tolerance_m
+        if at_goal:   # arrived: hold here, facing as now (the bearing to a point this close is noise)
+            slots[leader.robot_id] = _hold(leader)
+        else:
+            yaw = math.atan2(waypoint[1] - lp.y, waypoint[0] - lp.x)
+            slots[leader.robot_id] = Slot(Pose(waypoint[0], waypoint[1], yaw), speed_limit=m.leader_speed_mps * factor)
+
         settled = all(r.state.at_slot and r.state.automaton is RobotAutomatonState.FORMATION for r, _ in followers)
         if at_goal and settled and abs(leader.state.v_mps) < 0.05:
             self.mission.advance(now)

@@ -7,7 +7,8 @@ is approached directly).  Then
     v     = v_ref * cos(e_psi) + k_v * e_x      (e_x: along-track error to the slot, body frame)
     omega = omega_ref + k_omega * e_psi         (e_psi: bearing of the carrot minus the heading)
 
-and, within ``arrive_m`` of a still slot, the robot only turns to the slot's heading.
+and, within ``arrive_m`` of a still slot, the robot turns to the slot's heading and only
+creeps (forwards or backwards, at most ``creep_mps``) to cancel the along-track error.
 This is the go-to-slot law of the first release; the thesis's tracking law (S8) and the
 tactical laws (S14) come beside it as further `Controller`s.
 """
@@ -26,21 +27,26 @@ class SlotPursuit:
     k_v: float = 0.8
     k_omega: float = 2.0
     lookahead_s: float = 1.0
-    arrive_m: float = 0.08
+    # Within this distance of a still slot the robot turns to the slot's heading and only
+    # creeps along its axis: chasing a point this close, inside the localisation noise,
+    # would make it spin on the spot.
+    arrive_m: float = 0.15
+    creep_mps: float = 0.1
     still_mps: float = 0.02
 
     def compute(self, pose: Pose, ref: SlotReference, limits: MotionLimits) -> tuple[float, float]:
         slot = ref.pose
         still = abs(ref.v_ref_mps) < self.still_mps
         dx, dy = slot.x - pose.x, slot.y - pose.y
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        e_x = c * dx + s * dy
         if still and math.hypot(dx, dy) < self.arrive_m:
+            creep = min(self.creep_mps, limits.v_max_mps)
             omega = self.k_omega * wrap_angle(slot.yaw - pose.yaw)
-            return 0.0, clamp(omega, -limits.omega_max_radps, limits.omega_max_radps)
+            return clamp(self.k_v * e_x, -creep, creep), clamp(omega, -limits.omega_max_radps, limits.omega_max_radps)
         lead = self.lookahead_s * ref.v_ref_mps
         cx, cy = slot.x + lead * math.cos(slot.yaw), slot.y + lead * math.sin(slot.yaw)
         e_psi = wrap_angle(math.atan2(cy - pose.y, cx - pose.x) - pose.yaw)
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        e_x = c * dx + s * dy
         v = ref.v_ref_mps * math.cos(e_psi) + self.k_v * e_x
         # Never drive fast while facing away from the carrot.
         v *= max(0.0, math.cos(e_psi))

@@ -89,3 +89,14 @@ def test_at_slot_is_reported():
     a.on_command(slot(0.0, 1, x=0.1, mode=AutomatonInput.MOVEMENT), 0.0)
     out = a.step(0.04, odo(0.04))
     assert out.state.at_slot and out.state.automaton is RobotAutomatonState.FORMATION
+
+
+def test_a_still_slot_is_reached_only_facing_its_heading():
+    a = Agent(CFG)
+    a.on_heartbeat(hb(0.0), 0.0)
+    cmd = SlotCommand(stamp_s=0.0, deadline_s=0.5, seq=1, robot_id="r2", mode=AutomatonInput.TRANSFORM,
+                      target=Pose2D(x_m=0.05, y_m=0.0, yaw_rad=1.0))
+    a.on_command(cmd, 0.0)
+    out = a.step(0.04, odo(0.04))
+    assert not out.state.at_slot                       # in place, but facing 1 rad off
+    assert abs(out.velocity.v_mps) <= 0.1 and out.velocity.omega_radps > 0.0   # turns, only creeping
