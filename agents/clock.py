@@ -36,26 +36,27 @@ class WallClock:
 class BusClock:
     """The simulator's clock as heard on the bus (`agents.wire.SimClock`), extrapolated in between.
 
-    The simulator publishes its clock at about 20 Hz of wall time whatever its speed
-    factor; between two messages the clock runs on at the last speed factor for at most
-    ``max_extrapolation_s`` of wall time, so a stalled simulator stalls the clock too.
-    The clock never runs backwards.
+    The simulator publishes its clock every ``period_s`` of simulated time; between two
+    messages the clock runs on at the speed factor for at most one period, so every
+    process stays within one period of the simulator, and a stalled simulator stalls the
+    clock.  The clock never runs backwards.
     """
 
-    def __init__(self, max_extrapolation_s: float = 0.1) -> None:
-        self._max_extra = max_extrapolation_s
+    def __init__(self) -> None:
         self._t: float | None = None
         self._wall_at = 0.0
         self._speed = 1.0
+        self._period = 0.04
         self._last = 0.0
         self._cond = threading.Condition()
 
-    def update(self, stamp_s: float, speed_factor: float = 1.0) -> None:
+    def update(self, stamp_s: float, speed_factor: float = 1.0, period_s: float = 0.04) -> None:
         with self._cond:
             if self._t is None or stamp_s > self._t:
                 self._t = stamp_s
                 self._wall_at = time.monotonic()
                 self._speed = speed_factor
+                self._period = period_s
                 self._cond.notify_all()
 
     @property
@@ -69,7 +70,7 @@ class BusClock:
     def _now_locked(self) -> float:
         if self._t is None:
             return 0.0
-        extra = min(time.monotonic() - self._wall_at, self._max_extra) * self._speed
+        extra = min((time.monotonic() - self._wall_at) * self._speed, self._period)
         self._last = max(self._last, self._t + extra)
         return self._last
 

@@ -30,7 +30,7 @@ class AgentRuntime:
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
-            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor))
+            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s))
         self.driver = driver or driver_factory(cfg.driver.name)(self.bus, cfg.robot_id)
         self._lock = threading.Lock()
         self._stop = threading.Event()

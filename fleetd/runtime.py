@@ -35,7 +35,7 @@ class StationRuntime:
         self._thread: threading.Thread | None = None
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
-            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor))
+            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s))
         self.bus.subscribe(self.keys.robot_state("*"), RobotState, self._on_state)
         self.bus.subscribe(self.keys.robot_scan("*"), LidarScan, self._on_scan)
         self.bus.subscribe(self.keys.sim_collision, CollisionEvent, self._on_collision)

@@ -3,7 +3,7 @@
 It steps a `SimWorld` in real time times the scenario's speed factor and exposes each
 robot on the bus exactly as a driver sees hardware: sensor messages out
 (``sim/robot/<id>/{odom,gps,scan}``), velocity commands in (``sim/robot/<id>/cmd_vel``).
-It also publishes the simulated clock (20 Hz of wall time), ground truth (10 Hz) and
+It also publishes the simulated clock (25 Hz of simulated time), ground truth (10 Hz) and
 collision events, and announces itself by a liveliness token.
 """
 from __future__ import annotations
@@ -23,8 +23,8 @@ from sim_backends.world import SimWorld
 log = logging.getLogger(__name__)
 
 TRUTH_HZ = 10.0
-# The clock goes out at this rate of wall time, whatever the speed factor (receivers extrapolate).
-CLOCK_WALL_HZ = 20.0
+# The clock goes out at this rate of simulated time; receivers extrapolate up to one period.
+CLOCK_HZ = 25.0
 
 
 class SimServer:
@@ -50,8 +50,9 @@ class SimServer:
         self.bus.declare_presence(self.keys.alive_sim)
         dt = 1.0 / self.scenario.clock.physics_hz
         truth_every = max(1, round(self.scenario.clock.physics_hz / TRUTH_HZ))
+        clock_every = max(1, round(self.scenario.clock.physics_hz / CLOCK_HZ))
+        clock_period = clock_every * dt
         wall0 = time.perf_counter()
-        last_clock = -1.0
         tick = 0
         log.info("simulating '%s' at %.1fx real time", self.scenario.scenario.name, self.speed)
         while not self._stop.is_set():
@@ -64,10 +65,8 @@ class SimServer:
             for ev in out.collisions:
                 log.warning("collision at t=%.2f s: %s with %s (%s)", ev.stamp_s, ev.a, ev.b, ev.what)
                 self.bus.publish(self.keys.sim_collision, ev)
-            wall = time.perf_counter()
-            if wall - last_clock >= 1.0 / CLOCK_WALL_HZ:
-                last_clock = wall
-                self.bus.publish(self.keys.sim_clock, SimClock(stamp_s=t, speed_factor=self.speed))
+            if tick % clock_every == 0:
+                self.bus.publish(self.keys.sim_clock, SimClock(stamp_s=t, speed_factor=self.speed, period_s=clock_period))
             if tick % truth_every == 0:
                 with self._lock:
                     truth = self.world.truth()

@@ -208,11 +208,13 @@ class LidarScan(WireModel):
 
 
 class SimClock(WireModel):
-    """The simulator's clock: simulated seconds and the speed factor it runs at."""
+    """The simulator's clock: simulated seconds, the speed factor it runs at, and the
+    simulated time between two clock messages (receivers extrapolate at most that far)."""
 
     kind: Literal["sim_clock"] = "sim_clock"
     stamp_s: Finite
     speed_factor: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    period_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.04
 
 
 class TruthRobot(BaseModel):

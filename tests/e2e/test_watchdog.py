@@ -19,7 +19,10 @@ def test_killing_fleetd_stops_every_robot(stack, observer):
         return t is not None and all(abs(r.v_mps) > 0.2 for r in t.robots if r.robot_id == stack.scenario.leader.id)
     wait_for(moving, 60, "the leader to be under way", poll_s=0.1)
 
-    kill_t = observer.latest_truth().stamp_s
+    # The newest agent state stamp before the kill: never later than the kill itself, and at
+    # most a loop period (plus delivery) earlier, so the delays measured below are upper bounds.
+    with observer.lock:
+        kill_t = max(states[-1].stamp_s for states in observer.states.values())
     stack.kill("fleetd", signal.SIGKILL)
 
     timeout = WatchdogConfig().timeout_s
@@ -32,12 +35,14 @@ def test_killing_fleetd_stops_every_robot(stack, observer):
                                              for s in last.values()) and last
     wait_for(all_halted, 30, "every agent to report a halt")
 
-    # Each agent's first zero-velocity halt came within the timeout (plus one 25 Hz loop period).
+    # Each agent's first zero-velocity halt came within the timeout, plus 25 Hz periods for:
+    # the tick that notices, the staleness of kill_t, the skew between the processes' clocks
+    # (each within one clock period of the simulator) and delivery.
     with observer.lock:
         for rid in ids:
             first = next(s for s in observer.states[rid] if s.stamp_s > kill_t and s.halt.value != "none")
             print(f"{rid} halted {first.stamp_s - kill_t:.3f} s after the kill")
-            assert first.stamp_s - kill_t <= timeout + 0.04 + 0.05, f"{rid} halted {first.stamp_s - kill_t:.2f} s after"
+            assert first.stamp_s - kill_t <= timeout + 4 * 0.04, f"{rid} halted {first.stamp_s - kill_t:.2f} s after"
 
     # And the robots physically stopped: braking from at most v_max at the acceleration limit.
     brake = max(r.limits.v_max_mps / r.limits.accel_mps2 for r in stack.scenario.robots)
