@@ -6,6 +6,7 @@ selects and returns the velocity for the driver and the state to publish.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from agents.automaton import ControlLaw, RobotAutomaton
@@ -48,7 +49,7 @@ class Agent:
         self._heartbeat_at: float | None = None
         self._odometry_at: float | None = None
         self._estop = False
-        self._group_seq = -1
+        self._group_stamp = -math.inf
         self.rejected_commands = 0
         self._v = 0.0
         self._omega = 0.0
@@ -69,8 +70,12 @@ class Agent:
         self._heartbeat_at = now
 
     def on_group(self, cmd: GroupCommand, now: float) -> None:
-        if cmd.seq > self._group_seq or cmd.estop:
-            self._group_seq = max(cmd.seq, self._group_seq)
+        """An e-stop is always taken; a release only when newer than the last group command.
+
+        Ordered by stamp, not seq, so that a restarted station (whose seq starts again at 0)
+        can still release the latch it finds."""
+        if cmd.estop or cmd.stamp_s > self._group_stamp:
+            self._group_stamp = max(cmd.stamp_s, self._group_stamp)
             self._estop = cmd.estop
 
     # -- the loop --

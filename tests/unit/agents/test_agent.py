@@ -100,3 +100,12 @@ def test_a_still_slot_is_reached_only_facing_its_heading():
     out = a.step(0.04, odo(0.04))
     assert not out.state.at_slot                       # in place, but facing 1 rad off
     assert abs(out.velocity.v_mps) <= 0.1 and out.velocity.omega_radps > 0.0   # turns, only creeping
+
+
+def test_a_restarted_station_can_release_the_estop():
+    a = Agent(CFG)
+    a.on_group(GroupCommand(stamp_s=5.0, seq=7, estop=True), 5.0)
+    a.on_group(GroupCommand(stamp_s=4.0, seq=8, estop=False), 5.0)   # older: ignored
+    assert a.step(5.0, odo(5.0)).state.halt is HaltReason.ESTOP
+    a.on_group(GroupCommand(stamp_s=9.0, seq=0, estop=False), 9.0)   # new station, seq from 0
+    assert a.step(9.0, odo(9.0)).state.halt is not HaltReason.ESTOP
