@@ -54,6 +54,28 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_drone(args: argparse.Namespace) -> int:
+    from sim_backends.drone.runner import SimDrone
+    from sim_backends.scenario import DroneSpec, OriginSpec, load_scenario
+
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+        spec, origin = scenario.drone or DroneSpec(), scenario.world.origin
+    else:
+        spec, origin = DroneSpec(), OriginSpec()
+    if args.system_id is not None:
+        spec = spec.model_copy(update={"system_id": args.system_id})
+    drone = SimDrone(spec, origin, args.mavlink, speed_factor=args.speed)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: drone.stop())
+    thread = drone.start()
+    print(f"simulated drone on {args.mavlink} (system {spec.system_id})", flush=True)
+    while thread.is_alive():
+        thread.join(0.2)
+    drone.close()
+    return 0
+
+
 def _cmd_list(_args: argparse.Namespace) -> int:
     from sim_backends.scenario import load_scenario, shipped_scenarios
 
@@ -89,6 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     serve.add_argument("--listen", nargs="*", default=["tcp/127.0.0.1:7447"])
     serve.add_argument("--connect", nargs="*", default=[])
     serve.set_defaults(func=_cmd_serve)
+
+    drone = sub.add_parser("drone", help="run the simulated drone alone, speaking MAVLink 2 like ArduCopter SITL")
+    drone.add_argument("--mavlink", default="udpout:127.0.0.1:14550",
+                       help="pymavlink URL: udpout:HOST:PORT sends to a GCS (default, like SITL), udpin:HOST:PORT listens")
+    drone.add_argument("--scenario", help="take the drone and the world's origin from this scenario")
+    drone.add_argument("--system-id", type=int, help="MAVLink system id (default: the scenario's, or 1)")
+    drone.add_argument("--speed", type=float, default=1.0, help="simulated seconds per wall second")
+    drone.set_defaults(func=_cmd_drone)
 
     lst = sub.add_parser("list", help="list the shipped scenarios")
     lst.set_defaults(func=_cmd_list)

@@ -30,9 +30,18 @@ class ObstacleSpec(FrozenConfig):
     appear_at_s: float = Field(default=0.0, ge=0)
 
 
+class OriginSpec(FrozenConfig):
+    """The geodetic point at the local frame's origin (WGS84)."""
+
+    lat_deg: float = Field(default=50.8197, gt=-90, lt=90)
+    lon_deg: float = Field(default=-0.1366, ge=-180, le=180)
+    alt_m: float = 10.0
+
+
 class WorldSpec(FrozenConfig):
     # x_min, y_min, x_max, y_max in metres (local ENU frame).
     bounds_m: tuple[float, float, float, float]
+    origin: OriginSpec = OriginSpec()
     obstacles: list[ObstacleSpec] = []
 
     @model_validator(mode="after")
@@ -92,6 +101,35 @@ class RobotSpec(FrozenConfig):
     lidar: LidarSpec | None = None
 
 
+class DroneLimitsSpec(FrozenConfig):
+    speed_mps: float = Field(default=8.0, gt=0)
+    accel_mps2: float = Field(default=3.0, gt=0)
+    climb_mps: float = Field(default=2.5, gt=0)
+    descent_mps: float = Field(default=1.5, gt=0)
+    yaw_rate_radps: float = Field(default=1.5, gt=0)
+
+
+class BatterySpec(FrozenConfig):
+    capacity_mah: float = Field(default=5000.0, gt=0)
+    cells: int = Field(default=4, ge=1, le=14)
+    hover_current_a: float = Field(default=18.0, ge=0)
+    idle_current_a: float = Field(default=0.4, ge=0)
+    # Start charge as a fraction of capacity.
+    initial_charge: float = Field(default=1.0, gt=0, le=1)
+
+
+class DroneSpec(FrozenConfig):
+    """The accompanying multirotor (simulated ArduCopter), started landed and disarmed."""
+
+    id: str = Field(default="drone1", pattern=r"^[A-Za-z0-9_\-]+$")
+    system_id: int = Field(default=1, ge=1, le=255)
+    # Start (home) position on the ground, x_m, y_m in the world frame, and yaw.
+    home_m: tuple[float, float] = (0.0, -5.0)
+    yaw_rad: float = 0.0
+    limits: DroneLimitsSpec = DroneLimitsSpec()
+    battery: BatterySpec = BatterySpec()
+
+
 class MissionSpec(FrozenConfig):
     goals_m: Annotated[list[Point], Field(min_length=1)]
     formation: str = "wedge"
@@ -104,6 +142,7 @@ class Scenario(FrozenConfig):
     world: WorldSpec
     clock: ClockSpec = ClockSpec()
     robots: Annotated[list[RobotSpec], Field(min_length=1)]
+    drone: DroneSpec | None = None
     mission: MissionSpec
 
     @model_validator(mode="after")

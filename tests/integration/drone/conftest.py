@@ -1,0 +1,77 @@
+"""A simulated drone on a loopback UDP port and a pymavlink ground station talking to it."""
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from sim_backends.drone.mavlink_io import mav, mavutil
+from sim_backends.drone.runner import SimDrone
+from sim_backends.scenario import DroneSpec, OriginSpec
+from tests.conftest import free_port
+
+SPEED = 8.0
+
+
+class Gcs:
+    """A minimal ground station over real UDP: heartbeats, commands with ACKs, message waits."""
+
+    def __init__(self, port: int):
+        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190,
+                                               dialect="ardupilotmega")
+        self.texts: list[str] = []
+
+    def heartbeat(self) -> None:
+        self.conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+    def recv(self, kind: str | list[str], timeout: float = 10.0, cond=None, beat: bool = True):
+        deadline = time.monotonic() + timeout
+        last_beat = 0.0
+        kinds = [kind] if isinstance(kind, str) else kind
+        while time.monotonic() < deadline:
+            if beat and time.monotonic() - last_beat > 0.25:
+                self.heartbeat()
+                last_beat = time.monotonic()
+            msg = self.conn.recv_match(blocking=True, timeout=0.05)
+            if msg is None:
+                continue
+            if msg.get_type() == "STATUSTEXT":
+                self.texts.append(msg.text)
+            if msg.get_type() in kinds and (cond is None or cond(msg)):
+                return msg
+        raise AssertionError(f"no {kinds} within {timeout} s (texts: {self.texts[-5:]})")
+
+    def command(self, command: int, *params: float, tries: int = 3) -> int:
+        """Send a COMMAND_LONG and return its ACK's result, retrying like a real GCS does."""
+        p = list(params) + [0.0] * (7 - len(params))
+        for attempt in range(tries):
+            self.conn.mav.command_long_send(1, 1, command, attempt, *p)
+            try:
+                return self.recv("COMMAND_ACK", 2.0, cond=lambda m: m.command == command).result
+            except AssertionError:
+                if attempt == tries - 1:
+                    raise
+        raise AssertionError("unreachable")
+
+    def wait(self, predicate, timeout: float, what: str):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            msg = self.recv(["GLOBAL_POSITION_INT", "HEARTBEAT", "EXTENDED_SYS_STATE", "LOCAL_POSITION_NED"], 5)
+            if predicate(msg):
+                return msg
+        raise AssertionError(f"timed out waiting for {what} (texts: {self.texts[-5:]})")
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+@pytest.fixture
+def drone_and_gcs():
+    port = free_port()
+    gcs = Gcs(port)
+    drone = SimDrone(DroneSpec(), OriginSpec(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
+    drone.start()
+    gcs.recv("HEARTBEAT", 10)
+    yield drone, gcs
+    drone.close()
+    gcs.close()

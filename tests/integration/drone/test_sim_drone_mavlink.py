@@ -1,0 +1,152 @@
+"""The simulated drone speaks MAVLink 2 like an ArduCopter vehicle (pymavlink as the GCS, real UDP)."""
+import math
+import socket
+
+from sim_backends.drone.autopilot import Mode
+from sim_backends.drone.mavlink_io import mav
+
+GUIDED, LOITER, RTL = int(Mode.GUIDED), int(Mode.LOITER), int(Mode.RTL)
+CUSTOM = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+
+
+def takeoff(gcs, alt=10.0):
+    assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, GUIDED) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, alt) == mav.MAV_RESULT_ACCEPTED
+    gcs.wait(lambda m: m.get_type() == "GLOBAL_POSITION_INT" and m.relative_alt > (alt - 0.5) * 1000, 30,
+             f"climb to {alt} m")
+
+
+def test_heartbeat_is_an_arducopter_quad(drone_and_gcs):
+    _drone, gcs = drone_and_gcs
+    hb = gcs.recv("HEARTBEAT")
+    assert hb.type == mav.MAV_TYPE_QUADROTOR and hb.autopilot == mav.MAV_AUTOPILOT_ARDUPILOTMEGA
+    assert hb.custom_mode == int(Mode.STABILIZE) and not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+    assert gcs.conn.WIRE_PROTOCOL_VERSION == "2.0"
+    for kind in ("SYS_STATUS", "GPS_RAW_INT", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE",
+                 "HOME_POSITION", "EXTENDED_SYS_STATE", "BATTERY_STATUS"):
+        gcs.recv(kind)
+
+
+def test_takeoff_needs_guided_and_armed(drone_and_gcs):
+    _drone, gcs = drone_and_gcs
+    assert gcs.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10) == mav.MAV_RESULT_DENIED
+    assert any("GUIDED" in t for t in gcs.texts)
+    assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, GUIDED) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10) == mav.MAV_RESULT_DENIED
+    assert any("not armed" in t for t in gcs.texts)
+
+
+def test_bad_commands_are_refused_with_the_right_ack(drone_and_gcs):
+    _drone, gcs = drone_and_gcs
+    assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, 77) == mav.MAV_RESULT_DENIED      # no such mode
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 5) == mav.MAV_RESULT_DENIED       # out of range
+    assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, GUIDED) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 9000) == mav.MAV_RESULT_DENIED
+    assert gcs.command(mav.MAV_CMD_DO_CHANGE_SPEED, 1, 500) == mav.MAV_RESULT_DENIED
+    assert gcs.command(mav.MAV_CMD_DO_SET_ROI_LOCATION) == mav.MAV_RESULT_UNSUPPORTED
+    assert gcs.command(31337) == mav.MAV_RESULT_UNSUPPORTED
+
+
+def test_garbage_on_the_link_does_not_stop_the_vehicle(drone_and_gcs):
+    drone, gcs = drone_and_gcs
+    # Raw garbage and a truncated MAVLink 2 frame straight at the vehicle's socket.
+    addr = drone.vehicle.conn.port.getsockname()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        for junk in (b"\x00" * 40, b"\xfd\x09\x00\x00\x00\xff\xbe", bytes(range(256))):
+            s.sendto(junk, addr)
+    # A frame cut short can swallow the next datagram, as on a real vehicle: the GCS retries.
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
+    assert drone.vehicle.bad_messages > 0    # the junk was seen and counted, never raised
+
+
+def test_guided_flight_local_target_and_rtl(drone_and_gcs):
+    drone, gcs = drone_and_gcs
+    takeoff(gcs, 8.0)
+    # 20 m north, 10 m east, 12 m up in LOCAL_NED (x north, y east, z down).
+    gcs.conn.mav.set_position_target_local_ned_send(0, 1, 1, mav.MAV_FRAME_LOCAL_NED, 0b110111111000,
+                                                    20, 10, -12, 0, 0, 0, 0, 0, 0, 0, 0)
+    gcs.wait(lambda m: m.get_type() == "LOCAL_POSITION_NED" and math.hypot(m.x - 20, m.y - 10) < 0.5
+             and abs(m.z + 12) < 0.5, 40, "the local target")
+    s = drone.autopilot.state
+    assert math.hypot(s.x - 10, s.y - 20) < 0.6     # ENU: east 10, north 20
+    assert gcs.command(mav.MAV_CMD_NAV_RETURN_TO_LAUNCH) == mav.MAV_RESULT_ACCEPTED
+    gcs.wait(lambda m: m.get_type() == "HEARTBEAT" and not m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED, 90,
+             "RTL to land and disarm")
+    hx, hy, _ = drone.autopilot.home
+    assert math.hypot(drone.autopilot.state.x - hx, drone.autopilot.state.y - hy) < 1.0
+
+
+def test_mission_upload_and_auto(drone_and_gcs):
+    drone, gcs = drone_and_gcs
+    frame = drone.frame
+    pts = [(0.0, 15.0, 10.0), (15.0, 15.0, 10.0)]
+    items = [(mav.MAV_CMD_NAV_WAYPOINT, 0, 0, 0)]                           # 0: home
+    items.append((mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 10))
+    for x, y, z in pts:
+        lat, lon, _ = frame.to_geodetic(x, y, 0)
+        items.append((mav.MAV_CMD_NAV_WAYPOINT, int(lat * 1e7), int(lon * 1e7), z))
+    items.append((mav.MAV_CMD_NAV_LAND, 0, 0, 0))
+    gcs.conn.mav.mission_count_send(1, 1, len(items), mav.MAV_MISSION_TYPE_MISSION)
+    while True:
+        msg = gcs.recv(["MISSION_REQUEST_INT", "MISSION_ACK"], 10)
+        if msg.get_type() == "MISSION_ACK":
+            assert msg.type == mav.MAV_MISSION_ACCEPTED
+            break
+        cmd, lat, lon, alt = items[msg.seq]
+        gcs.conn.mav.mission_item_int_send(1, 1, msg.seq, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1,
+                                           0, 0, 0, 0, lat, lon, alt, mav.MAV_MISSION_TYPE_MISSION)
+    assert len(drone.autopilot.mission) == 4
+    assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, GUIDED) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, int(Mode.AUTO)) == mav.MAV_RESULT_ACCEPTED
+    reached = set()
+    while 3 not in reached:
+        reached.add(gcs.recv("MISSION_ITEM_REACHED", 60).seq)
+    assert {1, 2, 3} <= reached
+    gcs.wait(lambda m: m.get_type() == "EXTENDED_SYS_STATE" and m.landed_state == mav.MAV_LANDED_STATE_ON_GROUND
+             and not drone.autopilot.armed, 60, "the mission's landing")
+    assert math.hypot(drone.autopilot.state.x - 15, drone.autopilot.state.y - 15) < 1.0
+
+
+def test_message_interval_and_request_message(drone_and_gcs):
+    drone, gcs = drone_and_gcs
+    assert gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_BATTERY_STATUS, -1) == mav.MAV_RESULT_ACCEPTED
+    assert drone.vehicle.rates[mav.MAVLINK_MSG_ID_BATTERY_STATUS] == 0.0
+    assert gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE, 20000) == mav.MAV_RESULT_ACCEPTED
+    assert drone.vehicle.rates[mav.MAVLINK_MSG_ID_ATTITUDE] == 50.0
+    assert gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 100000) == mav.MAV_RESULT_DENIED
+    assert gcs.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION) == mav.MAV_RESULT_ACCEPTED
+    av = gcs.recv("AUTOPILOT_VERSION")
+    assert av.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 and av.flight_sw_version >> 24 == 4
+    assert gcs.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_HOME_POSITION) == mav.MAV_RESULT_ACCEPTED
+    gcs.recv("HOME_POSITION")
+
+
+def test_parameters(drone_and_gcs):
+    drone, gcs = drone_and_gcs
+    gcs.conn.mav.param_request_read_send(1, 1, b"FS_GCS_TIMEOUT", -1)
+    assert gcs.recv("PARAM_VALUE", cond=lambda m: m.param_id == "FS_GCS_TIMEOUT").param_value == 5.0
+    gcs.conn.mav.param_set_send(1, 1, b"FS_GCS_TIMEOUT", 3.0, mav.MAV_PARAM_TYPE_REAL32)
+    assert gcs.recv("PARAM_VALUE", cond=lambda m: m.param_id == "FS_GCS_TIMEOUT").param_value == 3.0
+    gcs.conn.mav.param_set_send(1, 1, b"FS_GCS_ENABLE", 42.0, mav.MAV_PARAM_TYPE_REAL32)   # not an allowed action
+    assert gcs.recv("PARAM_VALUE", cond=lambda m: m.param_id == "FS_GCS_ENABLE").param_value == 1.0
+    assert any("refused" in t for t in gcs.texts)
+    gcs.conn.mav.param_request_list_send(1, 1)
+    names = {gcs.recv("PARAM_VALUE").param_id for _ in range(len(drone.autopilot.params.names))}
+    assert "RTL_ALT" in names and "WPNAV_SPEED" in names
+
+
+def test_gcs_heartbeat_loss_triggers_rtl(drone_and_gcs):
+    drone, gcs = drone_and_gcs
+    gcs.conn.mav.param_set_send(1, 1, b"FS_GCS_TIMEOUT", 3.0, mav.MAV_PARAM_TYPE_REAL32)
+    gcs.recv("PARAM_VALUE", cond=lambda m: m.param_id == "FS_GCS_TIMEOUT")
+    takeoff(gcs, 6.0)
+    t_last = drone.now
+    hb = gcs.recv("HEARTBEAT", 30, cond=lambda m: m.custom_mode == RTL, beat=False)   # stop beating
+    assert hb.custom_mode == RTL
+    assert drone.autopilot.gcs_failsafe
+    assert 3.0 <= drone.now - t_last <= 3.0 + 1.5   # simulated seconds, within the heartbeat spacing
+    assert any("GCS Failsafe" in t for t in gcs.texts)
