@@ -65,7 +65,12 @@ def _cmd_drone(args: argparse.Namespace) -> int:
         spec, origin = DroneSpec(), OriginSpec()
     if args.system_id is not None:
         spec = spec.model_copy(update={"system_id": args.system_id})
-    drone = SimDrone(spec, origin, args.mavlink, speed_factor=args.speed)
+    key = None
+    if args.signing_key:
+        from fleetd.drone.mavlink_link import load_signing_key
+
+        key = load_signing_key(args.signing_key)
+    drone = SimDrone(spec, origin, args.mavlink, speed_factor=args.speed, signing_key=key)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: drone.stop())
     thread = drone.start()
@@ -118,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     drone.add_argument("--scenario", help="take the drone and the world's origin from this scenario")
     drone.add_argument("--system-id", type=int, help="MAVLink system id (default: the scenario's, or 1)")
     drone.add_argument("--speed", type=float, default=1.0, help="simulated seconds per wall second")
+    drone.add_argument("--signing-key", help="MAVLink 2 signing key file (32 bytes or 64 hex characters)")
     drone.set_defaults(func=_cmd_drone)
 
     lst = sub.add_parser("list", help="list the shipped scenarios")

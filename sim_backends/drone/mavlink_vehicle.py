@@ -14,7 +14,7 @@ import math
 
 from agents.geodesy import LocalFrame, heading_to_enu_yaw
 from sim_backends.drone.autopilot import FORCE_DISARM_MAGIC, Autopilot, CommandDenied, ItemKind, MissionItem, Mode
-from sim_backends.drone.mavlink_io import mav, mavutil
+from fleetd.drone.mavlink_io import mav, mavutil
 from sim_backends.drone.telemetry import Telemetry
 
 log = logging.getLogger(__name__)
@@ -42,7 +42,7 @@ ITEM_RETRIES = 5
 
 
 class MavlinkVehicle:
-    def __init__(self, autopilot: Autopilot, frame: LocalFrame, url: str):
+    def __init__(self, autopilot: Autopilot, frame: LocalFrame, url: str, signing_key: bytes | None = None):
         self.ap = autopilot
         self.frame = frame
         self.telemetry = Telemetry(autopilot, frame)
@@ -50,6 +50,8 @@ class MavlinkVehicle:
         self.conn = mavutil.mavlink_connection(url, source_system=self.sysid, source_component=1,
                                                dialect="ardupilotmega")
         self.conn.mav.robust_parsing = True
+        if signing_key is not None:   # sign everything; accept only frames signed with this key
+            self.conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=None)
         self.rates = dict(DEFAULT_RATES)
         self._next_due = {mid: 0.0 for mid in self.rates}
         self.bad_messages = 0

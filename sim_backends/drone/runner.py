@@ -19,10 +19,11 @@ STEP_HZ = 50.0
 
 
 class SimDrone:
-    def __init__(self, spec: DroneSpec, origin: OriginSpec, url: str, speed_factor: float = 1.0):
+    def __init__(self, spec: DroneSpec, origin: OriginSpec, url: str, speed_factor: float = 1.0,
+                 signing_key: bytes | None = None):
         self.autopilot = Autopilot(spec)
         self.frame = LocalFrame(origin.lat_deg, origin.lon_deg, origin.alt_m)
-        self.vehicle = MavlinkVehicle(self.autopilot, self.frame, url)
+        self.vehicle = MavlinkVehicle(self.autopilot, self.frame, url, signing_key)
         self.speed = speed_factor
         self.now = 0.0
         self._stop = threading.Event()

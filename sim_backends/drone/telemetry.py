@@ -10,7 +10,7 @@ import math
 
 from agents.geodesy import LocalFrame, enu_yaw_to_heading
 from sim_backends.drone.autopilot import Autopilot, Mode
-from sim_backends.drone.mavlink_io import mav
+from fleetd.drone.mavlink_io import mav
 
 # ArduCopter 4.5.0, official release.
 FLIGHT_SW_VERSION = (4 << 24) | (5 << 16) | (0 << 8) | 255

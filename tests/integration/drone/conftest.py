@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from sim_backends.drone.mavlink_io import mav, mavutil
+from fleetd.drone.mavlink_io import mav, mavutil
 from sim_backends.drone.runner import SimDrone
 from sim_backends.scenario import DroneSpec, OriginSpec
 from tests.conftest import free_port

@@ -3,7 +3,7 @@ import math
 import socket
 
 from sim_backends.drone.autopilot import Mode
-from sim_backends.drone.mavlink_io import mav
+from fleetd.drone.mavlink_io import mav
 
 GUIDED, LOITER, RTL = int(Mode.GUIDED), int(Mode.LOITER), int(Mode.RTL)
 CUSTOM = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED

@@ -1,0 +1,134 @@
+"""fleetd's DroneLink against the simulated drone over real UDP on loopback."""
+import math
+import time
+
+import pytest
+
+from agents.geodesy import LocalFrame
+from fleetd.drone import CommandDenied, LinkDown, LinkState
+from fleetd.drone.mavlink_link import MavlinkDroneLink, load_signing_key
+from sim_backends.drone.runner import SimDrone
+from sim_backends.scenario import DroneSpec, OriginSpec
+from tests.conftest import free_port, wait_for
+
+SPEED = 8.0
+ORIGIN = OriginSpec()
+FRAME = LocalFrame(ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)
+
+
+def start_drone(port, key=None):
+    d = SimDrone(DroneSpec(), ORIGIN, f"udpout:127.0.0.1:{port}", speed_factor=SPEED, signing_key=key)
+    d.start()
+    return d
+
+
+@pytest.fixture
+def linked():
+    port = free_port()
+    link = MavlinkDroneLink(f"udpin:127.0.0.1:{port}", FRAME, heartbeat_timeout_s=2.0, gcs_heartbeat_hz=SPEED)
+    drone = start_drone(port)
+    assert link.wait_connected(15)
+    yield link, drone, port
+    link.close()
+    drone.close()
+
+
+def test_connects_and_reports_telemetry_in_the_local_frame(linked):
+    link, drone, _ = linked
+    t = wait_for(lambda: (tl := link.telemetry()) and not math.isnan(tl.x_m) and tl.home and tl, 10, "telemetry")
+    hx, hy = DroneSpec().home_m
+    assert t.link is LinkState.CONNECTED and not t.armed and t.mode == "STABILIZE" and t.landed
+    assert math.dist((t.x_m, t.y_m), (hx, hy)) < 0.05 and abs(t.alt_m) < 0.05
+    assert math.dist(t.home[:2], (hx, hy)) < 0.05
+    assert t.battery_pct == 100 and t.battery_v > 16
+
+
+def test_a_refusal_is_a_typed_error_with_the_vehicle_reason(linked):
+    link, _drone, _ = linked
+    with pytest.raises(CommandDenied) as err:
+        link.takeoff(10)
+    assert err.value.result == "DENIED" and "GUIDED" in err.value.reason
+    with pytest.raises(ValueError, match="GUIDED"):
+        link.set_mode("SPORTY")
+
+
+def test_arm_takeoff_goto_survey_mission_rtl_and_land(linked):
+    link, drone, _ = linked
+    link.set_mode("GUIDED")
+    link.arm()
+    link.takeoff(10.0)
+    wait_for(lambda: link.telemetry().alt_m > 9.5, 30, "the climb")
+    assert link.telemetry().armed and not link.telemetry().landed
+    link.goto(15.0, 5.0, 12.0)
+    wait_for(lambda: (t := link.telemetry()) and math.dist((t.x_m, t.y_m, t.alt_m), (15, 5, 12)) < 0.5, 40, "goto")
+    # A small survey flown as a mission, ending with RTL.
+    lane = [(15.0, 5.0, 12.0), (15.0, 25.0, 12.0), (25.0, 25.0, 12.0), (25.0, 5.0, 12.0)]
+    link.upload_mission(lane, end="rtl")
+    assert len(drone.autopilot.mission) == len(lane) + 1
+    link.set_mode("AUTO")
+    wait_for(lambda: link.telemetry().mode == "AUTO", 10, "AUTO")
+    wait_for(lambda: drone.autopilot.mission_index >= len(lane), 90, "the survey lanes")
+    wait_for(lambda: (t := link.telemetry()) and t.landed and not t.armed, 120, "the return and landing")
+    t = link.telemetry()
+    assert math.dist((t.x_m, t.y_m), DroneSpec().home_m) < 1.0
+
+
+def test_land_command(linked):
+    link, drone, _ = linked
+    link.set_mode("GUIDED")
+    link.arm()
+    link.takeoff(5.0)
+    wait_for(lambda: link.telemetry().alt_m > 4.5, 30, "the climb")
+    link.land()
+    wait_for(lambda: (t := link.telemetry()) and t.landed and not t.armed, 60, "landing")
+
+
+def test_link_loss_and_recovery():
+    port = free_port()
+    link = MavlinkDroneLink(f"udpin:127.0.0.1:{port}", FRAME, heartbeat_timeout_s=2.0)
+    drone = start_drone(port)
+    try:
+        assert link.wait_connected(15)
+        drone.close()                                        # the vehicle goes away
+        wait_for(lambda: link.state is LinkState.LOST, 10, "the link to be reported lost")
+        with pytest.raises(LinkDown):
+            link.arm()
+        with pytest.raises(LinkDown):
+            link.goto(1, 1, 5)
+        drone = start_drone(port)                            # and comes back
+        wait_for(lambda: link.state is LinkState.CONNECTED, 15, "the link to come back")
+        assert link.telemetry().reconnects == 1
+        link.set_mode("GUIDED")
+    finally:
+        link.close()
+        drone.close()
+
+
+def test_signed_link_and_a_wrong_key(tmp_path):
+    key = bytes(range(32))
+    path = tmp_path / "key.hex"
+    path.write_text(key.hex())
+    assert load_signing_key(path) == key
+    port = free_port()
+    link = MavlinkDroneLink(f"udpin:127.0.0.1:{port}", FRAME, signing_key=key)
+    drone = start_drone(port, key=key)
+    try:
+        assert link.wait_connected(15)
+        link.set_mode("GUIDED")
+        assert drone.autopilot.mode.name == "GUIDED"
+    finally:
+        link.close()
+        drone.close()
+    port = free_port()
+    link = MavlinkDroneLink(f"udpin:127.0.0.1:{port}", FRAME, signing_key=bytes(32))   # wrong key
+    drone = start_drone(port, key=key)
+    try:
+        assert not link.wait_connected(3)
+        assert link.state is LinkState.CONNECTING
+    finally:
+        link.close()
+        drone.close()
+    bad = tmp_path / "bad.key"
+    bad.write_text("abc")
+    with pytest.raises(ValueError, match="32 bytes"):
+        load_signing_key(bad)
