@@ -8,6 +8,7 @@ fleet/<f>/robot/<id>/cmd                   SlotCommand         station -> agent
 fleet/<f>/robot/<id>/scan                  LidarScan (binary)  agent (leader) -> station
 fleet/<f>/group/cmd                        GroupCommand        station -> every agent
 fleet/<f>/station/heartbeat                StationHeartbeat    station -> every agent
+fleet/<f>/drone/<id>/frame                 CameraFrame (bin.)  drone companion -> station
 fleet/<f>/sim/clock                        SimClock            simulator -> all
 fleet/<f>/sim/truth                        SimTruth            simulator -> tests, tools
 fleet/<f>/sim/collision                    CollisionEvent      simulator -> station, tests
@@ -57,6 +58,9 @@ class FleetKeys:
     @property
     def station_heartbeat(self) -> str:
         return f"{self.root}/station/heartbeat"
+
+    def drone_frame(self, drone_id: str = "*") -> str:
+        return f"{self.root}/drone/{drone_id}/frame"
 
     @property
     def sim_clock(self) -> str:

@@ -243,3 +243,35 @@ class CollisionEvent(WireModel):
     a: str
     b: str
     what: Literal["robot", "obstacle", "bounds"]
+
+
+class CameraIntrinsics(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    width_px: int = Field(gt=0)
+    height_px: int = Field(gt=0)
+    fx_px: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    fy_px: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    cx_px: Finite
+    cy_px: Finite
+
+
+class CameraFrameHeader(WireModel):
+    """A drone camera frame's header; the image itself follows as JPEG bytes (`agents.wire.frame`).
+
+    ``pose`` is the camera at capture: world ENU position (``z_m`` above the ground) and the
+    drone's yaw, roll and pitch, as the companion computer read them from the autopilot.
+    """
+
+    kind: Literal["camera_frame"] = "camera_frame"
+    stamp_s: Finite
+    drone_id: RobotId
+    seq: int = Field(ge=0)
+    x_m: Finite
+    y_m: Finite
+    z_m: Finite
+    yaw_rad: Finite
+    roll_rad: Finite = 0.0
+    pitch_rad: Finite = 0.0
+    intrinsics: CameraIntrinsics
+    encoding: Literal["jpeg"] = "jpeg"

@@ -1,0 +1,49 @@
+"""Frames from the bus (``fleet/<f>/drone/<id>/frame``): JPEG plus the pose at capture."""
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+import zenoh
+
+from agents.bus import Bus
+from agents.wire.codec import WireError
+from agents.wire.frame import unpack_frame
+from agents.wire.keys import FleetKeys
+from fleetd.frames import Frame
+
+
+class BusFrameSource:
+    def __init__(self, bus: Bus, drone_id: str = "*"):
+        self._bus = bus
+        self._sub = bus.session.declare_subscriber(FleetKeys(bus.cfg.fleet).drone_frame(drone_id),
+                                                   zenoh.handlers.RingChannel(4))
+
+    def next_frame(self, timeout_s: float) -> Frame | None:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            sample = self._sub.try_recv()
+            if sample is not None:
+                frame = self._decode(str(sample.key_expr), sample.payload.to_bytes())
+                if frame is not None:
+                    return frame
+                continue
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(0.005)
+
+    def _decode(self, key: str, payload: bytes) -> Frame | None:
+        try:
+            h, jpeg = unpack_frame(payload)
+        except WireError as exc:
+            self._bus.drops.count(key, exc.reason, str(exc))
+            return None
+        image = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+        if image is None:
+            self._bus.drops.count(key, "malformed", "JPEG does not decode")
+            return None
+        return Frame(h.stamp_s, image, h.x_m, h.y_m, h.z_m, h.yaw_rad, h.roll_rad, h.pitch_rad, h.seq)
+
+    def close(self) -> None:
+        self._sub.undeclare()
