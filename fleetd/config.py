@@ -22,10 +22,19 @@ class ObstacleConfig(FrozenConfig):
     polygon_m: Annotated[list[tuple[float, float]], Field(min_length=3)]
 
 
+class OriginConfig(FrozenConfig):
+    """The geodetic point at the local frame's origin (WGS84): GPS and MAVLink positions convert through it."""
+
+    lat_deg: float = Field(default=50.8197, gt=-90, lt=90)
+    lon_deg: float = Field(default=-0.1366, ge=-180, le=180)
+    alt_m: float = 10.0
+
+
 class MapConfig(FrozenConfig):
     """The prior map: world bounds (x_min, y_min, x_max, y_max, metres) and known obstacles."""
 
     bounds_m: tuple[float, float, float, float] = (-50.0, -50.0, 50.0, 50.0)
+    origin: OriginConfig = OriginConfig()
     obstacles: list[ObstacleConfig] = []
 
     @model_validator(mode="after")
@@ -61,6 +70,36 @@ class SafetyConfig(FrozenConfig):
     heartbeat_hz: float = Field(default=10.0, gt=0)
 
 
+class CameraConfig(FrozenConfig):
+    width_px: int = Field(default=1280, gt=0)
+    height_px: int = Field(default=960, gt=0)
+    fx_px: float = Field(default=1000.0, gt=0)
+    fy_px: float = Field(default=1000.0, gt=0)
+
+
+class EscortConfig(FrozenConfig):
+    lead_m: float = Field(default=4.0, ge=0)
+    lookahead_m: float = Field(default=12.0, ge=0)
+    margin_m: float = Field(default=3.0, ge=0)
+    min_alt_m: float = Field(default=15.0, gt=0)
+    max_alt_m: float = Field(default=60.0, gt=0)
+
+
+class DroneConfig(FrozenConfig):
+    """``[drone]``: the MAVLink link to the accompanying drone (docs/drone.md)."""
+
+    # pymavlink connection URL: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0,57600
+    url: str
+    system_id: int = Field(default=1, ge=1, le=255)
+    heartbeat_timeout_s: float = Field(default=3.0, gt=0)
+    gcs_heartbeat_hz: float = Field(default=1.0, gt=0, le=50)
+    signing_key_file: str | None = None
+    setpoint_hz: float = Field(default=2.0, gt=0, le=20)
+    takeoff_alt_m: float = Field(default=15.0, gt=0.5, le=120)
+    camera: CameraConfig = CameraConfig()
+    escort: EscortConfig = EscortConfig()
+
+
 class StationConfig(FrozenConfig):
     station_id: str = "station"
     loop_hz: float = Field(default=20.0, gt=0, le=200)
@@ -71,6 +110,7 @@ class StationConfig(FrozenConfig):
     map: MapConfig = MapConfig()
     mission: MissionConfig = MissionConfig()
     safety: SafetyConfig = SafetyConfig()
+    drone: DroneConfig | None = None
 
     @model_validator(mode="after")
     def _known_planner(self) -> "StationConfig":

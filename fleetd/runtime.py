@@ -40,6 +40,34 @@ class StationRuntime:
         self.bus.subscribe(self.keys.robot_scan("*"), LidarScan, self._on_scan)
         self.bus.subscribe(self.keys.sim_collision, CollisionEvent, self._on_collision)
         self.bus.watch_presence(self.keys.alive_all, self._on_presence)
+        self.drone_link = None
+        self.drone = None
+        if cfg.drone is not None:
+            self._start_drone(cfg)
+
+    def _start_drone(self, cfg: StationConfig) -> None:
+        from agents.geodesy import LocalFrame
+        from fleetd.drone.camera_model import CameraModel
+        from fleetd.drone.escort import EscortParams
+        from fleetd.drone.mavlink_link import MavlinkDroneLink, load_signing_key
+        from fleetd.drone.supervisor import DroneSupervisor
+
+        d, o = cfg.drone, cfg.map.origin
+        key = load_signing_key(d.signing_key_file) if d.signing_key_file else None
+        self.drone_link = MavlinkDroneLink(d.url, LocalFrame(o.lat_deg, o.lon_deg, o.alt_m), target_system=d.system_id,
+                                           heartbeat_timeout_s=d.heartbeat_timeout_s,
+                                           gcs_heartbeat_hz=d.gcs_heartbeat_hz, signing_key=key)
+        cam = CameraModel(d.camera.width_px, d.camera.height_px, d.camera.fx_px, d.camera.fy_px)
+        self.drone = DroneSupervisor(self.drone_link, cam, self._group_for_escort, EscortParams(**d.escort.model_dump()),
+                                     setpoint_hz=d.setpoint_hz, takeoff_alt_m=d.takeoff_alt_m)
+
+    def _group_for_escort(self) -> tuple[list[tuple[float, float]], float]:
+        """Positions of the online robots and the leader's heading (ENU yaw)."""
+        with self.lock:
+            robots = self.station.registry.active()
+            leader = self.station.registry.leader()
+            pts = [(r.state.pose.x_m, r.state.pose.y_m) for r in robots]
+            return pts, (leader.state.pose.yaw_rad if leader else float("nan"))
 
     def now(self) -> float:
         return self.clock.now()
@@ -88,6 +116,9 @@ class StationRuntime:
         self._thread.start()
 
     def close(self) -> None:
+        if self.drone is not None:
+            self.drone.close()
+            self.drone_link.close()
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)

@@ -13,6 +13,7 @@ from fastapi import APIRouter, FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
+from fleetd.api import drone_routes
 from fleetd.api.schemas import ErrorOut, FleetOut, GoalsRequest, MissionOut, RobotOut
 from fleetd.api.views import fleet_view, mission_view, robot_view
 from fleetd.mapping.world_map import GoalRejected
@@ -110,5 +111,6 @@ def create_app(rt: StationRuntime) -> FastAPI:
         except Exception as exc:  # the client went away mid-send
             log.debug("stream client gone: %s", exc)
 
+    drone_routes.install(app, api, rt)
     app.include_router(api)
     return app

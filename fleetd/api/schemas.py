@@ -64,6 +64,42 @@ class MissionOut(BaseModel):
     transitions: list[TransitionOut]
 
 
+class DroneOut(BaseModel):
+    link: str
+    mode: str | None = None
+    armed: bool | None = None
+    landed: bool | None = None
+    position: PoseOut | None = None
+    alt_m: float | None = None
+    battery_v: float | None = None
+    battery_pct: int | None = None
+    behaviour: str
+    reconnects: int = 0
+    last_error: str = ""
+
+
+class SurveyRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    area: Annotated[list[Point], Field(min_length=3, max_length=200)]
+    alt_m: Annotated[float, Field(gt=1.0, le=120.0)] = 20.0
+    side_overlap: Annotated[float, Field(ge=0.0, lt=0.95)] = 0.6
+    front_overlap: Annotated[float, Field(ge=0.0, lt=0.95)] = 0.7
+    arm_and_takeoff: bool = Field(default=False, description="let fleetd arm and take off if the vehicle is landed")
+
+
+class EscortRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    arm_and_takeoff: bool = Field(default=False, description="let fleetd arm and take off if the vehicle is landed")
+
+
+class SurveyOut(BaseModel):
+    waypoints: list[Point]
+    alt_m: float
+    line_spacing_m: float
+    trigger_spacing_m: float
+    drone: DroneOut
+
+
 class FleetOut(BaseModel):
     fleet: str
     station_id: str
@@ -75,6 +111,7 @@ class FleetOut(BaseModel):
     collisions: int
     bus_dropped: dict[str, int]
     mission: MissionOut
+    drone: DroneOut | None = None
 
 
 class ErrorOut(BaseModel):

@@ -1,7 +1,9 @@
 """Build API responses from the station's state (call with the runtime's lock held)."""
 from __future__ import annotations
 
-from fleetd.api.schemas import FleetOut, MissionOut, Point, PoseOut, RobotOut, TransitionOut
+import math
+
+from fleetd.api.schemas import DroneOut, FleetOut, MissionOut, Point, PoseOut, RobotOut, TransitionOut
 from fleetd.registry import RobotRecord
 from fleetd.runtime import StationRuntime
 
@@ -32,6 +34,21 @@ def mission_view(rt: StationRuntime) -> MissionOut:
     )
 
 
+def drone_view(rt: StationRuntime) -> DroneOut | None:
+    if rt.drone is None:
+        return None
+    t = rt.drone_link.telemetry()
+    sup = rt.drone
+    if t is None:
+        return DroneOut(link="connecting", behaviour=sup.behaviour, last_error=sup.last_error)
+    fin = math.isfinite(t.x_m)
+    return DroneOut(link=t.link.value, mode=t.mode, armed=t.armed, landed=t.landed,
+                    position=PoseOut(x_m=t.x_m, y_m=t.y_m, yaw_rad=t.yaw_rad) if fin else None,
+                    alt_m=t.alt_m if fin else None, battery_v=t.battery_v if math.isfinite(t.battery_v) else None,
+                    battery_pct=t.battery_pct if t.battery_pct >= 0 else None, behaviour=sup.behaviour,
+                    reconnects=t.reconnects, last_error=sup.last_error)
+
+
 def fleet_view(rt: StationRuntime) -> FleetOut:
     st = rt.station
     robots = [robot_view(rt, r) for r in sorted(st.registry.robots.values(), key=lambda r: r.robot_id)]
@@ -39,4 +56,4 @@ def fleet_view(rt: StationRuntime) -> FleetOut:
         fleet=rt.keys.fleet, station_id=st.cfg.station_id, clock_s=rt.now(),
         coordinator_state=st.coordinator.state.value, simulator_online=rt.sim_online,
         robots_online=sum(r.online for r in robots), robots=robots, collisions=len(rt.collisions),
-        bus_dropped=rt.bus.drops.by_reason(), mission=mission_view(rt))
+        bus_dropped=rt.bus.drops.by_reason(), mission=mission_view(rt), drone=drone_view(rt))
