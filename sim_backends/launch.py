@@ -28,7 +28,7 @@ log = logging.getLogger(__name__)
 
 
 def _dump(model) -> dict:
-    return model.model_dump(mode="json", by_alias=True)
+    return model.model_dump(mode="json", by_alias=True, exclude_none=True)   # TOML has no null
 
 
 class Stack:
