@@ -14,7 +14,7 @@ from sim_backends.scenario import RobotSpec, Scenario
 
 
 def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: str = "sim",
-                       api_port: int = 8080) -> StationConfig:
+                       api_port: int = 8080, drone_url: str | None = None, speed_factor: float = 1.0) -> StationConfig:
     m = scenario.mission
     prior = scenario.prior_map()
     raw = {
@@ -23,11 +23,20 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
         "api": {"port": api_port},
         "map": {
             "bounds_m": [prior.x_min, prior.y_min, prior.x_max, prior.y_max],
+            "origin": scenario.world.origin.model_dump(),
             "obstacles": [{"name": o.name, "polygon_m": [list(v) for v in o.polygon.vertices]} for o in prior.obstacles],
         },
         "mission": {"formation": m.formation, "spacing_m": m.spacing_m, "leader_speed_mps": m.leader_speed_mps,
                     "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots)},
     }
+    if drone_url and scenario.drone is not None:
+        cam = scenario.drone.camera
+        raw["drone"] = {
+            "url": drone_url, "system_id": scenario.drone.system_id,
+            # The simulated drone's failsafe timers run on simulated time: beat as often as it runs faster.
+            "gcs_heartbeat_hz": max(1.0, speed_factor),
+            "camera": {"width_px": cam.width_px, "height_px": cam.height_px, "fx_px": cam.fx_px, "fy_px": cam.fy_px},
+        }
     return parse_config(raw, StationConfig, source=f"scenario {scenario.scenario.name}")
 
 

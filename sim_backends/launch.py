@@ -44,6 +44,8 @@ class Stack:
         self.log_level = log_level
         names = ["sim", "fleetd"] + [r.id for r in self.scenario.robots]
         self.endpoints = {n: f"tcp/127.0.0.1:{base_port + i}" for i, n in enumerate(names)}
+        # The drone's MAVLink link (UDP), on the port after the bus ports, when the scenario has a drone.
+        self.drone_port = base_port + len(names) if self.scenario.drone is not None else None
         self.procs: dict[str, subprocess.Popen] = {}
 
     @property
@@ -55,7 +57,9 @@ class Stack:
                          connect=tuple(e for n, e in self.endpoints.items() if n != name))
 
     def write_configs(self) -> None:
-        st = station_config_for(self.scenario, self.bus_for("fleetd"), clock="sim", api_port=self.api_port)
+        drone_url = f"udpin:127.0.0.1:{self.drone_port}" if self.drone_port else None
+        st = station_config_for(self.scenario, self.bus_for("fleetd"), clock="sim", api_port=self.api_port,
+                                drone_url=drone_url, speed_factor=self.speed)
         (self.run_dir / "fleetd.toml").write_text(tomli_w.dumps(_dump(st)))
         for robot in self.scenario.robots:
             cfg = agent_config_for(self.scenario, robot, self.bus_for(robot.id), clock="sim")
@@ -67,7 +71,8 @@ class Stack:
         cmds = {
             "sim": [py, "-m", "sim_backends.main", "--log-level", self.log_level, "serve",
                     "--scenario", str(self.scenario_path), "--speed", str(self.speed), "--fleet", self.fleet,
-                    "--listen", *sim_bus.listen, "--connect", *sim_bus.connect],
+                    "--listen", *sim_bus.listen, "--connect", *sim_bus.connect]
+                   + (["--drone-mavlink", f"udpout:127.0.0.1:{self.drone_port}"] if self.drone_port else []),
             "fleetd": [py, "-m", "fleetd.main", "--config", str(self.run_dir / "fleetd.toml"), "--log-level", self.log_level],
         }
         for robot in self.scenario.robots:

@@ -43,7 +43,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     bus = BusConfig(fleet=args.fleet, listen=tuple(args.listen), connect=tuple(args.connect))
-    server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed)
+    server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed, drone_mavlink=args.drone_mavlink)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: server.stop())
     thread = threading.Thread(target=server.run, name="sim", daemon=True)
@@ -115,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     serve.add_argument("--fleet", default="default")
     serve.add_argument("--listen", nargs="*", default=["tcp/127.0.0.1:7447"])
     serve.add_argument("--connect", nargs="*", default=[])
+    serve.add_argument("--drone-mavlink", help="run the scenario's drone with its MAVLink link here "
+                                                "(e.g. udpout:127.0.0.1:14550); without it the drone is not simulated")
     serve.set_defaults(func=_cmd_serve)
 
     drone = sub.add_parser("drone", help="run the simulated drone alone, speaking MAVLink 2 like ArduCopter SITL")

@@ -99,6 +99,8 @@ class RobotSpec(FrozenConfig):
     odometry: OdometrySpec = OdometrySpec()
     gps: GpsSpec | None = GpsSpec()
     lidar: LidarSpec | None = None
+    # The ArUco marker (DICT_4X4_50) on the robot's top; default: its position in the list, from 1.
+    marker_id: int | None = Field(default=None, ge=0, le=49)
 
 
 class DroneLimitsSpec(FrozenConfig):
@@ -118,11 +120,30 @@ class BatterySpec(FrozenConfig):
     initial_charge: float = Field(default=1.0, gt=0, le=1)
 
 
+class DroneCameraSpec(FrozenConfig):
+    """The drone's downward camera: intrinsics (pixels), rate and image degradations."""
+
+    rate_hz: float = Field(default=2.0, gt=0, le=30)
+    width_px: int = Field(default=1280, gt=0)
+    height_px: int = Field(default=960, gt=0)
+    fx_px: float = Field(default=1000.0, gt=0)
+    fy_px: float = Field(default=1000.0, gt=0)
+    noise_std: float = Field(default=3.0, ge=0)
+    # 1-sigma of the attitude jitter added to each frame, rad.
+    jitter_rad: float = Field(default=0.003, ge=0)
+    # Exposure varies frame to frame by this fraction (1-sigma), around 1.
+    exposure_std: float = Field(default=0.05, ge=0)
+    jpeg_quality: int = Field(default=85, ge=10, le=100)
+    texture_m_per_px: float = Field(default=0.05, gt=0)
+    marker_size_m: float = Field(default=0.4, gt=0)
+
+
 class DroneSpec(FrozenConfig):
     """The accompanying multirotor (simulated ArduCopter), started landed and disarmed."""
 
     id: str = Field(default="drone1", pattern=r"^[A-Za-z0-9_\-]+$")
     system_id: int = Field(default=1, ge=1, le=255)
+    camera: DroneCameraSpec = DroneCameraSpec()
     # Start (home) position on the ground, x_m, y_m in the world frame, and yaw.
     home_m: tuple[float, float] = (0.0, -5.0)
     yaw_rad: float = 0.0

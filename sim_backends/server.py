@@ -28,7 +28,8 @@ CLOCK_HZ = 25.0
 
 
 class SimServer:
-    def __init__(self, scenario: Scenario, bus_cfg: BusConfig, speed_factor: float | None = None, seed: int | None = None):
+    def __init__(self, scenario: Scenario, bus_cfg: BusConfig, speed_factor: float | None = None, seed: int | None = None,
+                 drone_mavlink: str | None = None):
         self.scenario = scenario
         self.speed = speed_factor or scenario.clock.speed_factor
         self.world = SimWorld(scenario, np.random.default_rng(scenario.scenario.seed if seed is None else seed))
@@ -38,6 +39,11 @@ class SimServer:
         self._stop = threading.Event()
         self.behind_s = 0.0
         self.bus.subscribe(f"{self.keys.root}/sim/robot/*/cmd_vel", VelocityCommand, self._on_cmd_vel)
+        self.drone = None
+        if scenario.drone is not None and drone_mavlink:
+            from sim_backends.drone.simulated import SimulatedDrone
+
+            self.drone = SimulatedDrone(scenario, drone_mavlink, np.random.default_rng(self.world.rng.integers(1 << 31)))
 
     def _on_cmd_vel(self, key: str, cmd: VelocityCommand) -> None:
         if self.keys.robot_id_from(key) != cmd.robot_id:
@@ -67,6 +73,10 @@ class SimServer:
                 self.bus.publish(self.keys.sim_collision, ev)
             if tick % clock_every == 0:
                 self.bus.publish(self.keys.sim_clock, SimClock(stamp_s=t, speed_factor=self.speed, period_s=clock_period))
+            if self.drone is not None:
+                frame = self.drone.step(t, dt, self.world)
+                if frame is not None:
+                    self.bus.put_bytes(self.keys.drone_frame(self.drone.id), frame, reliable=False)
             if tick % truth_every == 0:
                 with self._lock:
                     truth = self.world.truth()
@@ -81,4 +91,6 @@ class SimServer:
 
     def close(self) -> None:
         self.stop()
+        if self.drone is not None:
+            self.drone.close()
         self.bus.close()

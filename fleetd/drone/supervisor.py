@@ -15,7 +15,6 @@ from __future__ import annotations
 import logging
 import math
 import threading
-import time
 from typing import Callable
 
 from fleetd.drone import CommandDenied, DroneLink, LinkDown, LinkState

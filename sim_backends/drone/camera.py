@@ -151,10 +151,18 @@ class NadirCamera:
         img_corners = project(h, corners).astype(np.float32)
         marker = self._marker(r.marker_id)
         n = marker.shape[0] - 1
+        # Warp only into the marker's bounding box: a full-frame warp per robot would cost ~10 ms each.
+        x0, y0 = np.floor(img_corners.min(axis=0)).astype(int) - 1
+        x1, y1 = np.ceil(img_corners.max(axis=0)).astype(int) + 2
+        x0, y0 = max(x0, 0), max(y0, 0)
+        x1, y1 = min(x1, frame.shape[1]), min(y1, frame.shape[0])
+        if x1 <= x0 or y1 <= y0:
+            return
         src = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float32)
-        warp = cv2.getPerspectiveTransform(src, img_corners)
-        size = (frame.shape[1], frame.shape[0])
+        warp = cv2.getPerspectiveTransform(src, img_corners - np.array([x0, y0], np.float32))
+        size = (x1 - x0, y1 - y0)
         patch = cv2.warpPerspective(marker, warp, size, flags=cv2.INTER_LINEAR)
         mask = cv2.warpPerspective(np.full(marker.shape[:2], 255, np.uint8), warp, size, flags=cv2.INTER_LINEAR)
         m = (mask.astype(np.float32) / 255.0)[..., None]
-        frame[:] = (patch * m + frame * (1.0 - m)).astype(np.uint8)
+        roi = frame[y0:y1, x0:x1]
+        roi[:] = (patch * m + roi * (1.0 - m)).astype(np.uint8)

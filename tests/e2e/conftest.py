@@ -48,7 +48,7 @@ class Observer:
 @pytest.fixture
 def stack(tmp_path):
     """The default scenario's processes, started; stopped (and checked to stop cleanly) afterwards."""
-    base = free_port_range(8)
+    base = free_port_range(9)
     s = Stack("default", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
               fleet=f"e2e{base}")
     s.start()

@@ -51,7 +51,7 @@ def test_demo_runs_the_mission_and_shuts_every_child_down_on_sigterm(tmp_path):
     port = free_port()
     proc = subprocess.Popen([PY, "-m", "sim_backends.main", "run", "--scenario", "default", "--speed", "4",
                              "--port", str(port), "--run-dir", str(tmp_path / "demo"),
-                             "--bus-port", str(free_port_range(7))],
+                             "--bus-port", str(free_port_range(8))],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
     try:

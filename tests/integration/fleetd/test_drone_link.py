@@ -1,6 +1,5 @@
 """fleetd's DroneLink against the simulated drone over real UDP on loopback."""
 import math
-import time
 
 import pytest
 

@@ -1,0 +1,56 @@
+"""The drone in the full simulation (real processes): fleetd's MAVLink link to the simulated
+drone, the escort behaviour over the moving group, and camera frames on the bus that show
+the robots' ArUco markers where the drone's pose says they are."""
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from fleetd.frames.bus import BusFrameSource
+from sim_backends.drone.camera import ARUCO_DICT, CameraPose, ground_homography, project
+from fleetd.drone.camera_model import CameraModel
+from tests.conftest import wait_for
+
+pytestmark = pytest.mark.e2e
+
+
+def test_escort_over_the_moving_group_and_frames_on_the_bus(stack, observer):
+    stack.wait_online(timeout_s=60)
+    drone = wait_for(lambda: (d := stack.request("GET", "/drone")[1]) and d.get("link") == "connected" and d, 30,
+                     "fleetd's link to the simulated drone", poll_s=0.3)
+    assert drone["landed"] and not drone["armed"]
+    status, body = stack.request("POST", "/drone/escort")
+    assert status == 409 and "arm_and_takeoff" in body["message"]        # never arms unasked
+    status, body = stack.request("POST", "/drone/escort", {"arm_and_takeoff": True})
+    assert status == 200, body
+    stack.start_mission()
+
+    def over_group():
+        _, d = stack.request("GET", "/drone")
+        t = observer.latest_truth()
+        if not d.get("position") or t is None or d["alt_m"] < 10.0:
+            return None
+        leader = next(r for r in t.robots if r.robot_id == stack.scenario.leader.id)
+        return d if math.hypot(d["position"]["x_m"] - leader.pose.x_m, d["position"]["y_m"] - leader.pose.y_m) < 10 \
+            else None
+    wait_for(over_group, 90, "the drone to hold station over the moving group", poll_s=0.5)
+
+    frames = BusFrameSource(observer.bus, stack.scenario.drone.id)
+    frame = wait_for(lambda: frames.next_frame(0.5), 30, "a camera frame on the bus")
+    assert frame.has_pose and frame.alt_m > 10.0 and frame.image.shape == (960, 1280, 3)
+    # The markers the camera shows sit where the frame's pose projects the robots (within the
+    # jitter and JPEG noise of the simulated camera; exact agreement is the camera's unit test).
+    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(ARUCO_DICT), cv2.aruco.DetectorParameters())
+    corners, ids, _ = detector.detectMarkers(cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY))
+    assert ids is not None and len(ids) >= 3, "the robots' markers should be in view"
+    truth = min(observer.truth, key=lambda t: abs(t.stamp_s - frame.stamp_s))
+    h = ground_homography(CameraModel(), CameraPose(frame.x_m, frame.y_m, frame.alt_m, frame.yaw_rad,
+                                                    frame.roll_rad, frame.pitch_rad))
+    by_marker = {k + 1: r for k, r in enumerate(stack.scenario.robots)}
+    for mid, c in zip(ids.ravel(), corners):
+        robot = next(r for r in truth.robots if r.robot_id == by_marker[int(mid)].id)
+        predicted = project(h, np.array([[robot.pose.x_m, robot.pose.y_m]]))[0]
+        assert np.linalg.norm(c.reshape(4, 2).mean(axis=0) - predicted) < 15.0   # ~3 sigma of the jitter
+    frames.close()
+    assert stack.request("POST", "/drone/rtl")[0] == 200
