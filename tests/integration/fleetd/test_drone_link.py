@@ -1,5 +1,9 @@
 """fleetd's DroneLink against the simulated drone over real UDP on loopback."""
 import math
+import signal
+import socket
+import subprocess
+import sys
 
 import pytest
 
@@ -82,25 +86,57 @@ def test_land_command(linked):
     wait_for(lambda: (t := link.telemetry()) and t.landed and not t.armed, 60, "landing")
 
 
-def test_link_loss_and_recovery():
+def drone_process(port):
+    return subprocess.Popen([sys.executable, "-m", "sim_backends.main", "drone", "--mavlink",
+                             f"udpout:127.0.0.1:{port}", "--speed", str(SPEED)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def test_link_loss_and_recovery_with_the_vehicle_process():
     port = free_port()
-    link = MavlinkDroneLink(f"udpin:127.0.0.1:{port}", FRAME, heartbeat_timeout_s=2.0)
-    drone = start_drone(port)
+    link = MavlinkDroneLink(f"udpin:127.0.0.1:{port}", FRAME, heartbeat_timeout_s=2.0, gcs_heartbeat_hz=SPEED)
+    proc = drone_process(port)
     try:
-        assert link.wait_connected(15)
-        drone.close()                                        # the vehicle goes away
+        assert link.wait_connected(30)
+        proc.send_signal(signal.SIGKILL)                     # the vehicle process dies
+        proc.wait(10)
         wait_for(lambda: link.state is LinkState.LOST, 10, "the link to be reported lost")
         with pytest.raises(LinkDown):
             link.arm()
         with pytest.raises(LinkDown):
             link.goto(1, 1, 5)
-        drone = start_drone(port)                            # and comes back
-        wait_for(lambda: link.state is LinkState.CONNECTED, 15, "the link to come back")
+        proc = drone_process(port)                           # and starts again
+        wait_for(lambda: link.state is LinkState.CONNECTED, 30, "the link to come back")
         assert link.telemetry().reconnects == 1
         link.set_mode("GUIDED")
     finally:
         link.close()
-        drone.close()
+        proc.kill()
+        proc.wait(10)
+
+
+def test_losing_fleetds_heartbeats_puts_the_vehicle_in_rtl(linked):
+    link, drone, _ = linked
+    drone.autopilot.params.set("FS_GCS_TIMEOUT", 3.0)
+    link.set_mode("GUIDED")
+    link.arm()
+    link.takeoff(6.0)
+    wait_for(lambda: link.telemetry().alt_m > 5.5, 30, "the climb")
+    stopped_at = drone.now
+    link.close()                                             # fleetd goes away: no more GCS heartbeats
+    wait_for(lambda: drone.autopilot.mode.name == "RTL", 20, "the vehicle's GCS failsafe")
+    # The last heartbeat went out up to one heartbeat period (1 s simulated here) before `stopped_at`.
+    assert 3.0 - 1.0 - 0.1 <= drone.now - stopped_at <= 3.0 + 0.5
+
+
+def test_garbage_at_fleetds_link_is_ignored(linked):
+    link, _drone, port = linked
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        for junk in (b"\xfd" * 30, bytes(range(256)), b"hello"):
+            s.sendto(junk, ("127.0.0.1", port))
+    link.set_mode("GUIDED")                                  # commands still go through
+    wait_for(lambda: link.telemetry().mode == "GUIDED", 5, "the mode after the junk")
+    assert link.state is LinkState.CONNECTED
 
 
 def test_signed_link_and_a_wrong_key(tmp_path):
