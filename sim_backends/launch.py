@@ -33,7 +33,8 @@ def _dump(model) -> dict:
 
 class Stack:
     def __init__(self, scenario_path: str | Path, run_dir: str | Path, base_port: int = 17450, api_port: int = 8080,
-                 speed_factor: float | None = None, fleet: str = "sim", log_level: str = "INFO"):
+                 speed_factor: float | None = None, fleet: str = "sim", log_level: str = "INFO",
+                 with_drone: bool = True):
         self.scenario_path = Path(scenario_path)
         self.scenario: Scenario = load_scenario(scenario_path)
         self.run_dir = Path(run_dir)
@@ -45,7 +46,7 @@ class Stack:
         names = ["sim", "fleetd"] + [r.id for r in self.scenario.robots]
         self.endpoints = {n: f"tcp/127.0.0.1:{base_port + i}" for i, n in enumerate(names)}
         # The drone's MAVLink link (UDP), on the port after the bus ports, when the scenario has a drone.
-        self.drone_port = base_port + len(names) if self.scenario.drone is not None else None
+        self.drone_port = base_port + len(names) if self.scenario.drone is not None and with_drone else None
         self.procs: dict[str, subprocess.Popen] = {}
 
     @property
@@ -151,9 +152,10 @@ class Stack:
 
 
 def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | None, auto_start: bool,
-             bus_port: int = 17450) -> int:
+             bus_port: int = 17450, with_drone: bool = True) -> int:
     """Start the whole stack, start the scenario's mission, run until Ctrl-C / SIGTERM."""
-    stack = Stack(scenario_path, run_dir, base_port=bus_port, api_port=api_port, speed_factor=speed)
+    stack = Stack(scenario_path, run_dir, base_port=bus_port, api_port=api_port, speed_factor=speed,
+                  with_drone=with_drone)
     stop = {"now": False}
 
     def on_signal(*_):

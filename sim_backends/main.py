@@ -33,7 +33,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from sim_backends.launch import run_demo
 
     return run_demo(args.scenario, args.run_dir, args.port, args.speed, auto_start=not args.no_start,
-                    bus_port=args.bus_port)
+                    bus_port=args.bus_port, with_drone=not args.no_drone)
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -106,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--bus-port", type=int, default=17450,
                      help="first of the consecutive loopback ports the distributed run's processes listen on")
     run.add_argument("--no-start", action="store_true", help="do not start the mission; wait for the API")
+    run.add_argument("--no-drone", action="store_true", help="leave the scenario's drone out of the distributed run")
     run.set_defaults(func=_cmd_run)
 
     serve = sub.add_parser("serve", help="run the simulator process on the bus")

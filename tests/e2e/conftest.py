@@ -11,7 +11,7 @@ from agents.wire.messages import CollisionEvent, RobotState, SimTruth
 from sim_backends.launch import Stack
 from tests.conftest import free_port, free_port_range
 
-E2E_SPEED = 5.0
+E2E_SPEED = 4.0
 
 
 class Observer:
@@ -46,11 +46,12 @@ class Observer:
 
 
 @pytest.fixture
-def stack(tmp_path):
-    """The default scenario's processes, started; stopped (and checked to stop cleanly) afterwards."""
+def stack(request, tmp_path):
+    """The default scenario's processes, started; stopped afterwards.  Without the drone unless the
+    test is marked ``with_drone`` (its MAVLink traffic and camera load the two cores)."""
     base = free_port_range(9)
     s = Stack("default", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
-              fleet=f"e2e{base}")
+              fleet=f"e2e{base}", with_drone=request.node.get_closest_marker("with_drone") is not None)
     s.start()
     yield s
     s.stop()

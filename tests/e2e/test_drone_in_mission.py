@@ -12,7 +12,7 @@ from sim_backends.drone.camera import ARUCO_DICT, CameraPose, ground_homography,
 from fleetd.drone.camera_model import CameraModel
 from tests.conftest import wait_for
 
-pytestmark = pytest.mark.e2e
+pytestmark = [pytest.mark.e2e, pytest.mark.with_drone]
 
 
 def test_escort_over_the_moving_group_and_frames_on_the_bus(stack, observer):
