@@ -37,6 +37,8 @@ class SimServer:
         self.keys = FleetKeys(bus_cfg.fleet)
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self._finished = threading.Event()
+        self._finished.set()   # not running
         self.behind_s = 0.0
         self.bus.subscribe(f"{self.keys.root}/sim/robot/*/cmd_vel", VelocityCommand, self._on_cmd_vel)
         self.drone = None
@@ -53,6 +55,13 @@ class SimServer:
             self.world.set_velocity(cmd)
 
     def run(self) -> None:
+        self._finished.clear()
+        try:
+            self._run()
+        finally:
+            self._finished.set()
+
+    def _run(self) -> None:
         self.bus.declare_presence(self.keys.alive_sim)
         dt = 1.0 / self.scenario.clock.physics_hz
         truth_every = max(1, round(self.scenario.clock.physics_hz / TRUTH_HZ))
@@ -91,6 +100,7 @@ class SimServer:
 
     def close(self) -> None:
         self.stop()
+        self._finished.wait(5.0)   # the loop may be mid-publish: let it end before the session goes
         if self.drone is not None:
             self.drone.close()
         self.bus.close()
