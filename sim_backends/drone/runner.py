@@ -27,6 +27,7 @@ class SimDrone:
         self.speed = speed_factor
         self.now = 0.0
         self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
 
     def run(self) -> None:
         dt = 1.0 / STEP_HZ
@@ -43,13 +44,15 @@ class SimDrone:
                 self._stop.wait(lag)
 
     def start(self) -> threading.Thread:
-        thread = threading.Thread(target=self.run, name="sim-drone", daemon=True)
-        thread.start()
-        return thread
+        self._thread = threading.Thread(target=self.run, name="sim-drone", daemon=True)
+        self._thread.start()
+        return self._thread
 
     def stop(self) -> None:
         self._stop.set()
 
     def close(self) -> None:
         self.stop()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
         self.vehicle.close()
