@@ -150,3 +150,42 @@ def test_gcs_heartbeat_loss_triggers_rtl(drone_and_gcs):
     assert drone.autopilot.gcs_failsafe
     assert 3.0 <= drone.now - t_last <= 3.0 + 1.5   # simulated seconds, within the heartbeat spacing
     assert any("GCS Failsafe" in t for t in gcs.texts)
+
+
+def test_command_int_reposition_and_global_target(drone_and_gcs):
+    drone, gcs = drone_and_gcs
+    takeoff(gcs, 8.0)
+    lat, lon, _ = drone.frame.to_geodetic(-10.0, 5.0, 0.0)
+    gcs.conn.mav.command_int_send(1, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mav.MAV_CMD_DO_REPOSITION, 0, 0,
+                                  -1, 0, 0, math.nan, int(lat * 1e7), int(lon * 1e7), 9.0)
+    assert gcs.recv("COMMAND_ACK", cond=lambda m: m.command == mav.MAV_CMD_DO_REPOSITION).result == \
+        mav.MAV_RESULT_ACCEPTED
+    gcs.wait(lambda m: m.get_type() == "LOCAL_POSITION_NED" and math.hypot(m.y + 10, m.x - 5) < 0.5, 40, "reposition")
+    lat, lon, _ = drone.frame.to_geodetic(3.0, -2.0, 0.0)
+    gcs.conn.mav.set_position_target_global_int_send(0, 1, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111111000,
+                                                     int(lat * 1e7), int(lon * 1e7), 7.0, 0, 0, 0, 0, 0, 0, 0, 0)
+    gcs.wait(lambda m: m.get_type() == "LOCAL_POSITION_NED" and math.hypot(m.y - 3, m.x + 2) < 0.5
+             and abs(m.z + 7) < 0.5, 40, "the global target")
+    # A reposition to a place that is not one is refused.
+    gcs.conn.mav.command_int_send(1, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mav.MAV_CMD_DO_REPOSITION, 0, 0,
+                                  -1, 0, 0, math.nan, int(95 * 1e7), 0, 9.0)
+    assert gcs.recv("COMMAND_ACK", cond=lambda m: m.command == mav.MAV_CMD_DO_REPOSITION).result == mav.MAV_RESULT_DENIED
+
+
+def test_mission_download_and_clear(drone_and_gcs):
+    drone, gcs = drone_and_gcs
+    lat, lon, _ = drone.frame.to_geodetic(5.0, 5.0, 0.0)
+    items = [(mav.MAV_CMD_NAV_WAYPOINT, 0, 0, 0), (mav.MAV_CMD_NAV_WAYPOINT, int(lat * 1e7), int(lon * 1e7), 12.0)]
+    gcs.conn.mav.mission_count_send(1, 1, len(items), mav.MAV_MISSION_TYPE_MISSION)
+    while (msg := gcs.recv(["MISSION_REQUEST_INT", "MISSION_ACK"])).get_type() != "MISSION_ACK":
+        cmd, la, lo, alt = items[msg.seq]
+        gcs.conn.mav.mission_item_int_send(1, 1, msg.seq, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1,
+                                           0, 0, 0, 0, la, lo, alt, mav.MAV_MISSION_TYPE_MISSION)
+    gcs.conn.mav.mission_request_list_send(1, 1, mav.MAV_MISSION_TYPE_MISSION)
+    assert gcs.recv("MISSION_COUNT").count == 2
+    gcs.conn.mav.mission_request_int_send(1, 1, 1, mav.MAV_MISSION_TYPE_MISSION)
+    item = gcs.recv("MISSION_ITEM_INT", cond=lambda m: m.seq == 1)
+    assert (item.x, item.y, item.z) == (int(lat * 1e7), int(lon * 1e7), 12.0)
+    gcs.conn.mav.mission_clear_all_send(1, 1, mav.MAV_MISSION_TYPE_MISSION)
+    assert gcs.recv("MISSION_ACK").type == mav.MAV_MISSION_ACCEPTED and drone.autopilot.mission == []
+    assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, int(Mode.AUTO)) == mav.MAV_RESULT_DENIED   # no mission
