@@ -167,3 +167,17 @@ def test_signed_link_and_a_wrong_key(tmp_path):
     bad.write_text("abc")
     with pytest.raises(ValueError, match="32 bytes"):
         load_signing_key(bad)
+
+
+def test_tcp_link():
+    port = free_port()
+    drone = SimDrone(DroneSpec(), ORIGIN, f"tcpin:127.0.0.1:{port}", speed_factor=SPEED)
+    drone.start()
+    link = MavlinkDroneLink(f"tcp:127.0.0.1:{port}", FRAME, gcs_heartbeat_hz=SPEED)
+    try:
+        assert link.wait_connected(20)
+        link.set_mode("GUIDED")
+        wait_for(lambda: link.telemetry().mode == "GUIDED", 10, "GUIDED over TCP")
+    finally:
+        link.close()
+        drone.close()
