@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+import select
 import threading
 import time
 from pathlib import Path
@@ -66,6 +67,9 @@ class MavlinkDroneLink:
         self.state = LinkState.CONNECTING
         self.reconnects = 0
         self._cond = threading.Condition()
+        # pymavlink connections are not thread-safe (a udpin link's client set changes as it reads):
+        # every read and write of `conn` holds this lock; the reader waits on the socket outside it.
+        self._io = threading.Lock()
         self._acks: dict[int, int] = {}
         self._texts: list[tuple[float, str]] = []
         self._last_vehicle_hb: float | None = None
@@ -84,18 +88,39 @@ class MavlinkDroneLink:
             now = time.monotonic()
             if now >= next_hb:
                 next_hb = now + self.gcs_heartbeat_period_s
-                try:
-                    self.conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
-                except OSError:
-                    pass
+                self._send(lambda m: m.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
+                                                      mav.MAV_STATE_ACTIVE))
             self._supervise(now)
-            try:
-                msg = self.conn.recv_match(blocking=True, timeout=0.1)
-            except Exception as exc:   # a corrupt frame or a dropped serial port: keep reading
-                log.debug("drone link read failed: %s", exc)
-                continue
-            if msg is not None and msg.get_srcSystem() == self.target:
-                self._on_message(msg, time.monotonic())
+            self._wait_readable(0.05)
+            while True:
+                try:
+                    with self._io:
+                        msg = self.conn.recv_match(blocking=False)
+                except Exception as exc:   # a corrupt frame or a dropped serial port: keep reading
+                    log.debug("drone link read failed: %s", exc)
+                    break
+                if msg is None:
+                    break
+                if msg.get_srcSystem() == self.target:
+                    self._on_message(msg, time.monotonic())
+
+    def _wait_readable(self, timeout_s: float) -> None:
+        fd = getattr(self.conn, "fd", None)
+        if fd is None:
+            self._stop.wait(timeout_s)
+            return
+        try:
+            select.select([fd], [], [], timeout_s)
+        except (OSError, ValueError):
+            self._stop.wait(timeout_s)
+
+    def _send(self, emit) -> None:
+        """Run ``emit(conn.mav)`` under the I/O lock; a send that fails (no route, port gone) is logged."""
+        try:
+            with self._io:
+                emit(self.conn.mav)
+        except OSError as exc:
+            log.debug("drone link send failed: %s", exc)
 
     def _supervise(self, now: float) -> None:
         with self._cond:
@@ -171,7 +196,7 @@ class MavlinkDroneLink:
                     raise LinkDown(f"{name}: the drone link is {self.state.value}")
                 self._acks.pop(command, None)
                 sent_at = time.monotonic()
-            self.conn.mav.command_long_send(self.target, 1, command, confirmation, *p)
+            self._send(lambda m: m.command_long_send(self.target, 1, command, confirmation, *p))
             with self._cond:
                 if self._cond.wait_for(lambda: command in self._acks, self.ack_timeout_s):
                     result = self._acks.pop(command)
@@ -217,9 +242,9 @@ class MavlinkDroneLink:
         yaw = enu_yaw_to_heading(yaw_rad) if yaw_rad is not None else 0.0
         if yaw > math.pi:
             yaw -= 2 * math.pi
-        self.conn.mav.set_position_target_global_int_send(0, self.target, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                                                          mask, int(round(lat * 1e7)), int(round(lon * 1e7)), alt_m,
-                                                          0, 0, 0, 0, 0, 0, yaw, 0)
+        self._send(lambda m: m.set_position_target_global_int_send(
+            0, self.target, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mask, int(round(lat * 1e7)),
+            int(round(lon * 1e7)), alt_m, 0, 0, 0, 0, 0, 0, yaw, 0))
 
     def upload_mission(self, waypoints: list[tuple[float, float, float]], takeoff_alt_m: float | None = None,
                        end: str = "rtl", timeout_s: float = 10.0) -> None:
@@ -235,7 +260,7 @@ class MavlinkDroneLink:
             if self.state is not LinkState.CONNECTED:
                 raise LinkDown("mission upload: the drone link is down")
             self._mission_requests.clear()
-        self.conn.mav.mission_count_send(self.target, 1, len(items), mav.MAV_MISSION_TYPE_MISSION)
+        self._send(lambda m: m.mission_count_send(self.target, 1, len(items), mav.MAV_MISSION_TYPE_MISSION))
         deadline = time.monotonic() + timeout_s
         while True:
             with self._cond:
@@ -247,10 +272,13 @@ class MavlinkDroneLink:
                     raise CommandDenied("mission upload", f"MISSION_ACK {msg.type}")
                 return
             cmd, lat, lon, alt = items[msg.seq]
-            self.conn.mav.mission_item_int_send(self.target, 1, msg.seq, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd,
-                                                0, 1, 0, 0, 0, 0, lat, lon, alt, mav.MAV_MISSION_TYPE_MISSION)
+            seq = msg.seq
+            self._send(lambda m: m.mission_item_int_send(self.target, 1, seq, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                                                         cmd, 0, 1, 0, 0, 0, 0, lat, lon, alt,
+                                                         mav.MAV_MISSION_TYPE_MISSION))
 
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
-        self.conn.close()
+        with self._io:
+            self.conn.close()
