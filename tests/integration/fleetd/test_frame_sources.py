@@ -71,13 +71,13 @@ def test_bus_frames_carry_the_pose(bus_mesh):
     header = CameraFrameHeader(stamp_s=5.0, drone_id="d1", seq=3, x_m=1.0, y_m=2.0, z_m=20.0, yaw_rad=0.4,
                                intrinsics=INTR)
     key = FleetKeys("test").drone_frame("d1")
-    camera.put_bytes(key, b"FLFRgarbage")                  # dropped and counted, never raised
     frame = wait_for(lambda: (camera.put_bytes(key, pack_frame(header, jpeg.tobytes())), src.next_frame(0.05))[1],
                      10, "a frame over the bus")
     assert (frame.stamp_s, frame.x_m, frame.y_m, frame.alt_m, frame.yaw_rad, frame.seq) == (5.0, 1.0, 2.0, 20.0, 0.4, 3)
     assert frame.image.shape == (48, 64, 3)
     assert float(np.abs(frame.image.astype(int) - image(2)).mean()) < 10   # JPEG is lossy
-    wait_for(lambda: station.drops.total >= 1, 5, "the garbage frame to be counted")
+    camera.put_bytes(key, b"FLFRgarbage")                  # now that the link is up: dropped and counted
+    wait_for(lambda: src.next_frame(0.05) is None and station.drops.total >= 1, 5, "the garbage frame to be counted")
     src.close()
 
 
