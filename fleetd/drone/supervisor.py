@@ -3,7 +3,8 @@
 * survey: a lawnmower over an area (`fleetd.drone.survey`) uploaded as a mission and flown
   in AUTO (with a takeoff item when asked to arm and take off);
 * escort: GUIDED setpoints, rate-limited, that hold station over the group
-  (`fleetd.drone.escort`), recomputed from the robots' latest positions;
+  (`fleetd.drone.escort`), recomputed from the robots' latest positions, at a constant
+  altitude that only changes when the view needs it;
 * return / land: RTL / LAND.
 
 It never arms or takes off unless the request says so (``arm_and_takeoff``).  When the
@@ -37,6 +38,7 @@ class DroneSupervisor:
         self.behaviour = "idle"
         self.survey: Survey | None = None
         self.last_error = ""
+        self.escort_alt_m: float | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="drone-behaviour", daemon=True)
@@ -85,6 +87,7 @@ class DroneSupervisor:
             self.link.set_mode("GUIDED")
         with self._lock:
             self.behaviour = "escort"
+            self.escort_alt_m = None
 
     def land(self) -> None:
         self._require_link("land")
@@ -113,10 +116,20 @@ class DroneSupervisor:
                 if not robots or not math.isfinite(heading):
                     continue
                 target = escort_target(robots, heading, self.camera, self.escort_params)
-                self.link.goto(target.x_m, target.y_m, target.alt_m, target.yaw_rad)
+                alt = self._hold_altitude(target.alt_m)
+                self.link.goto(target.x_m, target.y_m, alt, target.yaw_rad)
             except (LinkDown, CommandDenied, ValueError) as exc:
                 self.last_error = str(exc)
                 log.warning("escort setpoint not sent: %s", exc)
+
+    def _hold_altitude(self, needed_m: float) -> float:
+        """Constant altitude while the group's spread allows: climb at once when the view needs
+        it, come down only when it could be 5 m lower."""
+        alt = self.escort_alt_m
+        if alt is None or needed_m > alt or needed_m < alt - 5.0:
+            alt = needed_m
+        self.escort_alt_m = alt
+        return alt
 
     def close(self) -> None:
         self._stop.set()

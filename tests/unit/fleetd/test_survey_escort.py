@@ -64,3 +64,14 @@ def test_escort_altitude_is_clamped():
     assert escort_target([(0.0, 0.0)], 1.0, CAM, tiny).alt_m == 12.0
     with pytest.raises(ValueError):
         escort_target([], 0.0, CAM)
+
+
+def test_escort_altitude_is_held_constant_within_a_band():
+    from fleetd.drone.supervisor import DroneSupervisor
+
+    sup = DroneSupervisor.__new__(DroneSupervisor)   # the altitude rule alone, no link or thread
+    sup.escort_alt_m = None
+    assert sup._hold_altitude(20.0) == 20.0
+    assert sup._hold_altitude(18.0) == 20.0     # could come down a little: stays
+    assert sup._hold_altitude(23.0) == 23.0     # the view needs more: climbs
+    assert sup._hold_altitude(17.5) == 17.5     # 5.5 m lower is enough: comes down
