@@ -48,3 +48,11 @@ def escort_target(robots: list[tuple[float, float]], heading_rad: float, camera:
     # The image's x axis runs across the heading (left-right), its y axis along it.
     alt = camera.altitude_to_cover(half_left + p.margin_m, half_fwd + p.margin_m)
     return EscortTarget(tx, ty, min(p.max_alt_m, max(p.min_alt_m, alt)), heading_rad)
+
+
+def hold_altitude(current_m: float | None, needed_m: float, band_m: float = 5.0) -> float:
+    """Constant altitude while the view allows: climb at once when ``needed_m`` is higher,
+    come down only when it is more than ``band_m`` lower."""
+    if current_m is None or needed_m > current_m or needed_m < current_m - band_m:
+        return needed_m
+    return current_m

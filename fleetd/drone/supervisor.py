@@ -20,7 +20,7 @@ from typing import Callable
 
 from fleetd.drone import CommandDenied, DroneLink, LinkDown, LinkState
 from fleetd.drone.camera_model import CameraModel
-from fleetd.drone.escort import EscortParams, escort_target
+from fleetd.drone.escort import EscortParams, escort_target, hold_altitude
 from fleetd.drone.survey import Survey, lawnmower
 
 log = logging.getLogger(__name__)
@@ -116,20 +116,11 @@ class DroneSupervisor:
                 if not robots or not math.isfinite(heading):
                     continue
                 target = escort_target(robots, heading, self.camera, self.escort_params)
-                alt = self._hold_altitude(target.alt_m)
+                self.escort_alt_m = alt = hold_altitude(self.escort_alt_m, target.alt_m)
                 self.link.goto(target.x_m, target.y_m, alt, target.yaw_rad)
             except (LinkDown, CommandDenied, ValueError) as exc:
                 self.last_error = str(exc)
                 log.warning("escort setpoint not sent: %s", exc)
-
-    def _hold_altitude(self, needed_m: float) -> float:
-        """Constant altitude while the group's spread allows: climb at once when the view needs
-        it, come down only when it could be 5 m lower."""
-        alt = self.escort_alt_m
-        if alt is None or needed_m > alt or needed_m < alt - 5.0:
-            alt = needed_m
-        self.escort_alt_m = alt
-        return alt
 
     def close(self) -> None:
         self._stop.set()

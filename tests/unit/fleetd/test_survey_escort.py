@@ -3,7 +3,7 @@ import math
 import pytest
 
 from fleetd.drone.camera_model import CameraModel
-from fleetd.drone.escort import EscortParams, escort_target
+from fleetd.drone.escort import EscortParams, escort_target, hold_altitude
 from fleetd.drone.survey import lawnmower
 
 CAM = CameraModel(width_px=1000, height_px=750, fx_px=1000.0, fy_px=1000.0)
@@ -67,11 +67,7 @@ def test_escort_altitude_is_clamped():
 
 
 def test_escort_altitude_is_held_constant_within_a_band():
-    from fleetd.drone.supervisor import DroneSupervisor
-
-    sup = DroneSupervisor.__new__(DroneSupervisor)   # the altitude rule alone, no link or thread
-    sup.escort_alt_m = None
-    assert sup._hold_altitude(20.0) == 20.0
-    assert sup._hold_altitude(18.0) == 20.0     # could come down a little: stays
-    assert sup._hold_altitude(23.0) == 23.0     # the view needs more: climbs
-    assert sup._hold_altitude(17.5) == 17.5     # 5.5 m lower is enough: comes down
+    assert hold_altitude(None, 20.0) == 20.0
+    assert hold_altitude(20.0, 18.0) == 20.0     # could come down a little: stays
+    assert hold_altitude(20.0, 23.0) == 23.0     # the view needs more: climbs
+    assert hold_altitude(23.0, 17.5) == 17.5     # 5.5 m lower is enough: comes down
