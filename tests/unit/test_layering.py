@@ -7,11 +7,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 ALGORITHM_DIRS = ["agents/control", "agents/localisation", "fleetd/coordinator", "fleetd/formation",
                   "fleetd/planning", "fleetd/mapping"]
-ALGORITHM_FILES = ["agents/automaton.py", "agents/watchdog.py", "agents/geometry.py",
-                   "sim_backends/kinematics.py", "sim_backends/lidar.py"]
+ALGORITHM_FILES = ["agents/automaton.py", "agents/watchdog.py", "agents/geometry.py", "agents/geodesy.py",
+                   "sim_backends/kinematics.py", "sim_backends/lidar.py", "fleetd/drone/survey.py",
+                   "fleetd/drone/escort.py", "fleetd/drone/camera_model.py", "sim_backends/drone/dynamics.py",
+                   "sim_backends/drone/battery.py", "sim_backends/drone/params.py"]
 # Components: stateful, stepped with `now`, still no I/O.
 COMPONENT_FILES = ["agents/agent.py", "fleetd/station.py", "fleetd/mission.py", "fleetd/registry.py",
-                   "sim_backends/world.py"]
+                   "sim_backends/world.py", "sim_backends/drone/autopilot.py"]
 FORBIDDEN = {"zenoh", "fastapi", "uvicorn", "pymavlink", "mavsdk", "asyncio", "socket", "threading", "time",
              "subprocess", "random", "datetime", "agents.bus", "agents.runtime", "fleetd.runtime"}
 
