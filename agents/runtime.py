@@ -16,7 +16,13 @@ from agents.clock import BusClock, Clock, WallClock, run_periodic
 from agents.config import AgentConfig
 from agents.driver import RobotDriver, driver_factory
 from agents.wire.keys import FleetKeys
-from agents.wire.messages import GroupCommand, SimClock, SlotCommand, StationHeartbeat, VelocityCommand
+from agents.wire.messages import (
+    GroupCommand,
+    SimClock,
+    SlotCommand,
+    StationHeartbeat,
+    VelocityCommand,
+)
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,6 @@ import threading
 import zenoh
 
 from agents.bus import Bus, BusConfig
-
 from agents.wire.keys import FleetKeys
 
 

@@ -31,7 +31,13 @@ from agents.wire.messages import (
     StationHeartbeat,
 )
 from fleetd.config import StationConfig
-from fleetd.coordinator import TRANSITIONS, CoordinatorAutomaton, CoordinatorInput, CoordinatorState, Transition
+from fleetd.coordinator import (
+    TRANSITIONS,
+    CoordinatorAutomaton,
+    CoordinatorInput,
+    CoordinatorState,
+    Transition,
+)
 from fleetd.formation.wedge import wedge_offsets
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.mission import Mission, Point

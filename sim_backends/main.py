@@ -55,14 +55,15 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 
 def _cmd_drone(args: argparse.Namespace) -> int:
+    from fleetd.config import OriginConfig
     from sim_backends.drone.runner import SimDrone
-    from sim_backends.scenario import DroneSpec, OriginSpec, load_scenario
+    from sim_backends.scenario import DroneSpec, load_scenario
 
     if args.scenario:
         scenario = load_scenario(args.scenario)
         spec, origin = scenario.drone or DroneSpec(), scenario.world.origin
     else:
-        spec, origin = DroneSpec(), OriginSpec()
+        spec, origin = DroneSpec(), OriginConfig()
     if args.system_id is not None:
         spec = spec.model_copy(update={"system_id": args.system_id})
     key = None

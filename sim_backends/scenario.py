@@ -8,6 +8,7 @@ from pydantic import Field, model_validator
 
 from agents.config_file import FrozenConfig, load_config
 from agents.wire.messages import RobotRole
+from fleetd.config import OriginConfig
 from fleetd.mapping.polygon import Polygon
 from fleetd.mapping.world_map import Obstacle, WorldMap
 
@@ -30,18 +31,10 @@ class ObstacleSpec(FrozenConfig):
     appear_at_s: float = Field(default=0.0, ge=0)
 
 
-class OriginSpec(FrozenConfig):
-    """The geodetic point at the local frame's origin (WGS84)."""
-
-    lat_deg: float = Field(default=50.8197, gt=-90, lt=90)
-    lon_deg: float = Field(default=-0.1366, ge=-180, le=180)
-    alt_m: float = 10.0
-
-
 class WorldSpec(FrozenConfig):
     # x_min, y_min, x_max, y_max in metres (local ENU frame).
     bounds_m: tuple[float, float, float, float]
-    origin: OriginSpec = OriginSpec()
+    origin: OriginConfig = OriginConfig()
     obstacles: list[ObstacleSpec] = []
 
     @model_validator(mode="after")

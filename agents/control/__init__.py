@@ -4,6 +4,12 @@ Every law implements `agents.control.law.Controller`; the agent picks one by the
 automaton's output (track / re-form) from the names in its config, through `REGISTRY`.
 """
 from agents.control import slot_pursuit  # noqa: F401  (registers "slot_pursuit")
-from agents.control.law import REGISTRY, Controller, MotionLimits, SlotReference, make_controller
+from agents.control.law import (
+    REGISTRY,
+    Controller,
+    MotionLimits,
+    SlotReference,
+    make_controller,
+)
 
 __all__ = ["REGISTRY", "Controller", "MotionLimits", "SlotReference", "make_controller"]

@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from agents.config_file import FrozenConfig
 from agents.geometry import Pose, wrap_angle
 from agents.localisation.inverse_variance import fuse
-from agents.config_file import FrozenConfig
 
 
 class FusionConfig(FrozenConfig):

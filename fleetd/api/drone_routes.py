@@ -8,7 +8,14 @@ from __future__ import annotations
 from fastapi import APIRouter, FastAPI, Request
 from fastapi.responses import JSONResponse
 
-from fleetd.api.schemas import DroneOut, ErrorOut, EscortRequest, Point, SurveyOut, SurveyRequest
+from fleetd.api.schemas import (
+    DroneOut,
+    ErrorOut,
+    EscortRequest,
+    Point,
+    SurveyOut,
+    SurveyRequest,
+)
 from fleetd.api.views import drone_view
 from fleetd.drone import CommandDenied, CommandTimeout, LinkDown
 from fleetd.runtime import StationRuntime

@@ -3,7 +3,15 @@ from __future__ import annotations
 
 import math
 
-from fleetd.api.schemas import DroneOut, FleetOut, MissionOut, Point, PoseOut, RobotOut, TransitionOut
+from fleetd.api.schemas import (
+    DroneOut,
+    FleetOut,
+    MissionOut,
+    Point,
+    PoseOut,
+    RobotOut,
+    TransitionOut,
+)
 from fleetd.registry import RobotRecord
 from fleetd.runtime import StationRuntime
 

@@ -22,7 +22,13 @@ import time
 from pathlib import Path
 
 from agents.geodesy import LocalFrame, enu_yaw_to_heading, heading_to_enu_yaw
-from fleetd.drone import CommandDenied, CommandTimeout, DroneTelemetry, LinkDown, LinkState
+from fleetd.drone import (
+    CommandDenied,
+    CommandTimeout,
+    DroneTelemetry,
+    LinkDown,
+    LinkState,
+)
 from fleetd.drone.mavlink_io import mav, mavutil
 
 log = logging.getLogger(__name__)

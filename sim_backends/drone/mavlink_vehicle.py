@@ -13,8 +13,15 @@ import logging
 import math
 
 from agents.geodesy import LocalFrame, heading_to_enu_yaw
-from sim_backends.drone.autopilot import FORCE_DISARM_MAGIC, Autopilot, CommandDenied, ItemKind, MissionItem, Mode
 from fleetd.drone.mavlink_io import mav, mavutil
+from sim_backends.drone.autopilot import (
+    FORCE_DISARM_MAGIC,
+    Autopilot,
+    CommandDenied,
+    ItemKind,
+    MissionItem,
+    Mode,
+)
 from sim_backends.drone.telemetry import Telemetry
 
 log = logging.getLogger(__name__)

@@ -10,16 +10,17 @@ import threading
 import time
 
 from agents.geodesy import LocalFrame
+from fleetd.config import OriginConfig
 from sim_backends.drone.autopilot import Autopilot
 from sim_backends.drone.mavlink_vehicle import MavlinkVehicle
-from sim_backends.scenario import DroneSpec, OriginSpec
+from sim_backends.scenario import DroneSpec
 
 log = logging.getLogger(__name__)
 STEP_HZ = 50.0
 
 
 class SimDrone:
-    def __init__(self, spec: DroneSpec, origin: OriginSpec, url: str, speed_factor: float = 1.0,
+    def __init__(self, spec: DroneSpec, origin: OriginConfig, url: str, speed_factor: float = 1.0,
                  signing_key: bytes | None = None):
         self.autopilot = Autopilot(spec)
         self.frame = LocalFrame(origin.lat_deg, origin.lon_deg, origin.alt_m)

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 
 from agents.geodesy import LocalFrame, enu_yaw_to_heading
-from sim_backends.drone.autopilot import Autopilot, Mode
 from fleetd.drone.mavlink_io import mav
+from sim_backends.drone.autopilot import Autopilot, Mode
 
 # ArduCopter 4.5.0, official release.
 FLIGHT_SW_VERSION = (4 << 24) | (5 << 16) | (0 << 8) | 255

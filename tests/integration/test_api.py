@@ -9,7 +9,13 @@ import pytest
 from fastapi.testclient import TestClient
 
 from agents.wire.keys import FleetKeys
-from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState, SlotCommand
+from agents.wire.messages import (
+    Pose2D,
+    RobotAutomatonState,
+    RobotRole,
+    RobotState,
+    SlotCommand,
+)
 from fleetd.api.app import create_app
 from fleetd.config import StationConfig
 from fleetd.runtime import StationRuntime

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from agents.drivers.sim_bus import SimBusDriver
-from agents.wire.messages import SimClock, VelocityCommand
 from agents.wire.keys import FleetKeys
+from agents.wire.messages import SimClock, VelocityCommand
 from sim_backends.inprocess_driver import InProcessDriver
 from sim_backends.scenario import load_scenario
 from sim_backends.server import SimServer

@@ -5,9 +5,10 @@ import time
 
 import pytest
 
+from fleetd.config import OriginConfig
 from fleetd.drone.mavlink_io import mav, mavutil
 from sim_backends.drone.runner import SimDrone
-from sim_backends.scenario import DroneSpec, OriginSpec
+from sim_backends.scenario import DroneSpec
 from tests.conftest import free_port
 
 SPEED = 8.0
@@ -69,7 +70,7 @@ class Gcs:
 def drone_and_gcs():
     port = free_port()
     gcs = Gcs(port)
-    drone = SimDrone(DroneSpec(), OriginSpec(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
+    drone = SimDrone(DroneSpec(), OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
     drone.start()
     gcs.recv("HEARTBEAT", 10)
     yield drone, gcs

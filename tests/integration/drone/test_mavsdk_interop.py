@@ -5,8 +5,9 @@ import math
 
 import pytest
 
+from fleetd.config import OriginConfig
 from sim_backends.drone.runner import SimDrone
-from sim_backends.scenario import DroneSpec, OriginSpec
+from sim_backends.scenario import DroneSpec
 from tests.conftest import free_port
 
 mavsdk_asyncio = pytest.importorskip("mavsdk.asyncio", reason="the mavsdk package (dev extra) is not installed")
@@ -52,7 +53,7 @@ async def _fly(port: int, frame) -> dict:
 
 def test_mavsdk_arms_takes_off_goes_to_a_point_and_lands():
     port = free_port()
-    drone = SimDrone(DroneSpec(), OriginSpec(), f"udpout:127.0.0.1:{port}", speed_factor=4.0)
+    drone = SimDrone(DroneSpec(), OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=4.0)
     drone.start()
     try:
         seen = asyncio.run(_fly(port, drone.frame))

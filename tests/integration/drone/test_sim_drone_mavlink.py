@@ -2,8 +2,8 @@
 import math
 import socket
 
-from sim_backends.drone.autopilot import Mode
 from fleetd.drone.mavlink_io import mav
+from sim_backends.drone.autopilot import Mode
 
 GUIDED, LOITER, RTL = int(Mode.GUIDED), int(Mode.LOITER), int(Mode.RTL)
 CUSTOM = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED

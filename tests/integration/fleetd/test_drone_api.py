@@ -8,10 +8,10 @@ from fastapi.testclient import TestClient
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
 from fleetd.api.app import create_app
-from fleetd.config import StationConfig
+from fleetd.config import OriginConfig, StationConfig
 from fleetd.runtime import StationRuntime
 from sim_backends.drone.runner import SimDrone
-from sim_backends.scenario import DroneSpec, OriginSpec
+from sim_backends.scenario import DroneSpec
 from tests.conftest import free_port, wait_for
 
 SPEED = 8.0
@@ -29,7 +29,7 @@ def drone_api(bus_mesh):
     })
     rt = StationRuntime(cfg)
     rt.start()
-    drone = SimDrone(DroneSpec(), OriginSpec(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
+    drone = SimDrone(DroneSpec(), OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
     drone.start()
     client = TestClient(create_app(rt))
     wait_for(lambda: client.get("/api/v1/drone").json()["link"] == "connected", 15, "the drone link", poll_s=0.1)

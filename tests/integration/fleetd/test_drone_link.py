@@ -8,14 +8,15 @@ import sys
 import pytest
 
 from agents.geodesy import LocalFrame
+from fleetd.config import OriginConfig
 from fleetd.drone import CommandDenied, LinkDown, LinkState
 from fleetd.drone.mavlink_link import MavlinkDroneLink, load_signing_key
 from sim_backends.drone.runner import SimDrone
-from sim_backends.scenario import DroneSpec, OriginSpec
+from sim_backends.scenario import DroneSpec
 from tests.conftest import free_port, wait_for
 
 SPEED = 8.0
-ORIGIN = OriginSpec()
+ORIGIN = OriginConfig()
 FRAME = LocalFrame(ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)
 
 

@@ -3,7 +3,9 @@ import itertools
 import pytest
 
 from agents.wire.messages import AutomatonInput as U
-from fleetd.coordinator import TRANSITIONS, CoordinatorAutomaton, CoordinatorInput as Z, CoordinatorState as X, TransitionRefused
+from fleetd.coordinator import TRANSITIONS, CoordinatorAutomaton, TransitionRefused
+from fleetd.coordinator import CoordinatorInput as Z
+from fleetd.coordinator import CoordinatorState as X
 from fleetd.coordinator.automaton import STATE_OUTPUT
 
 EXPECTED = [

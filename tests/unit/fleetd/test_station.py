@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from agents.wire.messages import AutomatonInput, Pose2D, RobotAutomatonState as RA, RobotRole, RobotState
+from agents.wire.messages import AutomatonInput, Pose2D, RobotRole, RobotState
+from agents.wire.messages import RobotAutomatonState as RA
 from fleetd.config import StationConfig
 from fleetd.coordinator import CoordinatorState as CS
 from fleetd.formation.wedge import wedge_offsets

@@ -2,7 +2,13 @@ import math
 
 import pytest
 
-from sim_backends.drone.autopilot import Autopilot, CommandDenied, ItemKind, MissionItem, Mode
+from sim_backends.drone.autopilot import (
+    Autopilot,
+    CommandDenied,
+    ItemKind,
+    MissionItem,
+    Mode,
+)
 from sim_backends.drone.battery import BatteryState, drain
 from sim_backends.drone.dynamics import DroneLimits, DroneState, step
 from sim_backends.scenario import BatterySpec, DroneSpec

@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 
 from fleetd.drone.camera_model import CameraModel
-from sim_backends.drone.camera import ARUCO_DICT, CameraPose, GroundTexture, NadirCamera, RobotMark, project
+from sim_backends.drone.camera import (
+    ARUCO_DICT,
+    CameraPose,
+    GroundTexture,
+    NadirCamera,
+    RobotMark,
+    project,
+)
 
 CAM = CameraModel(width_px=960, height_px=720, fx_px=1100.0, fy_px=1100.0)
 TEXTURE = GroundTexture((-20.0, -20.0, 20.0, 20.0), 0.05, seed=1)
