@@ -94,8 +94,7 @@ class MavlinkDroneLink:
             now = time.monotonic()
             if now >= next_hb:
                 next_hb = now + self.gcs_heartbeat_period_s
-                self._send(lambda m: m.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
-                                                      mav.MAV_STATE_ACTIVE))
+                self._send("heartbeat_send", mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
             self._supervise(now)
             self._wait_readable(0.05)
             while True:
@@ -120,11 +119,11 @@ class MavlinkDroneLink:
         except (OSError, ValueError):
             self._stop.wait(timeout_s)
 
-    def _send(self, emit) -> None:
-        """Run ``emit(conn.mav)`` under the I/O lock; a send that fails (no route, port gone) is logged."""
+    def _send(self, method: str, *args) -> None:
+        """Call ``conn.mav.<method>(*args)`` under the I/O lock; a send that fails (no route, port gone) is logged."""
         try:
             with self._io:
-                emit(self.conn.mav)
+                getattr(self.conn.mav, method)(*args)
         except OSError as exc:
             log.debug("drone link send failed: %s", exc)
 
@@ -202,7 +201,7 @@ class MavlinkDroneLink:
                     raise LinkDown(f"{name}: the drone link is {self.state.value}")
                 self._acks.pop(command, None)
                 sent_at = time.monotonic()
-            self._send(lambda m: m.command_long_send(self.target, 1, command, confirmation, *p))
+            self._send("command_long_send", self.target, 1, command, confirmation, *p)
             with self._cond:
                 if self._cond.wait_for(lambda: command in self._acks, self.ack_timeout_s):
                     result = self._acks.pop(command)
@@ -248,9 +247,8 @@ class MavlinkDroneLink:
         yaw = enu_yaw_to_heading(yaw_rad) if yaw_rad is not None else 0.0
         if yaw > math.pi:
             yaw -= 2 * math.pi
-        self._send(lambda m: m.set_position_target_global_int_send(
-            0, self.target, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mask, int(round(lat * 1e7)),
-            int(round(lon * 1e7)), alt_m, 0, 0, 0, 0, 0, 0, yaw, 0))
+        self._send("set_position_target_global_int_send", 0, self.target, 1, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                   mask, int(round(lat * 1e7)), int(round(lon * 1e7)), alt_m, 0, 0, 0, 0, 0, 0, yaw, 0)
 
     def upload_mission(self, waypoints: list[tuple[float, float, float]], takeoff_alt_m: float | None = None,
                        end: str = "rtl", timeout_s: float = 10.0) -> None:
@@ -266,7 +264,7 @@ class MavlinkDroneLink:
             if self.state is not LinkState.CONNECTED:
                 raise LinkDown("mission upload: the drone link is down")
             self._mission_requests.clear()
-        self._send(lambda m: m.mission_count_send(self.target, 1, len(items), mav.MAV_MISSION_TYPE_MISSION))
+        self._send("mission_count_send", self.target, 1, len(items), mav.MAV_MISSION_TYPE_MISSION)
         deadline = time.monotonic() + timeout_s
         while True:
             with self._cond:
@@ -278,10 +276,8 @@ class MavlinkDroneLink:
                     raise CommandDenied("mission upload", f"MISSION_ACK {msg.type}")
                 return
             cmd, lat, lon, alt = items[msg.seq]
-            seq = msg.seq
-            self._send(lambda m: m.mission_item_int_send(self.target, 1, seq, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                                                         cmd, 0, 1, 0, 0, 0, 0, lat, lon, alt,
-                                                         mav.MAV_MISSION_TYPE_MISSION))
+            self._send("mission_item_int_send", self.target, 1, msg.seq, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd,
+                       0, 1, 0, 0, 0, 0, lat, lon, alt, mav.MAV_MISSION_TYPE_MISSION)
 
     def close(self) -> None:
         self._stop.set()
