@@ -12,7 +12,13 @@ from fleetd.config import StationConfig
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="fleetd", description="Run the fleetd ground station.")
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["map"]:
+        from fleetd.map_tools import main as map_main
+
+        return map_main(argv[1:])
+    ap = argparse.ArgumentParser(prog="fleetd", description="Run the fleetd ground station "
+                                                            "(`fleetd map --help`: tools for recorded flights).")
     ap.add_argument("--config", help="station config TOML (see docs/config.md); defaults apply without it")
     ap.add_argument("--port", type=int, help="API port (overrides api.port)")
     ap.add_argument("--log-level", default="INFO")

@@ -78,3 +78,25 @@ def test_unrelated_frames_fail_instead_of_returning_garbage(shared_data):
 def test_sizes_must_match():
     with pytest.raises(ValueError, match="same size"):
         register(np.zeros((10, 10), np.uint8), np.zeros((10, 12), np.uint8))
+
+
+def test_the_register_command(shared_data, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    d = shared_data / "registration"
+    out = subprocess.run([sys.executable, "-m", "fleetd.main", "map", "register", str(d / "sample3.png"),
+                          str(d / "sample1.png")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout)
+    assert set(r) == {"rotation_deg", "scale", "dx_px", "dy_px", "confidence"}
+    assert abs(r["rotation_deg"] + 30) < 0.2 and abs(r["scale"] / 1.25 - 1) < 0.003
+    out = subprocess.run([sys.executable, "-m", "fleetd.main", "map", "register", str(tmp_path / "none.jpg"),
+                          str(d / "sample1.png")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "cannot read image" in out.stderr
+    noise = tmp_path / "noise.png"
+    cv2.imwrite(str(noise), np.random.default_rng(0).integers(0, 255, (300, 400, 3), dtype=np.uint8))
+    out = subprocess.run([sys.executable, "-m", "fleetd.main", "map", "register", str(d / "sample1.png"), str(noise)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1 and "no trustworthy transform" in out.stderr
