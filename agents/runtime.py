@@ -45,7 +45,6 @@ class AgentRuntime:
         self._commands = self.bus.inbox(self.keys.robot_cmd(rid), SlotCommand, capacity=8)
         self._heartbeats = self.bus.inbox(self.keys.station_heartbeat, StationHeartbeat, capacity=8)
         self.bus.subscribe(self.keys.group_cmd, GroupCommand, self._on_group)
-        self.last_state = None
 
     def _on_group(self, _key: str, msg: GroupCommand) -> None:
         with self._lock:
@@ -66,7 +65,6 @@ class AgentRuntime:
         self.bus.publish(self.keys.robot_state(self.cfg.robot_id), out.state, reliable=False)
         if out.scan_to_forward is not None:
             self.bus.publish(self.keys.robot_scan(self.cfg.robot_id), out.scan_to_forward, reliable=False)
-        self.last_state = out.state
 
     def run(self) -> None:
         """Loop until `stop`; announces presence while running."""

@@ -9,7 +9,7 @@ from __future__ import annotations
 from agents.bus import BusConfig
 from agents.config import AgentConfig, InitialPose, LimitsConfig
 from agents.config_file import parse_config
-from fleetd.config import StationConfig
+from fleetd.config import CameraConfig, StationConfig
 from sim_backends.scenario import RobotSpec, Scenario
 
 
@@ -35,7 +35,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
             "url": drone_url, "system_id": scenario.drone.system_id,
             # The simulated drone's failsafe timers run on simulated time: beat as often as it runs faster.
             "gcs_heartbeat_hz": max(1.0, speed_factor),
-            "camera": {"width_px": cam.width_px, "height_px": cam.height_px, "fx_px": cam.fx_px, "fy_px": cam.fy_px},
+            "camera": cam.model_dump(include=set(CameraConfig.model_fields)),
         }
     return parse_config(raw, StationConfig, source=f"scenario {scenario.scenario.name}")
 

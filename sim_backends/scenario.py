@@ -8,7 +8,7 @@ from pydantic import Field, model_validator
 
 from agents.config_file import FrozenConfig, load_config
 from agents.wire.messages import RobotRole
-from fleetd.config import OriginConfig
+from fleetd.config import CameraConfig, OriginConfig
 from fleetd.mapping.polygon import Polygon
 from fleetd.mapping.world_map import Obstacle, WorldMap
 
@@ -113,14 +113,10 @@ class BatterySpec(FrozenConfig):
     initial_charge: float = Field(default=1.0, gt=0, le=1)
 
 
-class DroneCameraSpec(FrozenConfig):
-    """The drone's downward camera: intrinsics (pixels), rate and image degradations."""
+class DroneCameraSpec(CameraConfig):
+    """The drone's downward camera: the station's intrinsics (pixels) plus rate and image degradations."""
 
     rate_hz: float = Field(default=2.0, gt=0, le=30)
-    width_px: int = Field(default=1280, gt=0)
-    height_px: int = Field(default=960, gt=0)
-    fx_px: float = Field(default=1000.0, gt=0)
-    fy_px: float = Field(default=1000.0, gt=0)
     noise_std: float = Field(default=3.0, ge=0)
     # 1-sigma of the attitude jitter added to each frame, rad.
     jitter_rad: float = Field(default=0.003, ge=0)

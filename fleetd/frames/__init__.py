@@ -49,10 +49,10 @@ class FrameSource(Protocol):
 
 
 def make_frame_source(name: str, **kwargs) -> FrameSource:
-    factories: dict[str, Callable[..., FrameSource]] = {}
     from fleetd.frames import bus, directory, video
 
-    factories.update(bus=bus.BusFrameSource, directory=directory.DirectoryFrameSource, video=video.VideoFrameSource)
+    factories: dict[str, Callable[..., FrameSource]] = {
+        "bus": bus.BusFrameSource, "directory": directory.DirectoryFrameSource, "video": video.VideoFrameSource}
     try:
         factory = factories[name]
     except KeyError:

@@ -94,6 +94,11 @@ class Autopilot:
 
     # ------------------------------------------------------------------ commands
     @property
+    def landing(self) -> bool:
+        """Descending to land: LAND, or the last leg of RTL."""
+        return self.mode is Mode.LAND or (self.mode is Mode.RTL and self._rtl_phase == "land")
+
+    @property
     def flying(self) -> bool:
         return self.armed and not self.state.on_ground
 

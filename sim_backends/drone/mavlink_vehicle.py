@@ -65,6 +65,20 @@ class MavlinkVehicle:
         self._upload: dict | None = None     # mission upload in progress
         self._raw_mission: list = []         # the items as uploaded (home first), for download
         self._boot_ms = 0
+        t = self.telemetry
+        self._builders = {
+            mav.MAVLINK_MSG_ID_HEARTBEAT: t.heartbeat,
+            mav.MAVLINK_MSG_ID_SYS_STATUS: t.sys_status,
+            mav.MAVLINK_MSG_ID_GPS_RAW_INT: lambda: t.gps_raw_int(self._boot_ms),
+            mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: lambda: t.global_position_int(self._boot_ms),
+            mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: lambda: t.local_position_ned(self._boot_ms),
+            mav.MAVLINK_MSG_ID_ATTITUDE: lambda: t.attitude(self._boot_ms),
+            mav.MAVLINK_MSG_ID_HOME_POSITION: t.home_position,
+            mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: t.extended_sys_state,
+            mav.MAVLINK_MSG_ID_BATTERY_STATUS: t.battery_status,
+            mav.MAVLINK_MSG_ID_MISSION_CURRENT: t.mission_current,
+            mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: t.autopilot_version,
+        }
 
     # ------------------------------------------------------------------ I/O
     def send(self, msg) -> None:
@@ -114,21 +128,7 @@ class MavlinkVehicle:
         self.send(mav.MAVLink_statustext_message(severity, text[:50].encode()))
 
     def _build(self, mid: int):
-        t, ms = self.telemetry, self._boot_ms
-        builders = {
-            mav.MAVLINK_MSG_ID_HEARTBEAT: t.heartbeat,
-            mav.MAVLINK_MSG_ID_SYS_STATUS: t.sys_status,
-            mav.MAVLINK_MSG_ID_GPS_RAW_INT: lambda: t.gps_raw_int(ms),
-            mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: lambda: t.global_position_int(ms),
-            mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: lambda: t.local_position_ned(ms),
-            mav.MAVLINK_MSG_ID_ATTITUDE: lambda: t.attitude(ms),
-            mav.MAVLINK_MSG_ID_HOME_POSITION: t.home_position,
-            mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: t.extended_sys_state,
-            mav.MAVLINK_MSG_ID_BATTERY_STATUS: t.battery_status,
-            mav.MAVLINK_MSG_ID_MISSION_CURRENT: t.mission_current,
-            mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: t.autopilot_version,
-        }
-        build = builders.get(mid)
+        build = self._builders.get(mid)
         return build() if build else None
 
     # ------------------------------------------------------------------ dispatch

@@ -92,7 +92,7 @@ class Telemetry:
         ap = self.ap
         if not ap.armed or ap.state.on_ground:
             landed = mav.MAV_LANDED_STATE_ON_GROUND
-        elif ap.mode is Mode.LAND or (ap.mode is Mode.RTL and ap._rtl_phase == "land"):
+        elif ap.landing:
             landed = mav.MAV_LANDED_STATE_LANDING
         elif ap.state.vz > 0.3 and ap.state.z < 3.0:
             landed = mav.MAV_LANDED_STATE_TAKEOFF
