@@ -13,7 +13,7 @@ import socket
 import time
 from pathlib import Path
 
-from bench import cpu, latency, runtime_speed
+from bench import cpu, latency, registration, runtime_speed
 
 GROUPS = {
     "runtime_speed": runtime_speed.run,
@@ -21,6 +21,7 @@ GROUPS = {
     "stream_rate": latency.stream_rate,
     "agent_cpu": cpu.agent_cpu,
     "fleetd_cpu": cpu.fleetd_cpu,
+    "registration": registration.run,
 }
 
 

@@ -9,20 +9,27 @@ and ``M[:, 2] += (dx_px, dy_px)``.
 Method: both frames are apodised (Hann window); the magnitudes of their spectra (which do
 not depend on the shift) are high-pass filtered and resampled to log-polar coordinates,
 where rotation and scale become a shift, found by phase correlation (restricted to the
-prior's window when one is given).  The spectrum's 180° symmetry leaves two candidate
-rotations; each is undone on B and the translation found by phase correlation; the one
-with the sharper peak wins.  The confidence is the peak-to-sidelobe ratio of that last
-correlation divided by 25 (a clear match reads about 1 or more, unrelated frames about 0.2);
-below ``min_confidence`` the registration fails (`RegistrationFailed`)
-instead of returning garbage.
+prior's window when one is given).  A magnitude spectrum repeats every 180°, so only half
+of the polar plane is sampled, and two candidate rotations remain; each is undone on B and
+the translation found by phase correlation; the one with the sharper peak wins.  The
+confidence is the peak-to-sidelobe ratio of that last correlation divided by 25 (a clear
+match reads about 1 or more, unrelated frames about 0.2); below ``min_confidence`` the
+registration fails (`RegistrationFailed`) instead of returning garbage.
+
+Every transform runs through OpenCV's DFT in float32 (about 15 times faster than numpy's
+complex128 FFT at 512²); windows and filters are built once per frame size.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
+
+N_ANGLE = 720      # polar samples over 360° (half of them are used): 0.5° per row
+N_RADIUS = 256     # log-radius samples
 
 
 class RegistrationFailed(Exception):
@@ -50,47 +57,65 @@ def _gray(img: np.ndarray) -> np.ndarray:
     return img.astype(np.float32)
 
 
-def _phase_correlation(a: np.ndarray, b: np.ndarray, allowed: np.ndarray | None = None) -> tuple[float, float, float]:
-    """Shift (dx, dy) that moves ``a`` onto ``b``, and the peak's share of the correlation energy."""
-    fa, fb = np.fft.fft2(a), np.fft.fft2(b)
-    cross = fb * np.conj(fa)
-    cross /= np.abs(cross) + 1e-12
-    corr = np.real(np.fft.ifft2(cross))
-    corr = np.fft.fftshift(corr)
+@lru_cache(maxsize=8)
+def _hann(h: int, w: int) -> np.ndarray:
+    return cv2.createHanningWindow((w, h), cv2.CV_32F)
+
+
+@lru_cache(maxsize=8)
+def _high_pass(n: int) -> np.ndarray:
+    """Reddy & Chatterji's emphasis on an fftshift-ed n x n spectrum: it suppresses the low
+    frequencies that dominate a magnitude spectrum."""
+    g = np.linspace(-0.5, 0.5, n, endpoint=False)
+    x = np.cos(np.pi * g)[:, None] * np.cos(np.pi * g)[None, :]
+    return ((1.0 - x) * (2.0 - x)).astype(np.float32)
+
+
+def _dft(x: np.ndarray) -> np.ndarray:
+    return cv2.dft(x, flags=cv2.DFT_COMPLEX_OUTPUT)
+
+
+def _peak_shift(corr: np.ndarray, allowed: np.ndarray | None) -> tuple[float, float, float]:
+    """Peak of an (unshifted) correlation surface: the shift (dx, dy) and the peak-to-sidelobe ratio / 25."""
+    h, w = corr.shape
     search = corr if allowed is None else np.where(allowed, corr, -np.inf)
     py, px = np.unravel_index(int(np.argmax(search)), corr.shape)
-    h, w = corr.shape
-    # Sub-pixel: a parabola through the peak and its neighbours on each axis.
-    def refine(c_m, c_0, c_p):
-        d = c_m - 2 * c_0 + c_p
-        return 0.0 if abs(d) < 1e-12 else 0.5 * (c_m - c_p) / d
+
+    def refine(c_m: float, c_0: float, c_p: float) -> float:
+        # Foroosh et al. (2002): a phase-correlation peak is a sampled Dirichlet kernel, whose two
+        # largest samples give the sub-sample offset (a parabola fit would pull it toward the sample).
+        if c_p >= c_m:
+            return c_p / (c_p + c_0) if c_p > 0 else 0.0
+        return -c_m / (c_m + c_0) if c_m > 0 else 0.0
+
     sx = refine(corr[py, (px - 1) % w], corr[py, px], corr[py, (px + 1) % w])
     sy = refine(corr[(py - 1) % h, px], corr[py, px], corr[(py + 1) % h, px])
-    # Confidence: the peak's height above the correlation surface's spread (peak-to-sidelobe ratio),
-    # scaled so a clear match reads about 1 and noise about 0.2.
-    rest = corr.copy()
-    rest[max(py - 5, 0):py + 6, max(px - 5, 0):px + 6] = np.nan
-    psr = (corr[py, px] - np.nanmean(rest)) / (np.nanstd(rest) + 1e-12)
-    return px + sx - w // 2, py + sy - h // 2, float(psr / 25.0)
+    # Peak-to-sidelobe ratio: the peak against the surface outside an 11x11 box around it.
+    box = corr[np.ix_(np.arange(py - 5, py + 6) % h, np.arange(px - 5, px + 6) % w)]
+    n = corr.size - box.size
+    s1 = float(corr.sum(dtype=np.float64)) - float(box.sum(dtype=np.float64))
+    s2 = float(np.dot(corr.ravel(), corr.ravel())) - float((box * box).sum())
+    mean = s1 / n
+    std = math.sqrt(max(s2 / n - mean * mean, 0.0))
+    dx = px + sx - (w if px >= w / 2 else 0)
+    dy = py + sy - (h if py >= h / 2 else 0)
+    return dx, dy, float((corr[py, px] - mean) / (std + 1e-12) / 25.0)
 
 
-def _log_polar_spectrum(img: np.ndarray, n_angle: int, n_radius: int) -> tuple[np.ndarray, float]:
-    f = np.fft.fftshift(np.abs(np.fft.fft2(img)))
-    h, w = f.shape
-    # High-pass emphasis (as in Reddy & Chatterji): suppress the low frequencies that dominate the magnitude.
-    yy, xx = np.meshgrid(np.linspace(-0.5, 0.5, h, endpoint=False), np.linspace(-0.5, 0.5, w, endpoint=False),
-                         indexing="ij")
-    x = np.cos(np.pi * xx) * np.cos(np.pi * yy)
-    f = f * (1.0 - x) * (2.0 - x)
-    f = np.log1p(f).astype(np.float32)
-    max_r = min(h, w) / 2.0
-    lp = cv2.warpPolar(f, (n_radius, n_angle), (w / 2.0, h / 2.0), max_r,
-                       cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
-    return lp, max_r
+def _phase_correlation(fa: np.ndarray, fb: np.ndarray, allowed: np.ndarray | None = None) -> tuple[float, float, float]:
+    """Shift (dx, dy) that moves the image of spectrum ``fa`` onto that of ``fb``, and the confidence."""
+    cross = cv2.mulSpectrums(fb, fa, 0, conjB=True)
+    mag = cv2.magnitude(cross[..., 0], cross[..., 1])
+    mag += 1e-12
+    cv2.divide(cross, cv2.merge([mag, mag]), dst=cross)
+    corr = cv2.idft(cross, flags=cv2.DFT_REAL_OUTPUT | cv2.DFT_SCALE)
+    return _peak_shift(corr, allowed)
 
 
 def _square(img: np.ndarray) -> np.ndarray:
     h, w = img.shape
+    if h == w:
+        return img
     n = max(h, w)
     out = np.zeros((n, n), np.float32)
     y0, x0 = (n - h) // 2, (n - w) // 2
@@ -98,38 +123,56 @@ def _square(img: np.ndarray) -> np.ndarray:
     return out
 
 
+def _log_polar_spectrum(windowed: np.ndarray) -> tuple[np.ndarray, float]:
+    """The half-plane log-polar magnitude spectrum of a windowed frame (padded square, so that
+    every direction is sampled alike), as a DFT ready for phase correlation, and its radius."""
+    sq = _square(windowed)
+    n = sq.shape[0]
+    f = _dft(sq)
+    mag = np.fft.fftshift(cv2.magnitude(f[..., 0], f[..., 1]))
+    mag = np.log1p(mag * _high_pass(n))
+    max_r = n / 2.0
+    lp = cv2.warpPolar(mag, (N_RADIUS, N_ANGLE), (n / 2.0, n / 2.0), max_r,
+                       cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
+    return _dft(np.ascontiguousarray(lp[:N_ANGLE // 2])), max_r
+
+
+def _rotation_scale_window(log_base: float, rotation_prior_deg: float | None, rotation_tol_deg: float,
+                           scale_prior: float | None, scale_tol: float) -> np.ndarray | None:
+    """Which cells of the (unshifted) log-polar correlation the priors allow."""
+    if rotation_prior_deg is None and scale_prior is None:
+        return None
+    n_a = N_ANGLE // 2
+    ia, ir = np.arange(n_a), np.arange(N_RADIUS)
+    ang = np.where(ia >= n_a / 2, ia - n_a, ia) * 360.0 / N_ANGLE
+    rad = np.where(ir >= N_RADIUS / 2, ir - N_RADIUS, ir) * log_base
+    ok_a = np.ones(n_a, bool)
+    ok_r = np.ones(N_RADIUS, bool)
+    if rotation_prior_deg is not None:
+        # The spectrum cannot tell theta from theta + 180: the window is taken modulo 180.
+        ok_a = np.abs((-ang - rotation_prior_deg + 90.0) % 180.0 - 90.0) <= rotation_tol_deg
+    if scale_prior is not None:
+        ok_r = np.abs(-rad - math.log(scale_prior)) <= math.log1p(scale_tol)   # content scale s: spectrum 1/s
+    return ok_a[:, None] & ok_r[None, :]
+
+
 def register(a: np.ndarray, b: np.ndarray, rotation_prior_deg: float | None = None, rotation_tol_deg: float = 10.0,
              scale_prior: float | None = None, scale_tol: float = 0.1, min_confidence: float = 0.4,
-             n_angle: int = 720, n_radius: int = 512, refine: int = 1) -> Similarity:
+             refine: int = 0) -> Similarity:
     """Register ``b`` against ``a`` (same size); see the module docstring for the convention."""
     ga, gb = _gray(a), _gray(b)
     if ga.shape != gb.shape:
         raise ValueError(f"frames must be the same size, got {ga.shape} and {gb.shape}")
     h, w = ga.shape
-    win = cv2.createHanningWindow((w, h), cv2.CV_32F)
-    wa, wb = (ga - ga.mean()) * win, (gb - gb.mean()) * win
-    # A square spectrum samples every direction alike; a non-square one would distort the scale.
-    lpa, max_r = _log_polar_spectrum(_square(wa), n_angle, n_radius)
-    lpb, _ = _log_polar_spectrum(_square(wb), n_angle, n_radius)
-    log_base = math.log(max_r) / n_radius
-
-    allowed = None
-    if rotation_prior_deg is not None or scale_prior is not None:
-        ang = (np.arange(n_angle) - n_angle // 2) * 360.0 / n_angle
-        rad = (np.arange(n_radius) - n_radius // 2) * log_base
-        ok_a = np.ones(n_angle, bool)
-        ok_r = np.ones(n_radius, bool)
-        if rotation_prior_deg is not None:
-            # The spectrum cannot tell theta from theta + 180: the window is taken modulo 180.
-            d = (-ang - rotation_prior_deg + 90.0) % 180.0 - 90.0
-            ok_a = np.abs(d) <= rotation_tol_deg
-        if scale_prior is not None:
-            ok_r = np.abs(-rad - math.log(scale_prior)) <= math.log1p(scale_tol)   # content scale s: spectrum 1/s
-        allowed = ok_a[:, None] & ok_r[None, :]
+    win = _hann(h, w)
+    lpa, max_r = _log_polar_spectrum((ga - ga.mean()) * win)
+    lpb, _ = _log_polar_spectrum((gb - gb.mean()) * win)
+    log_base = math.log(max_r) / N_RADIUS
+    allowed = _rotation_scale_window(log_base, rotation_prior_deg, rotation_tol_deg, scale_prior, scale_tol)
     dr, dtheta, _ = _phase_correlation(lpa, lpb, allowed)
     # A rotation of the content by +theta (CCW on screen) rotates the spectrum the same way; warpPolar's
     # angle axis runs clockwise on screen, so the shift along it is minus the rotation.
-    rotation = -dtheta * 360.0 / n_angle
+    rotation = -dtheta * 360.0 / N_ANGLE
     scale = math.exp(-dr * log_base)   # the content grows by s, its spectrum shrinks by s
     centre = ((w - 1) / 2.0, (h - 1) / 2.0)
     for _ in range(refine):
@@ -137,27 +180,30 @@ def register(a: np.ndarray, b: np.ndarray, rotation_prior_deg: float | None = No
         # log-polar samples line up better and the estimate sharpens.
         inv = cv2.invertAffineTransform(cv2.getRotationMatrix2D(centre, rotation, scale))
         back = cv2.warpAffine(gb, inv, (w, h), flags=cv2.INTER_LINEAR)
-        lpr, _ = _log_polar_spectrum(_square((back - back.mean()) * win), n_angle, n_radius)
+        lpr, _ = _log_polar_spectrum((back - back.mean()) * win)
         ddr, ddt, _ = _phase_correlation(lpa, lpr)
-        if abs(ddt) * 360.0 / n_angle > 5.0 or abs(ddr * log_base) > 0.05:
+        if abs(ddt) * 360.0 / N_ANGLE > 5.0 or abs(ddr * log_base) > 0.05:
             break   # not a small residual: keep the first estimate (the candidates below still compete)
-        rotation += -ddt * 360.0 / n_angle
+        rotation += -ddt * 360.0 / N_ANGLE
         scale *= math.exp(-ddr * log_base)
+    # The two candidates differ by 180°, which is a flip of both axes about the centre: undo the first
+    # on B once, flip it for the second, and window both (and A) with a window symmetric under the flip.
+    m = cv2.getRotationMatrix2D(centre, rotation, scale)
+    inv = cv2.invertAffineTransform(m)
+    b_back = cv2.warpAffine(gb, inv, (w, h), flags=cv2.INTER_LINEAR)
+    mask = cv2.warpAffine(np.ones_like(gb), inv, (w, h), flags=cv2.INTER_NEAREST)
+    wwin = win * mask * cv2.flip(mask, -1)
+    fa = _dft((ga - ga.mean()) * wwin)
+    b_back = (b_back - b_back.mean()) * wwin
     best: Similarity | None = None
-    for rot in (rotation, rotation + 180.0):
-        rot = (rot + 180.0) % 360.0 - 180.0
+    for flip in (False, True):
+        rot = (rotation + (180.0 if flip else 0.0) + 180.0) % 360.0 - 180.0
         if rotation_prior_deg is not None and abs((rot - rotation_prior_deg + 180.0) % 360.0 - 180.0) > rotation_tol_deg:
             continue
-        # Undo rotation and scale on B, then the remaining shift is a pure translation.
-        m = cv2.getRotationMatrix2D(centre, rot, scale)
-        inv = cv2.invertAffineTransform(m)
-        b_back = cv2.warpAffine(gb, inv, (w, h), flags=cv2.INTER_LINEAR)
-        mask = cv2.warpAffine(np.ones_like(gb), inv, (w, h), flags=cv2.INTER_NEAREST)
-        wwin = win * mask
-        tx, ty, peak = _phase_correlation((ga - ga.mean()) * wwin, (b_back - b_back.mean()) * wwin)
+        tx, ty, peak = _phase_correlation(fa, _dft(cv2.flip(b_back, -1) if flip else b_back))
         # b_back = A shifted by (tx, ty) in A's frame; in B's frame that shift is scaled and rotated.
-        shift_b = m[:, :2] @ np.array([tx, ty])
-        cand = Similarity(rot, scale, float(shift_b[0]), float(shift_b[1]), peak)
+        shift_b = cv2.getRotationMatrix2D(centre, rot, scale)[:, :2] @ np.array([tx, ty])
+        cand = Similarity(float(rot), float(scale), float(shift_b[0]), float(shift_b[1]), peak)
         if best is None or cand.confidence > best.confidence:
             best = cand
     if best is None or best.confidence < min_confidence:
