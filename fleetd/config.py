@@ -9,6 +9,7 @@ from agents.bus import BusConfig
 from agents.config_file import FrozenConfig
 from fleetd.mapping.polygon import Polygon
 from fleetd.mapping.world_map import Obstacle, WorldMap
+from fleetd.perception.obstacles import ObstacleModel
 
 
 class ApiConfig(FrozenConfig):
@@ -100,6 +101,51 @@ class DroneConfig(FrozenConfig):
     escort: EscortConfig = EscortConfig()
 
 
+class OccupancyConfig(FrozenConfig):
+    res_m: float = Field(default=0.25, gt=0)
+    # Cells within this distance of an obstacle are occupied (the robots' radius plus a margin).
+    inflate_m: float = Field(default=0.35, ge=0)
+    # A cell is seen (free unless occupied) when at least this share of it was covered by frames.
+    seen_fraction: float = Field(default=0.5, gt=0, le=1)
+
+
+class MappingConfig(FrozenConfig):
+    """``[mapping]``: the global map from the drone's frames (docs/mapping.md)."""
+
+    enabled: bool = True
+    # The mosaic's ground resolution, metres per pixel, and its tile size.
+    res_m: float = Field(default=0.1, gt=0)
+    tile_px: int = Field(default=256, ge=16, le=4096)
+    # Blended weight per pixel is capped here: the mosaic remembers about this many frames.
+    max_weight: float = Field(default=3.0, gt=0)
+    # Registration against the mosaic: how far rotation and scale may differ from the pose prior,
+    # the confidence below which a frame is rejected, and the largest position correction believed.
+    rotation_tol_deg: float = Field(default=5.0, gt=0, le=90)
+    scale_tol: float = Field(default=0.06, gt=0, lt=1)
+    min_confidence: float = Field(default=0.4, ge=0)
+    max_correction_m: float = Field(default=4.0, gt=0)
+    # Below this share of the frame already in the mosaic, a frame is placed by its pose alone.
+    min_overlap: float = Field(default=0.3, gt=0, le=1)
+    # 1-sigma of the telemetry's horizontal position and yaw at capture (including what the
+    # camera's unreported attitude jitter adds), and of one registration against the mosaic.
+    # Their ratio sets how strongly each frame is pulled toward its pose (docs/mapping.md).
+    pose_std_m: float = Field(default=1.0, gt=0)
+    yaw_std_deg: float = Field(default=2.0, gt=0)
+    registration_std_px: float = Field(default=0.3, gt=0)
+    registration_std_deg: float = Field(default=0.05, gt=0)
+    # Unreported camera tilt (vibration, no gimbal), rad: a similarity cannot undo it, and it
+    # grows a marker's position error with its distance from the frame's centre.
+    attitude_std_rad: float = Field(default=0.003, ge=0)
+    # Robots are cut out of the frames in a disc of this many marker sides around their marker.
+    robot_mask_sides: float = Field(default=1.3, gt=0)
+    # Obstacles and occupancy are re-derived from the mosaic at most this often (seconds of frame time).
+    layers_period_s: float = Field(default=2.0, ge=0)
+    # Douglas–Peucker tolerance for obstacle outlines, metres.
+    simplify_tol_m: float = Field(default=0.15, ge=0)
+    obstacles: ObstacleModel = ObstacleModel()
+    occupancy: OccupancyConfig = OccupancyConfig()
+
+
 class StationConfig(FrozenConfig):
     station_id: str = "station"
     loop_hz: float = Field(default=20.0, gt=0, le=200)
@@ -111,6 +157,7 @@ class StationConfig(FrozenConfig):
     mission: MissionConfig = MissionConfig()
     safety: SafetyConfig = SafetyConfig()
     drone: DroneConfig | None = None
+    mapping: MappingConfig = MappingConfig()
 
     @model_validator(mode="after")
     def _known_planner(self) -> "StationConfig":

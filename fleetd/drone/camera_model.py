@@ -1,13 +1,16 @@
-"""The drone camera's pinhole model and ground footprint (pure).
+"""The drone camera's pinhole model, its pose, and the ground-plane homography (pure).
 
 Intrinsics in pixels (fx, fy, cx, cy) for an image of width x height; the camera looks
-straight down (nadir) from height ``alt_m`` above flat ground.  Shared by the survey
-planner, the escort behaviour and the simulated camera.
+straight down (nadir) from height ``alt_m`` above flat ground, image "up" along the
+drone's forward axis, tilted by the drone's small roll and pitch.  Shared by the survey
+planner, the escort behaviour, the mosaic and the simulated camera.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -50,3 +53,47 @@ class CameraModel:
     def altitude_to_cover(self, half_width_m: float, half_height_m: float) -> float:
         """The lowest nadir altitude whose footprint covers a centred box of these half sizes."""
         return max(2.0 * half_width_m * self.fx_px / self.width_px, 2.0 * half_height_m * self.fy_px / self.height_px)
+
+    @property
+    def k(self) -> np.ndarray:
+        """The 3x3 intrinsic matrix."""
+        return np.array([[self.fx_px, 0.0, self.cx], [0.0, self.fy_px, self.cy], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class CameraPose:
+    """The camera centre (world ENU, metres; ``z`` above the ground) and the drone's attitude (radians)."""
+
+    x: float
+    y: float
+    z: float
+    yaw: float
+    roll: float = 0.0
+    pitch: float = 0.0
+
+
+def camera_rotation(pose: CameraPose) -> np.ndarray:
+    """World -> camera rotation: rows are the camera's x (image right), y (image down), z (view) axes."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    right = np.array([s, -c, 0.0])
+    down = np.array([-c, -s, 0.0])
+    view = np.array([0.0, 0.0, -1.0])
+    base = np.vstack([right, down, view])
+    # Small roll (about the forward axis) and pitch (about the right axis), in the camera frame.
+    cr, sr, cp, sp = math.cos(pose.roll), math.sin(pose.roll), math.cos(pose.pitch), math.sin(pose.pitch)
+    roll = np.array([[cr, 0.0, -sr], [0.0, 1.0, 0.0], [sr, 0.0, cr]])
+    pitch = np.array([[1.0, 0.0, 0.0], [0.0, cp, sp], [0.0, -sp, cp]])
+    return pitch @ roll @ base
+
+
+def ground_homography(cam: CameraModel, pose: CameraPose) -> np.ndarray:
+    """3x3 homography from ground-plane world points (x, y, 1) to image pixels."""
+    r = camera_rotation(pose)
+    t = -r @ np.array([pose.x, pose.y, pose.z])
+    return cam.k @ np.column_stack([r[:, 0], r[:, 1], t])
+
+
+def project(h: np.ndarray, points_xy: np.ndarray) -> np.ndarray:
+    """Apply a 3x3 homography to (N, 2) points."""
+    pts = np.column_stack([points_xy, np.ones(len(points_xy))]) @ h.T
+    return pts[:, :2] / pts[:, 2:3]

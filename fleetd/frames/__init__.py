@@ -17,12 +17,15 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from fleetd.drone.camera_model import CameraModel
+
 
 @dataclass(frozen=True)
 class Frame:
     """An image (H x W x 3, uint8, BGR) with its capture time and the camera pose at capture.
 
     Pose fields are world ENU metres / radians; NaN where the source does not know them.
+    ``camera`` is the intrinsics when the source knows them (the bus frames carry them).
     """
 
     stamp_s: float
@@ -34,6 +37,7 @@ class Frame:
     roll_rad: float = 0.0
     pitch_rad: float = 0.0
     seq: int = 0
+    camera: CameraModel | None = None
 
     @property
     def has_pose(self) -> bool:

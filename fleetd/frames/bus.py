@@ -11,6 +11,7 @@ from agents.bus import Bus
 from agents.wire.codec import WireError
 from agents.wire.frame import unpack_frame
 from agents.wire.keys import FleetKeys
+from fleetd.drone.camera_model import CameraModel
 from fleetd.frames import Frame
 
 
@@ -43,7 +44,9 @@ class BusFrameSource:
         if image is None:
             self._bus.drops.count(key, "malformed", "JPEG does not decode")
             return None
-        return Frame(h.stamp_s, image, h.x_m, h.y_m, h.z_m, h.yaw_rad, h.roll_rad, h.pitch_rad, h.seq)
+        i = h.intrinsics
+        camera = CameraModel(i.width_px, i.height_px, i.fx_px, i.fy_px, i.cx_px, i.cy_px)
+        return Frame(h.stamp_s, image, h.x_m, h.y_m, h.z_m, h.yaw_rad, h.roll_rad, h.pitch_rad, h.seq, camera)
 
     def close(self) -> None:
         self._sub.undeclare()

@@ -16,21 +16,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from fleetd.drone.camera_model import CameraModel
+from fleetd.drone.camera_model import CameraModel, CameraPose, camera_rotation, ground_homography, project
 
 ARUCO_DICT = cv2.aruco.DICT_4X4_50
-
-
-@dataclass(frozen=True)
-class CameraPose:
-    """The camera centre (world ENU, metres) and the drone's attitude (radians)."""
-
-    x: float
-    y: float
-    z: float
-    yaw: float
-    roll: float = 0.0
-    pitch: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -40,33 +28,6 @@ class RobotMark:
     yaw: float
     radius_m: float
     marker_id: int
-
-
-def camera_rotation(pose: CameraPose) -> np.ndarray:
-    """World -> camera rotation: rows are the camera's x (image right), y (image down), z (view) axes."""
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    right = np.array([s, -c, 0.0])
-    down = np.array([-c, -s, 0.0])
-    view = np.array([0.0, 0.0, -1.0])
-    base = np.vstack([right, down, view])
-    # Small roll (about the forward axis) and pitch (about the right axis), in the camera frame.
-    cr, sr, cp, sp = math.cos(pose.roll), math.sin(pose.roll), math.cos(pose.pitch), math.sin(pose.pitch)
-    roll = np.array([[cr, 0.0, -sr], [0.0, 1.0, 0.0], [sr, 0.0, cr]])
-    pitch = np.array([[1.0, 0.0, 0.0], [0.0, cp, sp], [0.0, -sp, cp]])
-    return pitch @ roll @ base
-
-
-def ground_homography(cam: CameraModel, pose: CameraPose) -> np.ndarray:
-    """3x3 homography from ground-plane world points (x, y, 1) to image pixels."""
-    r = camera_rotation(pose)
-    t = -r @ np.array([pose.x, pose.y, pose.z])
-    k = np.array([[cam.fx_px, 0.0, cam.cx], [0.0, cam.fy_px, cam.cy], [0.0, 0.0, 1.0]])
-    return k @ np.column_stack([r[:, 0], r[:, 1], t])
-
-
-def project(h: np.ndarray, points_xy: np.ndarray) -> np.ndarray:
-    pts = np.column_stack([points_xy, np.ones(len(points_xy))]) @ h.T
-    return pts[:, :2] / pts[:, 2:3]
 
 
 class GroundTexture:

@@ -6,7 +6,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 ALGORITHM_DIRS = ["agents/control", "agents/localisation", "fleetd/coordinator", "fleetd/formation",
-                  "fleetd/planning", "fleetd/mapping"]
+                  "fleetd/planning", "fleetd/mapping", "fleetd/perception"]
 ALGORITHM_FILES = ["agents/automaton.py", "agents/watchdog.py", "agents/geometry.py", "agents/geodesy.py",
                    "sim_backends/kinematics.py", "sim_backends/lidar.py", "fleetd/drone/survey.py",
                    "fleetd/drone/escort.py", "fleetd/drone/camera_model.py", "sim_backends/drone/dynamics.py",
@@ -42,6 +42,7 @@ def test_no_io_or_clock_in_algorithms_and_components(path):
     assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
     text = path.read_text()
     assert "np.random.default_rng(" not in text and "open(" not in text, "randomness and files come in from outside"
+    assert not any(f in text for f in ("imread(", "imwrite(", "VideoCapture(")), "images come in as arrays"
 
 
 def test_agent_package_does_not_import_station_or_simulator():
