@@ -17,6 +17,7 @@ from agents.geometry import Pose, wrap_angle
 from agents.localisation.fusion import PoseFusion
 from agents.watchdog import LinkTimes, halt_reason
 from agents.wire.messages import (
+    CameraFix,
     GroupCommand,
     HaltReason,
     LidarScan,
@@ -69,6 +70,12 @@ class Agent:
     def on_heartbeat(self, hb: StationHeartbeat, now: float) -> None:
         self._heartbeat_at = now
 
+    def on_camera_fix(self, fix: CameraFix) -> bool:
+        """The robot seen from above (S11's camera measurement); fused against the pose at the frame's time."""
+        if fix.robot_id != self.cfg.robot_id:
+            return False
+        return self.fusion.on_camera_fix(fix.stamp_s, fix.x_m, fix.y_m, fix.std_m, fix.yaw_rad, fix.yaw_std_rad)
+
     def on_group(self, cmd: GroupCommand, now: float) -> None:
         """An e-stop is always taken; a release only when newer than the last group command.
 
@@ -81,7 +88,7 @@ class Agent:
     # -- the loop --
     def step(self, now: float, readings: SensorReadings, dropped: int = 0) -> AgentOutput:
         for odo in readings.odometry:
-            self.fusion.on_odometry(odo.x_m, odo.y_m, odo.yaw_rad)
+            self.fusion.on_odometry(odo.x_m, odo.y_m, odo.yaw_rad, odo.stamp_s)
             self._odometry_at = now
         for fix in readings.gps:
             self.fusion.on_position_fix(fix.x_m, fix.y_m, fix.std_m)
@@ -125,6 +132,8 @@ class Agent:
             cmd_v_mps=v, cmd_omega_radps=omega,
             last_cmd_seq=cmd.seq if cmd else -1,
             dropped_messages=dropped + self.rejected_commands,
+            marker_id=self.cfg.marker_id, camera_fixes=self.fusion.camera_fixes,
+            camera_fixes_refused=self.fusion.camera_refused,
         )
         return AgentOutput(velocity, state, readings.scan)
 

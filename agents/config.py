@@ -74,3 +74,5 @@ class AgentConfig(FrozenConfig):
     watchdog: WatchdogConfig = WatchdogConfig()
     control: ControlConfig = ControlConfig()
     fusion: FusionConfig = FusionConfig()
+    # The ArUco marker (DICT_4X4_50) on the robot's top; reported so the station can see the robot from above.
+    marker_id: int | None = Field(default=None, ge=0, le=999)

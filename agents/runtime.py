@@ -17,6 +17,7 @@ from agents.config import AgentConfig
 from agents.driver import RobotDriver, driver_factory
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import (
+    CameraFix,
     GroupCommand,
     SimClock,
     SlotCommand,
@@ -44,6 +45,7 @@ class AgentRuntime:
         rid = cfg.robot_id
         self._commands = self.bus.inbox(self.keys.robot_cmd(rid), SlotCommand, capacity=8)
         self._heartbeats = self.bus.inbox(self.keys.station_heartbeat, StationHeartbeat, capacity=8)
+        self._camera_fixes = self.bus.inbox(self.keys.robot_camera_fix(rid), CameraFix, capacity=8)
         self.bus.subscribe(self.keys.group_cmd, GroupCommand, self._on_group)
 
     def _on_group(self, _key: str, msg: GroupCommand) -> None:
@@ -60,6 +62,8 @@ class AgentRuntime:
                 self.agent.on_heartbeat(hb, now)
             for _key, cmd in self._commands.drain():
                 self.agent.on_command(cmd, now)
+            for _key, fix in self._camera_fixes.drain():
+                self.agent.on_camera_fix(fix)
             out = self.agent.step(now, readings, dropped=self.bus.drops.total)
         self.driver.set_velocity(out.velocity)
         self.bus.publish(self.keys.robot_state(self.cfg.robot_id), out.state, reliable=False)

@@ -113,6 +113,8 @@ class MappingConfig(FrozenConfig):
     """``[mapping]``: the global map from the drone's frames (docs/mapping.md)."""
 
     enabled: bool = True
+    # Frames mapped per second of wall time at most (the newest frame is taken; others are skipped).
+    max_frame_hz: float = Field(default=5.0, gt=0, le=60)
     # The mosaic's ground resolution, metres per pixel, and its tile size.
     res_m: float = Field(default=0.1, gt=0)
     tile_px: int = Field(default=256, ge=16, le=4096)

@@ -4,6 +4,12 @@
 JSON object ``{"rotation_deg", "scale", "dx_px", "dy_px", "confidence"}`` in the
 registration convention of `fleetd.mapping.registration` (exit 1 when registration fails,
 2 when an image cannot be read).
+
+``fleetd map build FRAMES_DIR [--poses poses.csv] --out DIR`` builds the mosaic, obstacles
+and occupancy from a folder of frames (in file-name order) with a progress bar, and writes
+``mosaic.png``, ``occupancy.png``, ``obstacles.json``, ``map.json`` (georeference and grid)
+and ``report.md`` / ``report.json`` (frames used and rejected, extent, timings).  Exit 1
+when no frame could be placed, 2 on bad input (folder, poses file, config).
 """
 from __future__ import annotations
 
@@ -22,7 +28,24 @@ def main(argv: list[str]) -> int:
     reg.add_argument("--rotation-tol-deg", type=float, default=10.0)
     reg.add_argument("--scale-prior", type=float, help="expected scale (e.g. from the altitude change)")
     reg.add_argument("--scale-tol", type=float, default=0.1)
+    build = sub.add_parser("build", help="mosaic, obstacles and occupancy from a folder of frames")
+    build.add_argument("frames_dir")
+    build.add_argument("--poses", help="CSV of poses (file,stamp_s,x_m,y_m,alt_m,yaw_rad); default FRAMES_DIR/poses.csv")
+    build.add_argument("--out", required=True, help="output folder (created)")
+    build.add_argument("--config", help="station config TOML: its [mapping], [map] and [drone.camera] apply")
+    build.add_argument("--res-m", type=float, help="mosaic resolution, m per pixel (overrides mapping.res_m)")
+    build.add_argument("--fx-px", type=float, help="camera focal length, px (default: the config's drone camera)")
+    build.add_argument("--fy-px", type=float, help="default: fx")
+    build.add_argument("--m-per-px", type=float,
+                       help="ground size of a pixel for frames without poses (default: the mosaic's resolution)")
+    build.add_argument("--pose-std-m", type=float, help="1-sigma of the poses' position (overrides mapping.pose_std_m)")
+    build.add_argument("--yaw-std-deg", type=float, help="1-sigma of the poses' yaw (overrides mapping.yaw_std_deg)")
+    build.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
+    if args.tool == "build":
+        from fleetd.map_build import build_map
+
+        return build_map(args)
 
     import cv2
 

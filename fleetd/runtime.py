@@ -13,7 +13,7 @@ from collections import Counter
 from agents.bus import Bus
 from agents.clock import BusClock, Clock, WallClock, run_periodic
 from agents.wire.keys import FleetKeys
-from agents.wire.messages import CollisionEvent, LidarScan, RobotState, SimClock
+from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotState, SimClock
 from fleetd.config import StationConfig
 from fleetd.station import Station
 
@@ -44,6 +44,32 @@ class StationRuntime:
         self.drone = None
         if cfg.drone is not None:
             self._start_drone(cfg)
+        self.map = None
+        self.camera_fixes: dict[str, CameraFix] = {}   # the last fix of each robot seen from above
+        if cfg.mapping.enabled:
+            from fleetd.frames.bus import BusFrameSource
+            from fleetd.map_service import MapService
+
+            self.map = MapService(cfg, BusFrameSource(self.bus), self._on_placement)
+
+    def _on_placement(self, frame, placement) -> None:
+        """Send each robot seen in a frame its camera fix (S11) and keep the last one for the fleet state."""
+        if not placement.fixes:
+            return
+        with self.lock:
+            by_marker = {r.state.marker_id: r.robot_id for r in self.station.registry.robots.values()
+                         if r.state is not None and r.state.marker_id is not None}
+        drone_id = frame.source or "drone"
+        for fx in placement.fixes:
+            rid = by_marker.get(fx.marker_id)
+            if rid is None:
+                continue   # a marker no robot has announced
+            msg = CameraFix(stamp_s=placement.stamp_s, robot_id=rid, marker_id=fx.marker_id, drone_id=drone_id,
+                            frame_seq=placement.seq, x_m=fx.x_m, y_m=fx.y_m, std_m=max(fx.std_m, 1e-3),
+                            yaw_rad=fx.yaw_rad, yaw_std_rad=max(fx.yaw_std_rad, 1e-4))
+            self.bus.publish(self.keys.robot_camera_fix(rid), msg, reliable=True)
+            with self.lock:
+                self.camera_fixes[rid] = msg
 
     def _start_drone(self, cfg: StationConfig) -> None:
         from agents.geodesy import LocalFrame
@@ -114,8 +140,12 @@ class StationRuntime:
     def start(self) -> None:
         self._thread = threading.Thread(target=self.run, name="station", daemon=True)
         self._thread.start()
+        if self.map is not None:
+            self.map.start()
 
     def close(self) -> None:
+        if self.map is not None:
+            self.map.close()
         if self.drone is not None:
             self.drone.close()
             self.drone_link.close()

@@ -46,4 +46,5 @@ def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None
         robot_id=robot.id, role=robot.role, clock=clock, bus=bus or BusConfig(),
         initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
         limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps),
+        marker_id=scenario.marker_ids()[robot.id],
     )

@@ -91,6 +91,20 @@ def _cmd_list(_args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_survey_frames(args: argparse.Namespace) -> int:
+    import math
+    from pathlib import Path
+
+    from sim_backends.drone.survey_frames import PoseNoise, write_survey
+    from sim_backends.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    noise = PoseNoise(args.pose_noise_m, math.radians(args.yaw_noise_deg), args.alt_noise_m)
+    n = write_survey(sc, Path(args.out), args.alt, args.seed, noise)
+    print(f"{n} frames, poses.csv and truth.json in {args.out}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="fleet-sim", description="The fleetd simulated backend.")
     ap.add_argument("--log-level", default="WARNING")
@@ -129,6 +143,17 @@ def main(argv: list[str] | None = None) -> int:
     drone.add_argument("--speed", type=float, default=1.0, help="simulated seconds per wall second")
     drone.add_argument("--signing-key", help="MAVLink 2 signing key file (32 bytes or 64 hex characters)")
     drone.set_defaults(func=_cmd_drone)
+
+    frames = sub.add_parser("survey-frames", help="render a survey flight's frames into a folder "
+                                                  "(JPEG + poses.csv + truth.json), e.g. for `fleetd map build`")
+    frames.add_argument("--scenario", default="default")
+    frames.add_argument("--out", required=True)
+    frames.add_argument("--alt", type=float, default=30.0, help="survey altitude, m")
+    frames.add_argument("--seed", type=int, default=0)
+    frames.add_argument("--pose-noise-m", type=float, default=0.3, help="1-sigma GPS-like noise of the reported poses")
+    frames.add_argument("--yaw-noise-deg", type=float, default=0.5)
+    frames.add_argument("--alt-noise-m", type=float, default=0.2)
+    frames.set_defaults(func=_cmd_survey_frames)
 
     lst = sub.add_parser("list", help="list the shipped scenarios")
     lst.set_defaults(func=_cmd_list)

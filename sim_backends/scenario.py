@@ -169,6 +169,10 @@ class Scenario(FrozenConfig):
     def leader(self) -> RobotSpec:
         return next(r for r in self.robots if r.role is RobotRole.LEADER)
 
+    def marker_ids(self) -> dict[str, int]:
+        """Each robot's ArUco marker: its ``marker_id``, else its position in the list from 1."""
+        return {r.id: r.marker_id if r.marker_id is not None else k + 1 for k, r in enumerate(self.robots)}
+
     def prior_map(self) -> WorldMap:
         """What the station knows before the mission: the bounds and the obstacles present at t=0."""
         x0, y0, x1, y1 = self.world.bounds_m

@@ -5,13 +5,21 @@ the distance travelled (wheel noise, a random walk) and with the square of that 
 times the heading variance: a heading error acts as a bias until the next fix, so the
 position error it causes grows linearly with distance, not with its square root.  At each fix the propagated
 position (variance d_odo), the GPS fix (d_gps) and, when given, the camera fix (d_cam)
-are combined by inverse-variance weights.  Heading has no direct sensor here: it is
-propagated by odometry and corrected, the same way, by the course over ground between two
-GPS fixes when the robot drives straight far enough for that course to be informative.
+are combined by inverse-variance weights.  Heading is propagated by odometry and corrected,
+the same way, by the course over ground between two GPS fixes when the robot drives
+straight far enough for that course to be informative, and by the camera's heading.
+
+The camera fix (the robot seen from above in a drone frame) arrives late: the frame was
+taken ``stamp_s`` ago and went through the station.  It is compared with the pose the
+robot had at that instant (a short history of odometry-propagated poses is kept), and the
+weighted innovation is applied to the current pose.  A fix whose innovation is beyond
+``camera_gate_sigma`` standard deviations is refused (a misread marker must not teleport
+the robot).
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from agents.config_file import FrozenConfig
@@ -31,6 +39,9 @@ class FusionConfig(FrozenConfig):
     # Course over ground is used only when the robot drove straight at least this far.
     course_min_distance_m: float = 1.0
     course_max_turn_rad: float = 0.05
+    # Camera fixes: how far back the pose history reaches (s) and the innovation gate (sigmas).
+    camera_history_s: float = 3.0
+    camera_gate_sigma: float = 4.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +64,9 @@ class PoseFusion:
         # Course-over-ground bookkeeping: last fix and the turn accumulated since it.
         self._course_anchor: tuple[float, float, float] | None = None  # x, y, variance
         self._turn_since_anchor = 0.0
+        self._history: deque[tuple[float, Pose]] = deque()   # (stamp, pose) after each odometry step
+        self.camera_fixes = 0
+        self.camera_refused = 0
 
     @property
     def _var_xy(self) -> float:
@@ -63,8 +77,17 @@ class PoseFusion:
     def estimate(self) -> PoseEstimate:
         return PoseEstimate(self._pose, self._var_xy, self._var_yaw)
 
-    def on_odometry(self, x_m: float, y_m: float, yaw_rad: float) -> None:
-        """An odometry pose in the drifting odom frame; only its increment is used."""
+    def on_odometry(self, x_m: float, y_m: float, yaw_rad: float, stamp_s: float | None = None) -> None:
+        """An odometry pose in the drifting odom frame; only its increment is used.  ``stamp_s``
+        (the reading's time) lets late camera fixes find the pose they saw."""
+        self._on_odometry(x_m, y_m, yaw_rad)
+        if stamp_s is not None:
+            h = self._history
+            h.append((stamp_s, self._pose))
+            while h and h[0][0] < stamp_s - self.cfg.camera_history_s:
+                h.popleft()
+
+    def _on_odometry(self, x_m: float, y_m: float, yaw_rad: float) -> None:
         if self._last_odom is None:
             self._last_odom = (x_m, y_m, yaw_rad)
             return
@@ -94,6 +117,48 @@ class PoseFusion:
         self._pose = Pose(float(fx), float(fy), self._pose.yaw)
         self._var_xy_at_fix = var
         self._dist_since_fix = 0.0
+
+    def on_camera_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float | None = None,
+                      yaw_std_rad: float | None = None) -> bool:
+        """A camera fix of the robot as it was at ``stamp_s``; returns False if the gate refused it."""
+        then = self._pose_at(stamp_s)
+        var = self._var_xy
+        dx, dy = x_m - then.x, y_m - then.y
+        if dx * dx + dy * dy > self.cfg.camera_gate_sigma ** 2 * (var + std_m * std_m):
+            self.camera_refused += 1
+            return False
+        (cx, cy), new_var = fuse([(0.0, 0.0), (dx, dy)], [var, std_m * std_m])
+        d_yaw = 0.0
+        if yaw_rad is not None and yaw_std_rad is not None:
+            innovation = wrap_angle(yaw_rad - then.yaw)
+            if innovation * innovation <= self.cfg.camera_gate_sigma ** 2 * (self._var_yaw + yaw_std_rad ** 2):
+                (d_yaw,), self._var_yaw = fuse([(0.0,), (innovation,)], [self._var_yaw, yaw_std_rad ** 2])
+                d_yaw = float(d_yaw)
+        p = self._pose
+        self._pose = Pose(p.x + float(cx), p.y + float(cy), wrap_angle(p.yaw + d_yaw))
+        # Shift the history the same way, so that the next late fix compares against corrected poses.
+        self._history = deque((t, Pose(q.x + float(cx), q.y + float(cy), wrap_angle(q.yaw + d_yaw)))
+                              for t, q in self._history)
+        self._var_xy_at_fix = new_var
+        self._dist_since_fix = 0.0
+        self.camera_fixes += 1
+        return True
+
+    def _pose_at(self, stamp_s: float) -> Pose:
+        """The pose at ``stamp_s``, interpolated in the history; its ends (or the current pose) outside it."""
+        h = self._history
+        if not h:
+            return self._pose
+        if stamp_s <= h[0][0]:
+            return h[0][1]
+        prev_t, prev = h[0]
+        for t, q in h:
+            if t >= stamp_s:
+                a = (stamp_s - prev_t) / (t - prev_t) if t > prev_t else 1.0
+                return Pose(prev.x + a * (q.x - prev.x), prev.y + a * (q.y - prev.y),
+                            wrap_angle(prev.yaw + a * wrap_angle(q.yaw - prev.yaw)))
+            prev_t, prev = t, q
+        return self._pose
 
     def _correct_heading_from_course(self, x_m: float, y_m: float, var_fix: float) -> None:
         anchor = self._course_anchor

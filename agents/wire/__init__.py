@@ -7,6 +7,7 @@ from agents.wire.codec import DropCounter, WireError, decode, encode
 from agents.wire.messages import (
     SCHEMA_VERSION,
     AutomatonInput,
+    CameraFix,
     CollisionEvent,
     GpsFix,
     GroupCommand,
@@ -21,7 +22,7 @@ from agents.wire.messages import (
 )
 
 __all__ = [
-    "SCHEMA_VERSION", "AutomatonInput", "CollisionEvent", "DropCounter", "GpsFix", "GroupCommand",
+    "SCHEMA_VERSION", "AutomatonInput", "CameraFix", "CollisionEvent", "DropCounter", "GpsFix", "GroupCommand",
     "LidarScan", "Odometry", "RobotState", "SimClock", "SimTruth", "SlotCommand",
     "StationHeartbeat", "VelocityCommand", "WireError", "decode", "encode",
 ]

@@ -6,6 +6,7 @@ key expression                             message             publisher -> subs
 fleet/<f>/robot/<id>/state                 RobotState          agent -> station
 fleet/<f>/robot/<id>/cmd                   SlotCommand         station -> agent
 fleet/<f>/robot/<id>/scan                  LidarScan (binary)  agent (leader) -> station
+fleet/<f>/robot/<id>/camera_fix            CameraFix           station (map service) -> agent
 fleet/<f>/group/cmd                        GroupCommand        station -> every agent
 fleet/<f>/station/heartbeat                StationHeartbeat    station -> every agent
 fleet/<f>/drone/<id>/frame                 CameraFrame (bin.)  drone companion -> station
@@ -50,6 +51,9 @@ class FleetKeys:
 
     def robot_scan(self, robot_id: str = "*") -> str:
         return f"{self.root}/robot/{robot_id}/scan"
+
+    def robot_camera_fix(self, robot_id: str = "*") -> str:
+        return f"{self.root}/robot/{robot_id if robot_id == '*' else _check(robot_id, 'robot id')}/camera_fix"
 
     @property
     def group_cmd(self) -> str:

@@ -106,6 +106,11 @@ class RobotState(WireModel):
     cmd_omega_radps: Finite = 0.0
     last_cmd_seq: int = -1
     dropped_messages: int = 0
+    # The ArUco marker (DICT_4X4_50) on the robot's top, so the station can tell it in drone frames.
+    marker_id: int | None = Field(default=None, ge=0, le=999)
+    # Camera fixes (robot seen from above) fused, and refused by the innovation gate, so far.
+    camera_fixes: int = 0
+    camera_fixes_refused: int = 0
 
 
 class SlotCommand(WireModel):
@@ -243,6 +248,26 @@ class CollisionEvent(WireModel):
     a: str
     b: str
     what: Literal["robot", "obstacle", "bounds"]
+
+
+class CameraFix(WireModel):
+    """The robot seen from above in a drone frame: S11's camera measurement, station -> agent.
+
+    World ENU position and heading of the robot's marker at the frame's capture time
+    ``stamp_s`` (the agent fuses it against its pose at that instant), with 1-sigma errors.
+    """
+
+    kind: Literal["camera_fix"] = "camera_fix"
+    stamp_s: Finite
+    robot_id: RobotId
+    marker_id: int = Field(ge=0, le=999)
+    drone_id: RobotId
+    frame_seq: int = Field(ge=0)
+    x_m: Finite
+    y_m: Finite
+    std_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    yaw_rad: Finite
+    yaw_std_rad: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
 
 class CameraIntrinsics(BaseModel):

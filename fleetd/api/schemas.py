@@ -28,6 +28,19 @@ class PoseOut(BaseModel):
     yaw_rad: float
 
 
+class CameraSightingOut(BaseModel):
+    """The robot as last seen from above (its marker in a drone frame): world ENU, 1-sigma errors."""
+
+    x_m: float
+    y_m: float
+    std_m: float
+    yaw_rad: float
+    yaw_std_rad: float
+    stamp_s: float = Field(description="capture time of the frame")
+    drone_id: str
+    frame_seq: int
+
+
 class RobotOut(BaseModel):
     robot_id: str
     online: bool
@@ -44,6 +57,10 @@ class RobotOut(BaseModel):
     slot_error_m: float | None = None
     stamp_s: float | None = None
     dropped_messages: int | None = None
+    marker_id: int | None = None
+    camera: CameraSightingOut | None = None
+    camera_fixes_fused: int | None = Field(default=None, description="camera fixes the agent fused so far")
+    camera_fixes_refused: int | None = Field(default=None, description="... and refused by its innovation gate")
 
 
 class TransitionOut(BaseModel):
@@ -119,3 +136,58 @@ class ErrorOut(BaseModel):
     message: str
     field: str | None = Field(default=None, description="the request field at fault, when one is")
     state: str | None = Field(default=None, description="the coordinator state, for 409")
+
+
+class MapFramesOut(BaseModel):
+    received: int
+    seeded: int = Field(description="placed by their pose alone (too little overlap with the mosaic)")
+    registered: int = Field(description="placed by registration against the mosaic")
+    rejected: int
+    rejected_by_reason: dict[str, int]
+    markers_seen: int
+
+
+class MapImageOut(BaseModel):
+    width_px: int
+    height_px: int
+    res_m: float
+    px_to_world: list[list[float]] = Field(description="3x3 affine: image pixel (u, v, 1) -> world ENU (x, y, 1)")
+    extent_m: tuple[float, float, float, float] = Field(description="x_min, y_min, x_max, y_max of the image")
+
+
+class OccupancyOut(BaseModel):
+    res_m: float
+    x0_m: float = Field(description="west edge of column 0")
+    y0_m: float = Field(description="south edge of row 0 (the PNG's bottom row)")
+    width: int
+    height: int
+    inflate_m: float
+    cells: dict[str, int] = Field(description="counts of unknown, free and occupied cells")
+
+
+class MapOut(BaseModel):
+    available: bool = Field(description="false until the first frame is placed")
+    stamp_s: float | None = Field(default=None, description="frame time of the current layers")
+    version: int
+    frames: MapFramesOut
+    mosaic: MapImageOut | None = None
+    occupancy: OccupancyOut | None = None
+    obstacles: int = 0
+    tiles: int
+    memory_bytes: int
+    georef_offset_m: tuple[float, float] = Field(description="plane -> world translation fitted from telemetry")
+    georef_frames: int
+    frame_ms_mean: float = Field(description="processing time per frame (registration, markers, blending)")
+    frame_ms_max: float
+    layers_ms: float = Field(description="time of the last obstacles + occupancy update")
+
+
+class ObstacleOut(BaseModel):
+    id: int
+    polygon_m: list[tuple[float, float]]
+    area_m2: float
+
+
+class ObstaclesOut(BaseModel):
+    stamp_s: float | None
+    obstacles: list[ObstacleOut]

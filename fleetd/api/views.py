@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import math
 
+from agents.wire.messages import CameraFix
 from fleetd.api.schemas import (
+    CameraSightingOut,
     DroneOut,
     FleetOut,
     MissionOut,
@@ -25,7 +27,17 @@ def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:
         pose=PoseOut(x_m=s.pose.x_m, y_m=s.pose.y_m, yaw_rad=s.pose.yaw_rad),
         v_mps=s.v_mps, omega_radps=s.omega_radps, var_x_m2=s.var_x_m2, var_y_m2=s.var_y_m2,
         var_yaw_rad2=s.var_yaw_rad2, automaton=s.automaton.value, at_slot=s.at_slot, halt=s.halt.value,
-        slot_error_m=rt.station.slot_errors.get(rec.robot_id), stamp_s=s.stamp_s, dropped_messages=s.dropped_messages)
+        slot_error_m=rt.station.slot_errors.get(rec.robot_id), stamp_s=s.stamp_s, dropped_messages=s.dropped_messages,
+        marker_id=s.marker_id, camera=camera_view(rt.camera_fixes.get(rec.robot_id)),
+        camera_fixes_fused=s.camera_fixes, camera_fixes_refused=s.camera_fixes_refused)
+
+
+def camera_view(fix: CameraFix | None) -> CameraSightingOut | None:
+    if fix is None:
+        return None
+    return CameraSightingOut(x_m=fix.x_m, y_m=fix.y_m, std_m=fix.std_m, yaw_rad=fix.yaw_rad,
+                             yaw_std_rad=fix.yaw_std_rad, stamp_s=fix.stamp_s, drone_id=fix.drone_id,
+                             frame_seq=fix.frame_seq)
 
 
 def mission_view(rt: StationRuntime) -> MissionOut:

@@ -38,6 +38,7 @@ class Frame:
     pitch_rad: float = 0.0
     seq: int = 0
     camera: CameraModel | None = None
+    source: str = ""          # who took it (the drone's id), when known
 
     @property
     def has_pose(self) -> bool:

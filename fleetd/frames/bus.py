@@ -46,7 +46,7 @@ class BusFrameSource:
             return None
         i = h.intrinsics
         camera = CameraModel(i.width_px, i.height_px, i.fx_px, i.fy_px, i.cx_px, i.cy_px)
-        return Frame(h.stamp_s, image, h.x_m, h.y_m, h.z_m, h.yaw_rad, h.roll_rad, h.pitch_rad, h.seq, camera)
+        return Frame(h.stamp_s, image, h.x_m, h.y_m, h.z_m, h.yaw_rad, h.roll_rad, h.pitch_rad, h.seq, camera, h.drone_id)
 
     def close(self) -> None:
         self._sub.undeclare()

@@ -23,8 +23,8 @@ class CameraFeed:
         p = TEXTURE_PAD_M
         self.texture = GroundTexture((x0 - p, y0 - p, x1 + p, y1 + p), spec.texture_m_per_px, scenario.scenario.seed)
         self.camera = NadirCamera(self.model, self.texture, spec.marker_size_m, spec.noise_std, spec.jitter_rad)
-        self.markers = {r.id: (r.marker_id if r.marker_id is not None else k + 1, r.radius_m)
-                        for k, r in enumerate(scenario.robots)}
+        ids = scenario.marker_ids()
+        self.markers = {r.id: (ids[r.id], r.radius_m) for r in scenario.robots}
         self.rng = rng
         self._ground: np.ndarray | None = None
         self._ground_key: tuple[str, ...] = ()

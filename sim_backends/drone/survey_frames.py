@@ -42,8 +42,8 @@ class SurveyFrame:
 
 
 def robot_marks(scenario: Scenario) -> list[RobotMark]:
-    return [RobotMark(r.pose[0], r.pose[1], r.pose[2], r.radius_m, r.marker_id if r.marker_id is not None else k + 1)
-            for k, r in enumerate(scenario.robots)]
+    ids = scenario.marker_ids()
+    return [RobotMark(r.pose[0], r.pose[1], r.pose[2], r.radius_m, ids[r.id]) for r in scenario.robots]
 
 
 def survey_frames(scenario: Scenario, alt_m: float, rng: np.random.Generator, noise: PoseNoise = PoseNoise(),

@@ -61,3 +61,42 @@ def test_camera_fix_enters_with_its_own_weight():
     f.on_position_fix(10.0, 0.0, std_m=1.0, camera=(0.0, 0.0, 0.1))
     # the camera (variance 0.01) dominates GPS (1.0) and the poor prior (100).
     assert f.estimate.pose.x == pytest.approx(10.0 * (1.0 / 1.0) / (1 / 100 + 1 / 1.0 + 1 / 0.01), rel=1e-6)
+
+
+def _drive_timed(f: PoseFusion, seconds: float, v: float = 1.0, dt: float = 0.04):
+    """Odometry of a straight drive along x at ``v``, stamped; returns the final stamp."""
+    t = 0.0
+    f.on_odometry(0.0, 0.0, 0.0, t)
+    while t < seconds - 1e-9:
+        t += dt
+        f.on_odometry(v * t, 0.0, 0.0, t)
+    return t
+
+
+def test_a_late_camera_fix_is_compared_with_the_pose_it_saw():
+    f = PoseFusion(Pose(0.0, 0.0, 0.0), FusionConfig(initial_std_m=1.0))
+    now = _drive_timed(f, 2.0)
+    assert f.estimate.pose.x == pytest.approx(2.0, abs=1e-6)
+    # The drone saw the robot at t=1 s at x = 1.5 (the estimate then said 1.0): the error is 0.5 m,
+    # whatever the robot did since; with a fix far more precise than the estimate, most of it is taken.
+    assert f.on_camera_fix(1.0, 1.5, 0.0, std_m=0.05)
+    p = f.estimate.pose
+    assert p.x == pytest.approx(2.5, abs=0.01) and p.y == pytest.approx(0.0, abs=1e-6)
+    assert f.estimate.var_xy_m2 < 0.05 ** 2 * 1.01
+    assert f.camera_fixes == 1 and now == pytest.approx(2.0)
+
+
+def test_camera_heading_corrects_the_yaw():
+    f = PoseFusion(Pose(0.0, 0.0, 0.0), FusionConfig(initial_yaw_std_rad=0.2))
+    _drive_timed(f, 1.0)
+    assert f.on_camera_fix(0.5, 0.5, 0.0, std_m=0.05, yaw_rad=0.1, yaw_std_rad=0.01)
+    assert f.estimate.pose.yaw == pytest.approx(0.1, abs=0.005)
+    assert f.estimate.var_yaw_rad2 < 0.011 ** 2
+
+
+def test_a_camera_fix_far_outside_the_gate_is_refused():
+    f = PoseFusion(Pose(0.0, 0.0, 0.0))
+    _drive_timed(f, 1.0)
+    before = f.estimate
+    assert not f.on_camera_fix(0.5, 12.0, 7.0, std_m=0.05)   # a misread marker
+    assert f.estimate == before and f.camera_refused == 1

@@ -1,0 +1,97 @@
+"""Map endpoints under /api/v1/map: metadata, the mosaic and occupancy as PNG, obstacles as polygons.
+
+Mapping disabled -> 404 ``mapping_disabled``; no frame placed yet -> 404 ``map_empty`` for
+the images and the polygons (the metadata says ``available: false``).
+"""
+from __future__ import annotations
+
+import numpy as np
+from fastapi import APIRouter, Response
+from fastapi.responses import JSONResponse
+
+from fleetd.api.schemas import (
+    ErrorOut,
+    MapFramesOut,
+    MapImageOut,
+    MapOut,
+    ObstacleOut,
+    ObstaclesOut,
+    OccupancyOut,
+)
+from fleetd.map_service import MapService
+from fleetd.perception.obstacles import polygon_area
+from fleetd.runtime import StationRuntime
+
+ERRORS = {404: {"model": ErrorOut}}
+
+
+def _err(code: str, message: str) -> JSONResponse:
+    return JSONResponse(status_code=404, content=ErrorOut(error=code, message=message).model_dump())
+
+
+def map_view(svc: MapService) -> MapOut:
+    st = svc.stats()
+    layers = svc.layers
+    t = svc.timings
+    out = MapOut(
+        available=layers is not None, version=svc.version, stamp_s=layers.stamp_s if layers else None,
+        frames=MapFramesOut(received=st["frames"], seeded=st["seeded"], registered=st["registered"],
+                            rejected=st["rejected"], rejected_by_reason=st["rejected_by_reason"],
+                            markers_seen=st["markers_seen"]),
+        tiles=st["tiles"], memory_bytes=st["memory_bytes"], georef_offset_m=st["georef_offset_m"],
+        georef_frames=st["georef_frames"], frame_ms_mean=round(t.frame_ms_mean, 2),
+        frame_ms_max=round(t.frame_ms_max, 2), layers_ms=round(t.layers_ms_last, 2))
+    if layers is None:
+        return out
+    h, w = layers.seen.shape
+    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float) @ layers.px_to_world.T
+    out.mosaic = MapImageOut(width_px=w, height_px=h, res_m=layers.res_m, px_to_world=layers.px_to_world.tolist(),
+                             extent_m=(float(corners[:, 0].min()), float(corners[:, 1].min()),
+                                       float(corners[:, 0].max()), float(corners[:, 1].max())))
+    occ = layers.occupancy
+    if occ is not None:
+        out.occupancy = OccupancyOut(res_m=occ.res_m, x0_m=occ.x0_m, y0_m=occ.y0_m, width=occ.shape[1],
+                                     height=occ.shape[0], inflate_m=svc.cfg.occupancy.inflate_m, cells=occ.counts())
+    out.obstacles = len(layers.obstacles_m)
+    return out
+
+
+def install(api: APIRouter, rt: StationRuntime) -> None:
+    disabled = "mapping is disabled (mapping.enabled = false in the station config)"
+
+    @api.get("/map", response_model=MapOut, responses=ERRORS, summary="The global map's state and georeference.")
+    def get_map():
+        if rt.map is None:
+            return _err("mapping_disabled", disabled)
+        return map_view(rt.map)
+
+    def image(kind: str):
+        def handler():
+            if rt.map is None:
+                return _err("mapping_disabled", disabled)
+            data = rt.map.png(kind)
+            if data is None:
+                return _err("map_empty", "no frame has been placed in the map yet")
+            return Response(content=data, media_type="image/png",
+                            headers={"X-Map-Version": str(rt.map.version), "Cache-Control": "no-store"})
+        handler.__name__ = f"get_map_{kind}"
+        return handler
+
+    api.add_api_route("/map/mosaic.png", image("mosaic"), methods=["GET"], responses=ERRORS,
+                      summary="The mosaic, BGRA PNG, transparent where unseen; georeference in GET /map.",
+                      response_class=Response)
+    api.add_api_route("/map/occupancy.png", image("occupancy"), methods=["GET"], responses=ERRORS,
+                      summary="The occupancy grid, north-up: unknown 128, free 255, occupied 0.",
+                      response_class=Response)
+
+    @api.get("/map/obstacles", response_model=ObstaclesOut, responses=ERRORS,
+             summary="Obstacles seen from the drone, as polygons in world metres.")
+    def get_obstacles():
+        if rt.map is None:
+            return _err("mapping_disabled", disabled)
+        layers = rt.map.layers
+        if layers is None:
+            return _err("map_empty", "no frame has been placed in the map yet")
+        return ObstaclesOut(stamp_s=layers.stamp_s, obstacles=[
+            ObstacleOut(id=k, polygon_m=[(round(float(x), 3), round(float(y), 3)) for x, y in p],
+                        area_m2=round(polygon_area(p), 3)) for k, p in enumerate(layers.obstacles_m)])

@@ -1,0 +1,119 @@
+"""The map service in a station runtime: camera frames over a real Zenoh bus, camera fixes back to the
+agents' keys, and the map in the API."""
+import time
+
+import cv2
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from agents.wire.frame import pack_frame
+from agents.wire.keys import FleetKeys
+from agents.wire.messages import (
+    CameraFix,
+    CameraFrameHeader,
+    CameraIntrinsics,
+    Pose2D,
+    RobotAutomatonState,
+    RobotRole,
+    RobotState,
+)
+from fleetd.api.app import create_app
+from fleetd.config import StationConfig
+from fleetd.runtime import StationRuntime
+from sim_backends.drone.survey_frames import PoseNoise, survey_frames
+from sim_backends.scenario import load_scenario
+from tests.conftest import wait_for
+
+KEYS = FleetKeys("test")
+SCENARIO = load_scenario("default")
+
+
+@pytest.fixture(scope="module")
+def flight():
+    frames, cam = survey_frames(SCENARIO, 30.0, np.random.default_rng(5), PoseNoise(0.0, 0.0, 0.0))
+    return frames[:10], cam
+
+
+@pytest.fixture
+def station(bus_mesh):
+    cfg = StationConfig.model_validate({
+        "bus": bus_mesh.config().model_dump(), "map": {"bounds_m": list(SCENARIO.world.bounds_m)},
+        "mapping": {"layers_period_s": 0.0, "pose_std_m": 0.1, "yaw_std_deg": 0.3}})
+    rt = StationRuntime(cfg)
+    rt.start()
+    peer = bus_mesh()
+    client = TestClient(create_app(rt))
+    yield client, rt, peer
+    client.close()
+    rt.close()
+
+
+def announce_robots(peer):
+    for r, marker in SCENARIO.marker_ids().items():
+        spec = next(s for s in SCENARIO.robots if s.id == r)
+        peer.publish(KEYS.robot_state(r), RobotState(
+            stamp_s=0.0, robot_id=r, role=spec.role, pose=Pose2D(x_m=spec.pose[0], y_m=spec.pose[1], yaw_rad=0.0),
+            v_mps=0.0, omega_radps=0.0, var_x_m2=0.04, var_y_m2=0.04, var_yaw_rad2=0.01,
+            automaton=RobotAutomatonState.STATIONARY, marker_id=marker))
+
+
+def send_frame(peer, k, f, cam):
+    ok, jpeg = cv2.imencode(".jpg", f.image, [cv2.IMWRITE_JPEG_QUALITY, 90])
+    r = f.reported
+    header = CameraFrameHeader(stamp_s=k * 0.5, drone_id="drone1", seq=k, x_m=r.x, y_m=r.y, z_m=r.z, yaw_rad=r.yaw,
+                               intrinsics=CameraIntrinsics(width_px=cam.width_px, height_px=cam.height_px,
+                                                           fx_px=cam.fx_px, fy_px=cam.fy_px, cx_px=cam.cx, cy_px=cam.cy))
+    peer.put_bytes(KEYS.drone_frame("drone1"), pack_frame(header, jpeg.tobytes()))
+
+
+def test_frames_on_the_bus_build_the_map_and_robots_get_their_camera_fixes(station, flight):
+    client, rt, peer = station
+    frames, cam = flight
+    assert client.get("/api/v1/map").json()["available"] is False
+    assert client.get("/api/v1/map/mosaic.png").status_code == 404
+    fixes = peer.inbox(KEYS.robot_camera_fix("*"), CameraFix, capacity=64)
+    time.sleep(0.5)   # let the subscriptions reach each other
+    wait_for(lambda: (announce_robots(peer), len(rt.station.registry.robots) == 4)[1], 10, "robot states at the station")
+    peer.put_bytes(KEYS.drone_frame("drone1"), b"FLFR not a frame")   # dropped and counted, nothing else
+    for k, f in enumerate(frames):
+        send_frame(peer, k, f, cam)
+        wait_for(lambda: rt.map.stats()["frames"] >= k + 1, 20, f"frame {k} processed")
+    meta = client.get("/api/v1/map").json()
+    assert meta["available"] and meta["frames"]["received"] == len(frames)
+    assert meta["frames"]["registered"] == len(frames) - 1 and meta["frames"]["rejected"] == 0
+    assert meta["mosaic"]["res_m"] == pytest.approx(0.1) and meta["occupancy"]["cells"]["free"] > 0
+    png = client.get("/api/v1/map/mosaic.png")
+    assert png.status_code == 200 and png.headers["content-type"] == "image/png"
+    img = cv2.imdecode(np.frombuffer(png.content, np.uint8), cv2.IMREAD_UNCHANGED)
+    assert img.shape == (meta["mosaic"]["height_px"], meta["mosaic"]["width_px"], 4)
+    assert 0 < (img[..., 3] > 0).mean() < 1
+    occ = cv2.imdecode(np.frombuffer(client.get("/api/v1/map/occupancy.png").content, np.uint8), cv2.IMREAD_UNCHANGED)
+    assert occ.shape == (meta["occupancy"]["height"], meta["occupancy"]["width"])
+    assert set(np.unique(occ)) <= {0, 128, 255}
+    obstacles = client.get("/api/v1/map/obstacles").json()["obstacles"]
+    assert meta["obstacles"] == len(obstacles)
+    for ob in obstacles:
+        assert len(ob["polygon_m"]) >= 3 and ob["area_m2"] > 0
+    assert rt.bus.drops.total >= 1
+    # The robots near the start were seen from above: each got its fix, by its own marker.
+    wait_for(lambda: len(rt.camera_fixes) == 4, 10, "camera fixes for all four robots")
+    got = fixes.drain()
+    assert got
+    for key, fx in got:
+        assert KEYS.robot_id_from(key) == fx.robot_id
+        spec = next(s for s in SCENARIO.robots if s.id == fx.robot_id)
+        assert np.hypot(fx.x_m - spec.pose[0], fx.y_m - spec.pose[1]) < 4 * fx.std_m
+    robot = client.get("/api/v1/robots/r2").json()
+    assert robot["marker_id"] == 2 and robot["camera"]["drone_id"] == "drone1"
+
+
+def test_mapping_can_be_disabled(bus_mesh):
+    cfg = StationConfig.model_validate({"bus": bus_mesh.config().model_dump(), "mapping": {"enabled": False}})
+    rt = StationRuntime(cfg)
+    try:
+        client = TestClient(create_app(rt))
+        r = client.get("/api/v1/map")
+        assert r.status_code == 404 and r.json()["error"] == "mapping_disabled"
+    finally:
+        rt.close()
