@@ -13,7 +13,7 @@ import socket
 import time
 from pathlib import Path
 
-from bench import cpu, latency, registration, runtime_speed
+from bench import cpu, latency, mapping, registration, runtime_speed
 
 GROUPS = {
     "runtime_speed": runtime_speed.run,
@@ -22,6 +22,7 @@ GROUPS = {
     "agent_cpu": cpu.agent_cpu,
     "fleetd_cpu": cpu.fleetd_cpu,
     "registration": registration.run,
+    "mapping": mapping.run,
 }
 
 

@@ -113,6 +113,9 @@ class MappingConfig(FrozenConfig):
     """``[mapping]``: the global map from the drone's frames (docs/mapping.md)."""
 
     enabled: bool = True
+    # Where frames come from: the bus (the drone's companion computer, or the simulator), or a
+    # video URL (RTSP/UDP from the drone's camera), posed by the [drone] link's telemetry.
+    video_url: str | None = None
     # Frames mapped per second of wall time at most (the newest frame is taken; others are skipped).
     max_frame_hz: float = Field(default=5.0, gt=0, le=60)
     # The mosaic's ground resolution, metres per pixel, and its tile size.
@@ -138,8 +141,13 @@ class MappingConfig(FrozenConfig):
     # Unreported camera tilt (vibration, no gimbal), rad: a similarity cannot undo it, and it
     # grows a marker's position error with its distance from the frame's centre.
     attitude_std_rad: float = Field(default=0.003, ge=0)
-    # Robots are cut out of the frames in a disc of this many marker sides around their marker.
+    # Robots are cut out of the frames in a disc of this many marker sides around their marker, and
+    # of robot_radius_m + robot_margin_m around where they report themselves (markers are missed).
     robot_mask_sides: float = Field(default=1.3, gt=0)
+    robot_radius_m: float = Field(default=0.35, ge=0)
+    robot_margin_m: float = Field(default=0.3, ge=0)
+    # Frames taken with more roll or pitch than this (an accelerating multirotor) are not mapped.
+    max_tilt_deg: float = Field(default=10.0, gt=0, le=45)
     # Obstacles and occupancy are re-derived from the mosaic at most this often (seconds of frame time).
     layers_period_s: float = Field(default=2.0, ge=0)
     # Douglas–Peucker tolerance for obstacle outlines, metres.
@@ -160,6 +168,12 @@ class StationConfig(FrozenConfig):
     safety: SafetyConfig = SafetyConfig()
     drone: DroneConfig | None = None
     mapping: MappingConfig = MappingConfig()
+
+    @model_validator(mode="after")
+    def _video_needs_drone(self) -> "StationConfig":
+        if self.mapping.video_url is not None and self.drone is None:
+            raise ValueError("mapping.video_url needs a [drone] link: its telemetry poses the frames")
+        return self
 
     @model_validator(mode="after")
     def _known_planner(self) -> "StationConfig":

@@ -55,7 +55,9 @@ def encode_png(image: np.ndarray) -> bytes:
 
 class MapService:
     def __init__(self, cfg: StationConfig, source: FrameSource,
-                 on_placement: Callable[[Frame, FramePlacement], None] | None = None):
+                 on_placement: Callable[[Frame, FramePlacement], None] | None = None,
+                 robots_xy: Callable[[], list[tuple[float, float]]] | None = None):
+        """``robots_xy`` says where the robots report themselves (world metres), to keep them out of the map."""
         camera = None
         if cfg.drone is not None:
             c = cfg.drone.camera
@@ -64,6 +66,7 @@ class MapService:
         self.builder = MapBuilder(cfg.mapping, cfg.map.bounds_m, camera)
         self.source = source
         self.on_placement = on_placement
+        self.robots_xy = robots_xy
         self.timings = Timings()
         self.layers: MapLayers | None = None
         self.version = 0
@@ -76,9 +79,10 @@ class MapService:
 
     # -- the loop ------------------------------------------------------------------------
     def process(self, frame: Frame) -> FramePlacement:
+        robots = self.robots_xy() if self.robots_xy is not None else []
         t0 = time.perf_counter()
         with self._lock:
-            placement = self.builder.add_frame(frame)
+            placement = self.builder.add_frame(frame, robots)
             self.last_placement = placement
         self.timings.add_frame((time.perf_counter() - t0) * 1000.0)
         if placement.status != "rejected" and frame.stamp_s - self._layers_at >= self.cfg.layers_period_s:

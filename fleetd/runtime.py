@@ -47,10 +47,27 @@ class StationRuntime:
         self.map = None
         self.camera_fixes: dict[str, CameraFix] = {}   # the last fix of each robot seen from above
         if cfg.mapping.enabled:
-            from fleetd.frames.bus import BusFrameSource
             from fleetd.map_service import MapService
 
-            self.map = MapService(cfg, BusFrameSource(self.bus), self._on_placement)
+            self.map = MapService(cfg, self._frame_source(cfg), self._on_placement, self._robot_positions)
+
+    def _robot_positions(self) -> list[tuple[float, float]]:
+        with self.lock:
+            return [(r.state.pose.x_m, r.state.pose.y_m) for r in self.station.registry.robots.values()
+                    if r.state is not None]
+
+    def _frame_source(self, cfg: StationConfig):
+        if cfg.mapping.video_url is None:
+            from fleetd.frames.bus import BusFrameSource
+
+            return BusFrameSource(self.bus)
+        from fleetd.drone.camera_model import CameraModel
+        from fleetd.frames.posed import TelemetryPosedSource
+        from fleetd.frames.video import VideoFrameSource
+
+        c = cfg.drone.camera
+        return TelemetryPosedSource(VideoFrameSource(cfg.mapping.video_url), self.drone_link,
+                                    CameraModel(c.width_px, c.height_px, c.fx_px, c.fy_px))
 
     def _on_placement(self, frame, placement) -> None:
         """Send each robot seen in a frame its camera fix (S11) and keep the last one for the fleet state."""

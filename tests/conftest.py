@@ -96,3 +96,16 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"test data folder {SHARED_DATA} is absent (it lives in ../shared/data beside the project)")
     return SHARED_DATA
+
+
+def raster_polygons(polygons, res_m: float = 0.05, bounds=(-15.0, -20.0, 55.0, 30.0)):
+    """Boolean raster of polygons (world metres) over ``bounds``: for IoU between obstacle outlines."""
+    import cv2
+    import numpy as np
+
+    x0, y0, x1, y1 = bounds
+    img = np.zeros((int((y1 - y0) / res_m), int((x1 - x0) / res_m)), np.uint8)
+    for p in polygons:
+        px = np.round(((np.asarray(p, float) - (x0, y0)) / res_m - 0.5) * 16).astype(np.int32)
+        cv2.fillPoly(img, [px], 1, shift=4)
+    return img.astype(bool)

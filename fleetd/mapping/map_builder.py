@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import cv2
 import numpy as np
@@ -97,6 +98,14 @@ def _apply(h: np.ndarray, x: float, y: float) -> tuple[float, float]:
     return float(p[0] / p[2]), float(p[1] / p[2])
 
 
+def _fade_out(gray: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """``gray`` where ``keep`` is 1, its mean elsewhere, with a soft (3 px) edge between: a hard edge
+    would add spectral energy of its own to the registration."""
+    soft = cv2.GaussianBlur(keep, (0, 0), 1.5) * keep
+    mean = float((gray * keep).sum() / max(keep.sum(), 1.0))
+    return gray * soft + mean * (1.0 - soft)
+
+
 def _heading(h: np.ndarray, cx: float, cy: float) -> float:
     """ENU heading of the image's "up" direction at (cx, cy) under a homography into a metric frame."""
     x0, y0 = _apply(h, cx, cy)
@@ -125,25 +134,30 @@ class MapBuilder:
         self._chain_var_yaw = math.radians(cfg.yaw_std_deg) ** 2
 
     # -- frames --------------------------------------------------------------------------
-    def add_frame(self, frame: Frame) -> FramePlacement:
+    def add_frame(self, frame: Frame, robots_xy: Sequence[tuple[float, float]] = ()) -> FramePlacement:
+        """Place, register and blend one frame.  ``robots_xy`` are where the robots are believed to be
+        (world metres, e.g. their own reports): they move, so their discs are kept out of both the
+        registration and the mosaic even when their markers are not detected."""
         self.stats.frames += 1
         img = frame.image
         if img is None or img.ndim != 3 or img.shape[0] < 32 or img.shape[1] < 32:
             return self._reject(frame, "image_too_small", "frame smaller than 32x32 or not colour")
         prior = self._prior(frame)
-        if isinstance(prior, str):
-            return self._reject(frame, "bad_pose", prior)
+        if isinstance(prior, tuple) and isinstance(prior[0], str):
+            return self._reject(frame, *prior)
         frame_to_px, k = prior            # full-resolution pixel -> mosaic pixel; working scale
         work = cv2.resize(img, None, fx=k, fy=k, interpolation=cv2.INTER_AREA) if k < 0.999 else img
         wh, ww = work.shape[:2]
         work_to_frame = _scale_matrix(work.shape[1] / img.shape[1])
         predicted = frame_to_px @ work_to_frame
+        sightings = detect_markers(img)
+        mask = self._robot_mask((wh, ww), sightings, ww / img.shape[1], robots_xy, predicted)
         view, weight = self.mosaic.view(predicted, (ww, wh))
         overlap = float((weight > SEEN_WEIGHT).mean())
         status, confidence, placed = "seeded", 0.0, predicted
         if overlap >= self.cfg.min_overlap:
             try:
-                placed, confidence = self._register(view, weight, work, predicted, frame.has_pose)
+                placed, confidence = self._register(view, weight, work, mask, predicted, frame.has_pose)
             except RegistrationFailed as exc:
                 return self._reject(frame, "registration_failed", str(exc))
             status = "registered"
@@ -158,8 +172,6 @@ class MapBuilder:
         if frame.has_pose and moved > self.cfg.max_correction_m:   # unposed: the prior is only the last frame
             return self._reject(frame, "correction_too_large",
                                 f"registration moves the frame {moved:.2f} m from its pose (max {self.cfg.max_correction_m} m)")
-        sightings = detect_markers(img)
-        mask = robot_mask((wh, ww), sightings, ww / img.shape[1], self.cfg.robot_mask_sides) if sightings else None
         self.mosaic.blend(work, placed, mask)
         px_to_plane = self.grid.px_to_plane()
         if frame.has_pose:
@@ -185,7 +197,7 @@ class MapBuilder:
         self.stats.rejected[reason] += 1
         return FramePlacement(frame.seq, frame.stamp_s, "rejected", f"{reason}: {why}")
 
-    def _prior(self, frame: Frame) -> tuple[np.ndarray, float] | str:
+    def _prior(self, frame: Frame) -> tuple[np.ndarray, float] | tuple[str, str]:
         """Full-resolution pixel -> mosaic pixel from the pose (or the previous frame), and the working scale."""
         h_img, w_img = frame.image.shape[:2]
         if not frame.has_pose:
@@ -197,9 +209,11 @@ class MapBuilder:
             img_to_plane = np.array([[s, 0.0, -s * (w_img - 1) / 2], [0.0, -s, s * (h_img - 1) / 2], [0.0, 0.0, 1.0]])
             return self.grid.plane_to_px() @ img_to_plane, k
         if frame.alt_m <= 1.0:
-            return f"altitude {frame.alt_m:.2f} m is too low to map from"
-        if abs(frame.roll_rad) > 0.35 or abs(frame.pitch_rad) > 0.35:
-            return "attitude beyond 20 degrees: not a nadir view"
+            return "too_low", f"altitude {frame.alt_m:.2f} m is too low to map from (on the ground?)"
+        limit = math.radians(self.cfg.max_tilt_deg)
+        if abs(frame.roll_rad) > limit or abs(frame.pitch_rad) > limit:
+            return "tilted", (f"roll {math.degrees(frame.roll_rad):.1f}°, pitch {math.degrees(frame.pitch_rad):.1f}°: "
+                              f"beyond {self.cfg.max_tilt_deg:g}° of a nadir view")
         cam = frame.camera or self.camera or CameraModel(w_img, h_img)
         if (cam.width_px, cam.height_px) != (w_img, h_img):
             sx, sy = w_img / cam.width_px, h_img / cam.height_px
@@ -210,12 +224,33 @@ class MapBuilder:
         k = min(1.0, cam.ground_sample_m(frame.alt_m) / self.cfg.res_m)
         return self.grid.plane_to_px() @ self.georef.inverse_matrix() @ img_to_world, k
 
-    def _register(self, view: np.ndarray, weight: np.ndarray, work: np.ndarray, predicted: np.ndarray,
-                  posed: bool) -> tuple[np.ndarray, float]:
+    def _robot_mask(self, shape: tuple[int, int], sightings: list, scale: float, robots_xy: Sequence[tuple[float, float]],
+                    predicted: np.ndarray) -> np.ndarray | None:
+        """0/1 mask of the working image without the robots: around detected markers and believed positions."""
+        if not sightings and not robots_xy:
+            return None
+        mask = robot_mask(shape, sightings, scale, self.cfg.robot_mask_sides)
+        if robots_xy:
+            work_to_world = self.georef.matrix() @ self.grid.px_to_plane() @ predicted
+            world_to_work = np.linalg.inv(work_to_world)
+            cx, cy = (shape[1] - 1) / 2.0, (shape[0] - 1) / 2.0
+            gsd = math.dist(_apply(work_to_world, cx, cy), _apply(work_to_world, cx + 1.0, cy))
+            r_px = int(math.ceil((self.cfg.robot_radius_m + self.cfg.robot_margin_m) / gsd))
+            for x, y in robots_xy:
+                u, v = _apply(world_to_work, x, y)
+                if -r_px <= u <= shape[1] + r_px and -r_px <= v <= shape[0] + r_px:
+                    cv2.circle(mask, (int(round(u)), int(round(v))), r_px, 0.0, -1)
+        return mask
+
+    def _register(self, view: np.ndarray, weight: np.ndarray, work: np.ndarray, mask: np.ndarray | None,
+                  predicted: np.ndarray, posed: bool) -> tuple[np.ndarray, float]:
         """Correct the predicted placement by registering the working image against the mosaic's view."""
         a = cv2.cvtColor(view.astype(np.float32), cv2.COLOR_BGR2GRAY)
         seen = weight > SEEN_WEIGHT
-        a[~seen] = float(a[seen].mean())
+        a = _fade_out(a, seen.astype(np.float32))
+        if mask is not None and (mask > 0.5).any():
+            # robots (in this frame, moving) must not pull the registration: fade them out
+            work = _fade_out(cv2.cvtColor(work, cv2.COLOR_BGR2GRAY).astype(np.float32), mask)
         tol_rot = self.cfg.rotation_tol_deg if posed else 3 * self.cfg.rotation_tol_deg
         tol_scale = self.cfg.scale_tol if posed else 2 * self.cfg.scale_tol
         s = register(a, work, rotation_prior_deg=0.0, rotation_tol_deg=tol_rot, scale_prior=1.0, scale_tol=tol_scale,

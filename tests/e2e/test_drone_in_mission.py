@@ -53,4 +53,22 @@ def test_escort_over_the_moving_group_and_frames_on_the_bus(stack, observer):
         predicted = project(h, np.array([[robot.pose.x_m, robot.pose.y_m]]))[0]
         assert np.linalg.norm(c.reshape(4, 2).mean(axis=0) - predicted) < 15.0   # ~3 sigma of the jitter
     frames.close()
+
+    # fleetd maps the same frames while escorting, and tells each robot where the drone saw it (S11).
+    meta = wait_for(lambda: (m := stack.request("GET", "/map")[1]) and m["frames"]["registered"] >= 3 and m, 60,
+                    "frames registered into fleetd's map", poll_s=0.5)
+    assert meta["available"] and meta["mosaic"]["res_m"] > 0
+    def robots_seen():
+        robots = stack.request("GET", "/robots")[1]
+        seen = [r for r in robots if r["camera"] and (r["camera_fixes_fused"] or 0) > 0]
+        return seen if len(seen) >= 3 else None
+    seen = wait_for(robots_seen, 60, "camera fixes fused by the agents", poll_s=0.5)
+    for r in seen:
+        fix = r["camera"]
+        truth = min(list(observer.truth), key=lambda t: abs(t.stamp_s - fix["stamp_s"]))
+        assert abs(truth.stamp_s - fix["stamp_s"]) < 0.2
+        robot = next(x for x in truth.robots if x.robot_id == r["robot_id"])
+        # within 4 sigma, plus what the robot drives in one truth period
+        err = math.hypot(fix["x_m"] - robot.pose.x_m, fix["y_m"] - robot.pose.y_m)
+        assert err < 4 * fix["std_m"] + 0.15, (r["robot_id"], err, fix, meta["frames"])
     assert stack.request("POST", "/drone/rtl")[0] == 200

@@ -182,3 +182,27 @@ def test_tcp_link():
     finally:
         link.close()
         drone.close()
+
+
+def test_video_frames_are_posed_by_the_links_telemetry(linked, tmp_path):
+    import cv2
+    import numpy as np
+
+    from fleetd.drone.camera_model import CameraModel
+    from fleetd.frames.posed import TelemetryPosedSource
+    from fleetd.frames.video import VideoFrameSource
+
+    link, _drone, _port = linked
+    path = str(tmp_path / "clip.avi")
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (64, 48))
+    if not writer.isOpened():
+        pytest.skip("this OpenCV build cannot write MJPG video (needed to make the test clip)")
+    for k in range(3):
+        writer.write(np.full((48, 64, 3), 40 * k, np.uint8))
+    writer.release()
+    t = wait_for(lambda: (x := link.telemetry()) and math.isfinite(x.x_m) and x, 10, "a position from the drone")
+    src = TelemetryPosedSource(VideoFrameSource(path), link, CameraModel(64, 48, 50.0, 50.0), "drone1")
+    frame = src.next_frame(1.0)
+    src.close()
+    assert frame.has_pose and frame.source == "drone1" and frame.camera.fx_px == 50.0
+    assert (frame.x_m, frame.y_m) == pytest.approx((t.x_m, t.y_m), abs=0.5)

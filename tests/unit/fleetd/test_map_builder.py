@@ -18,6 +18,7 @@ from fleetd.mapping.map_builder import MapBuilder
 from fleetd.mapping.occupancy import FREE, OCCUPIED, UNKNOWN
 from sim_backends.drone.survey_frames import PoseNoise, robot_marks, survey_frames
 from sim_backends.scenario import load_scenario
+from tests.conftest import raster_polygons
 
 SCENARIO = load_scenario("default")
 
@@ -73,20 +74,12 @@ def test_registration_corrects_noisy_telemetry(noisy_telemetry):
     assert err.mean() < 0.5 * pose_only.mean(), (err.mean(), pose_only.mean())
 
 
-def _raster(polys, res=0.05, b=(-15.0, -20.0, 55.0, 30.0)):
-    img = np.zeros((int((b[3] - b[1]) / res), int((b[2] - b[0]) / res)), np.uint8)
-    for p in polys:
-        px = np.round(((np.asarray(p, float) - (b[0], b[1])) / res - 0.5) * 16).astype(np.int32)
-        cv2.fillPoly(img, [px], 1, shift=4)
-    return img.astype(bool)
-
-
 def test_obstacle_polygons_match_the_true_obstacles(sim_telemetry):
     layers = sim_telemetry[2].layers(12.0)
-    detected = [_raster([p]) for p in layers.obstacles_m]
+    detected = [raster_polygons([p]) for p in layers.obstacles_m]
     assert len(layers.obstacles_m) == len(SCENARIO.world.obstacles), [len(p) for p in layers.obstacles_m]
     for ob in SCENARIO.world.obstacles:
-        truth = _raster([ob.polygon_m])
+        truth = raster_polygons([ob.polygon_m])
         iou = max((truth & d).sum() / (truth | d).sum() for d in detected)
         assert iou >= 0.9, (ob.name, iou)
     for p in layers.obstacles_m:
