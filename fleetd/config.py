@@ -121,6 +121,8 @@ class MappingConfig(FrozenConfig):
     # The mosaic's ground resolution, metres per pixel, and its tile size.
     res_m: float = Field(default=0.1, gt=0)
     tile_px: int = Field(default=256, ge=16, le=4096)
+    # Tiles kept as float accumulators (1 MiB each at 256²); older ones are kept compressed.
+    max_hot_tiles: int = Field(default=64, ge=4)
     # Blended weight per pixel is capped here: the mosaic remembers about this many frames.
     max_weight: float = Field(default=3.0, gt=0)
     # Registration against the mosaic: how far rotation and scale may differ from the pose prior,

@@ -165,6 +165,6 @@ class MapService:
             g = self.builder.georef
             return {"frames": s.frames, "seeded": s.seeded, "registered": s.registered,
                     "rejected": s.rejected_total, "rejected_by_reason": dict(s.rejected),
-                    "markers_seen": s.markers_seen, "tiles": len(self.builder.mosaic.tiles),
+                    "markers_seen": s.markers_seen, "tiles": len(self.builder.mosaic.tiles), "hot_tiles": self.builder.mosaic.hot_tiles,
                     "memory_bytes": self.builder.mosaic.memory_bytes,
                     "georef_offset_m": (g.tx_m, g.ty_m), "georef_frames": self.builder.fit.count}

@@ -38,7 +38,7 @@ def map_view(svc: MapService) -> MapOut:
         frames=MapFramesOut(received=st["frames"], seeded=st["seeded"], registered=st["registered"],
                             rejected=st["rejected"], rejected_by_reason=st["rejected_by_reason"],
                             markers_seen=st["markers_seen"]),
-        tiles=st["tiles"], memory_bytes=st["memory_bytes"], georef_offset_m=st["georef_offset_m"],
+        tiles=st["tiles"], hot_tiles=st["hot_tiles"], memory_bytes=st["memory_bytes"], georef_offset_m=st["georef_offset_m"],
         georef_frames=st["georef_frames"], frame_ms_mean=round(t.frame_ms_mean, 2),
         frame_ms_max=round(t.frame_ms_max, 2), layers_ms=round(t.layers_ms_last, 2))
     if layers is None:

@@ -174,6 +174,7 @@ class MapOut(BaseModel):
     occupancy: OccupancyOut | None = None
     obstacles: int = 0
     tiles: int
+    hot_tiles: int = Field(description="tiles held as float accumulators; the others are compressed")
     memory_bytes: int
     georef_offset_m: tuple[float, float] = Field(description="plane -> world translation fitted from telemetry")
     georef_frames: int

@@ -88,6 +88,19 @@ class MapStats:
         return sum(self.rejected.values())
 
 
+class _Unmappable(Exception):
+    def __init__(self, reason: str, why: str):
+        super().__init__(why)
+        self.reason, self.why = reason, why
+
+
+@dataclass(frozen=True)
+class _Prior:
+    frame_to_px: np.ndarray                 # full-resolution pixel -> mosaic pixel, as the prior places it
+    scale: float                            # the working image's size relative to the frame
+    frame_to_world: np.ndarray | None       # where telemetry alone puts the frame (posed frames)
+
+
 def _scale_matrix(k: float) -> np.ndarray:
     """Pixel (centre convention) of an image resized by ``k`` -> pixel of the original."""
     return np.array([[1.0 / k, 0.0, 0.5 / k - 0.5], [0.0, 1.0 / k, 0.5 / k - 0.5], [0.0, 0.0, 1.0]])
@@ -122,7 +135,7 @@ class MapBuilder:
         self.cfg = cfg
         self.bounds_m = bounds_m
         self.grid = MosaicGrid(cfg.res_m, bounds_m[0], bounds_m[3])
-        self.mosaic = Mosaic(self.grid, cfg.tile_px, cfg.max_weight)
+        self.mosaic = Mosaic(self.grid, cfg.tile_px, cfg.max_weight, cfg.max_hot_tiles)
         self.camera = camera
         self.unposed_m_per_px = unposed_m_per_px or cfg.res_m
         self.fit = GeoreferenceFit()
@@ -142,40 +155,42 @@ class MapBuilder:
         img = frame.image
         if img is None or img.ndim != 3 or img.shape[0] < 32 or img.shape[1] < 32:
             return self._reject(frame, "image_too_small", "frame smaller than 32x32 or not colour")
-        prior = self._prior(frame)
-        if isinstance(prior, tuple) and isinstance(prior[0], str):
-            return self._reject(frame, *prior)
-        frame_to_px, k = prior            # full-resolution pixel -> mosaic pixel; working scale
+        try:
+            prior = self._prior(frame)
+        except _Unmappable as exc:
+            return self._reject(frame, exc.reason, exc.why)
+        k = prior.scale
         work = cv2.resize(img, None, fx=k, fy=k, interpolation=cv2.INTER_AREA) if k < 0.999 else img
         wh, ww = work.shape[:2]
         work_to_frame = _scale_matrix(work.shape[1] / img.shape[1])
-        predicted = frame_to_px @ work_to_frame
+        predicted = prior.frame_to_px @ work_to_frame
+        centre = ((ww - 1) / 2.0, (wh - 1) / 2.0)
         sightings = detect_markers(img)
         mask = self._robot_mask((wh, ww), sightings, ww / img.shape[1], robots_xy, predicted)
         view, weight = self.mosaic.view(predicted, (ww, wh))
         overlap = float((weight > SEEN_WEIGHT).mean())
-        status, confidence, placed = "seeded", 0.0, predicted
+        status, confidence, placed, moved = "seeded", 0.0, predicted, 0.0
         if overlap >= self.cfg.min_overlap:
             try:
                 placed, confidence = self._register(view, weight, work, mask, predicted, frame.has_pose)
             except RegistrationFailed as exc:
                 return self._reject(frame, "registration_failed", str(exc))
             status = "registered"
-            if frame.has_pose:
-                placed = self._pull_toward_pose(placed, predicted, ((ww - 1) / 2.0, (wh - 1) / 2.0))
+            moved = math.dist(_apply(placed, *centre), _apply(predicted, *centre)) * self.cfg.res_m
+            if frame.has_pose:   # unposed, the prior is only the last frame: any move is believed
+                if moved > self.cfg.max_correction_m:
+                    return self._reject(frame, "correction_too_large", f"registration moves the frame {moved:.2f} m "
+                                                                       f"from its pose (max {self.cfg.max_correction_m} m)")
+                placed = self._pull_toward_pose(placed, predicted, centre)
         elif frame.has_pose:
             self._chain_var, self._chain_var_yaw = self.cfg.pose_std_m ** 2, math.radians(self.cfg.yaw_std_deg) ** 2
-        elif not frame.has_pose and self._prev_work_to_px is not None:
+        elif self._prev_work_to_px is not None:
             return self._reject(frame, "no_overlap", f"an unposed frame overlaps the mosaic by {overlap:.0%}")
-        centre = ((ww - 1) / 2.0, (wh - 1) / 2.0)
-        moved = math.dist(_apply(placed, *centre), _apply(predicted, *centre)) * self.cfg.res_m
-        if frame.has_pose and moved > self.cfg.max_correction_m:   # unposed: the prior is only the last frame
-            return self._reject(frame, "correction_too_large",
-                                f"registration moves the frame {moved:.2f} m from its pose (max {self.cfg.max_correction_m} m)")
         self.mosaic.blend(work, placed, mask)
         px_to_plane = self.grid.px_to_plane()
-        if frame.has_pose:
-            self._update_georef(frame, placed, px_to_plane, centre, work_to_frame)
+        if prior.frame_to_world is not None:
+            self.fit.add(_apply(px_to_plane @ placed, *centre), _apply(prior.frame_to_world @ work_to_frame, *centre))
+            self.georef = self.fit.transform()
         else:
             self._prev_work_to_px = placed
         image_to_plane = px_to_plane @ placed @ np.linalg.inv(work_to_frame)
@@ -197,23 +212,23 @@ class MapBuilder:
         self.stats.rejected[reason] += 1
         return FramePlacement(frame.seq, frame.stamp_s, "rejected", f"{reason}: {why}")
 
-    def _prior(self, frame: Frame) -> tuple[np.ndarray, float] | tuple[str, str]:
-        """Full-resolution pixel -> mosaic pixel from the pose (or the previous frame), and the working scale."""
+    def _prior(self, frame: Frame) -> _Prior:
+        """Where the frame goes before registration: from its pose, or after the previous frame (unposed)."""
         h_img, w_img = frame.image.shape[:2]
         if not frame.has_pose:
             k = min(1.0, self.unposed_m_per_px / self.cfg.res_m)
             if self._prev_work_to_px is not None:
-                return self._prev_work_to_px @ np.linalg.inv(_scale_matrix(k)), k
+                return _Prior(self._prev_work_to_px @ np.linalg.inv(_scale_matrix(k)), k, None)
             # The first unposed frame: centred on the plane's origin, image up = north.
             s = self.unposed_m_per_px
             img_to_plane = np.array([[s, 0.0, -s * (w_img - 1) / 2], [0.0, -s, s * (h_img - 1) / 2], [0.0, 0.0, 1.0]])
-            return self.grid.plane_to_px() @ img_to_plane, k
+            return _Prior(self.grid.plane_to_px() @ img_to_plane, k, None)
         if frame.alt_m <= 1.0:
-            return "too_low", f"altitude {frame.alt_m:.2f} m is too low to map from (on the ground?)"
+            raise _Unmappable("too_low", f"altitude {frame.alt_m:.2f} m is too low to map from (on the ground?)")
         limit = math.radians(self.cfg.max_tilt_deg)
         if abs(frame.roll_rad) > limit or abs(frame.pitch_rad) > limit:
-            return "tilted", (f"roll {math.degrees(frame.roll_rad):.1f}°, pitch {math.degrees(frame.pitch_rad):.1f}°: "
-                              f"beyond {self.cfg.max_tilt_deg:g}° of a nadir view")
+            raise _Unmappable("tilted", f"roll {math.degrees(frame.roll_rad):.1f}°, pitch "
+                                        f"{math.degrees(frame.pitch_rad):.1f}°: beyond {self.cfg.max_tilt_deg:g}° of nadir")
         cam = frame.camera or self.camera or CameraModel(w_img, h_img)
         if (cam.width_px, cam.height_px) != (w_img, h_img):
             sx, sy = w_img / cam.width_px, h_img / cam.height_px
@@ -222,7 +237,7 @@ class MapBuilder:
         pose = CameraPose(frame.x_m, frame.y_m, frame.alt_m, frame.yaw_rad, frame.roll_rad, frame.pitch_rad)
         img_to_world = np.linalg.inv(ground_homography(cam, pose))
         k = min(1.0, cam.ground_sample_m(frame.alt_m) / self.cfg.res_m)
-        return self.grid.plane_to_px() @ self.georef.inverse_matrix() @ img_to_world, k
+        return _Prior(self.grid.plane_to_px() @ self.georef.inverse_matrix() @ img_to_world, k, img_to_world)
 
     def _robot_mask(self, shape: tuple[int, int], sightings: list, scale: float, robots_xy: Sequence[tuple[float, float]],
                     predicted: np.ndarray) -> np.ndarray | None:
@@ -287,14 +302,6 @@ class MapBuilder:
         nudge = np.array([[c, -s, tx - (c * c_reg[0] - s * c_reg[1])], [s, c, ty - (s * c_reg[0] + c * c_reg[1])],
                           [0.0, 0.0, 1.0]])
         return from_plane @ nudge @ to_plane @ placed
-
-    def _update_georef(self, frame: Frame, placed: np.ndarray, px_to_plane: np.ndarray, centre: tuple[float, float],
-                       work_to_frame: np.ndarray) -> None:
-        to_plane = px_to_plane @ placed
-        # Where telemetry alone puts the same image point, in the world.
-        to_world_by_pose = self.georef.matrix() @ px_to_plane @ self._prior(frame)[0] @ work_to_frame
-        self.fit.add(_apply(to_plane, *centre), _apply(to_world_by_pose, *centre))
-        self.georef = self.fit.transform()
 
     # -- layers --------------------------------------------------------------------------
     def layers(self, stamp_s: float) -> MapLayers | None:

@@ -6,10 +6,12 @@ plane (ENU metres before georeferencing, see `fleetd.mapping.georeference`): u g
 v grows south, so the image is north-up.  ``(x_ref, y_ref)`` is a fixed anchor (the north-west
 corner of the configured world); the grid extends without limit in every direction.
 
-Storage: square tiles of ``tile_px`` pixels, allocated only where a frame lands, each
-holding the weighted colour sum and the weight sum (float32, 16 bytes a pixel: a 256² tile
-is 1 MiB).  Memory grows with the area covered, not with its bounding box, and a tile can
-be dropped once written elsewhere (`Mosaic.tiles`).
+Storage: square tiles of ``tile_px`` pixels, allocated only where a frame lands.  The
+``max_hot_tiles`` most recently blended tiles hold the weighted colour sum and the weight
+sum in float32 (16 bytes a pixel: a 256² tile is 1 MiB); older ones are kept "cold", as the
+blended colour and the weight in 8 bits, PNG-compressed in memory (a tenth of that or
+less), and warmed up again when a frame lands on them.  Memory grows with the area
+covered, not with its bounding box, and the float part of it is bounded.
 
 Blending: each frame's weight falls linearly from 1 at its centre to 0 at its edges, along
 each axis (a product of two tents), so seams fade instead of cutting.  The accumulated
@@ -56,17 +58,42 @@ def tent_weight(h: int, w: int) -> np.ndarray:
 
 @dataclass
 class Tile:
-    acc: np.ndarray        # (T, T, 4) float32: weighted B, G, R and the weight
-    updated: int = 0       # sequence number of the last frame blended into it
+    acc: np.ndarray | None         # (T, T, 4) float32: weighted B, G, R and the weight; None when cold
+    updated: int = 0               # sequence number of the last frame blended into it
+    packed: bytes | None = None    # cold: PNG of (B, G, R, weight / max_weight * 255) in 8 bits
 
 
 class Mosaic:
-    def __init__(self, grid: MosaicGrid, tile_px: int = 256, max_weight: float = 3.0):
+    def __init__(self, grid: MosaicGrid, tile_px: int = 256, max_weight: float = 3.0, max_hot_tiles: int = 64):
         if tile_px < 16:
             raise ValueError("tile_px must be at least 16")
-        self.grid, self.tile_px, self.max_weight = grid, tile_px, max_weight
+        if max_hot_tiles < 4:
+            raise ValueError("max_hot_tiles must be at least 4 (a frame can touch four tiles)")
+        self.grid, self.tile_px, self.max_weight, self.max_hot_tiles = grid, tile_px, max_weight, max_hot_tiles
         self.tiles: dict[tuple[int, int], Tile] = {}
         self.frames_blended = 0
+
+    def _pack(self, tile: Tile) -> None:
+        acc = tile.acc
+        w = acc[..., 3]
+        colour = acc[..., :3] / np.maximum(w, 1e-6)[..., None]
+        q = np.dstack([colour, w * (255.0 / self.max_weight)])
+        ok, buf = cv2.imencode(".png", np.clip(q + 0.5, 0, 255).astype(np.uint8), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        tile.packed, tile.acc = buf.tobytes(), None
+
+    def _acc(self, tile: Tile) -> np.ndarray:
+        """The tile's float accumulators (unpacked from its cold form when needed)."""
+        if tile.acc is not None:
+            return tile.acc
+        q = cv2.imdecode(np.frombuffer(tile.packed, np.uint8), cv2.IMREAD_UNCHANGED).astype(np.float32)
+        w = q[..., 3] * (self.max_weight / 255.0)
+        return np.dstack([q[..., :3] * w[..., None], w])
+
+    def _cool_down(self) -> None:
+        hot = [t for t in self.tiles.values() if t.acc is not None]
+        if len(hot) > self.max_hot_tiles:
+            for t in sorted(hot, key=lambda t: t.updated)[:len(hot) - self.max_hot_tiles]:
+                self._pack(t)
 
     # -- writing -------------------------------------------------------------------------
     def blend(self, image: np.ndarray, image_to_px: np.ndarray, mask: np.ndarray | None = None) -> int:
@@ -94,6 +121,8 @@ class Mosaic:
                 tile = self.tiles.get((tu, tv))
                 if tile is None:
                     tile = self.tiles[(tu, tv)] = Tile(np.zeros((t, t, 4), np.float32))
+                elif tile.acc is None:
+                    tile.acc, tile.packed = self._acc(tile), None
                 acc = tile.acc
                 acc += warped
                 over = acc[..., 3] > self.max_weight
@@ -101,6 +130,7 @@ class Mosaic:
                     acc[over] *= (self.max_weight / acc[over, 3])[:, None]
                 tile.updated = self.frames_blended
                 touched += 1
+        self._cool_down()
         return touched
 
     # -- reading -------------------------------------------------------------------------
@@ -124,7 +154,7 @@ class Mosaic:
                     continue
                 a0, b0 = max(u0, tu * t), max(v0, tv * t)
                 a1, b1 = min(u1, (tu + 1) * t), min(v1, (tv + 1) * t)
-                acc[b0 - v0:b1 - v0, a0 - u0:a1 - u0] = tile.acc[b0 - tv * t:b1 - tv * t, a0 - tu * t:a1 - tu * t]
+                acc[b0 - v0:b1 - v0, a0 - u0:a1 - u0] = self._acc(tile)[b0 - tv * t:b1 - tv * t, a0 - tu * t:a1 - tu * t]
         weight = acc[..., 3]
         colour = acc[..., :3] / np.maximum(weight, 1e-6)[..., None]
         return colour, weight
@@ -154,4 +184,8 @@ class Mosaic:
 
     @property
     def memory_bytes(self) -> int:
-        return sum(t.acc.nbytes for t in self.tiles.values())
+        return sum(t.acc.nbytes if t.acc is not None else len(t.packed) for t in self.tiles.values())
+
+    @property
+    def hot_tiles(self) -> int:
+        return sum(t.acc is not None for t in self.tiles.values())

@@ -77,7 +77,7 @@ def test_mosaic_reproduces_a_frame_and_allocates_tiles_only_where_it_lands():
     colour, weight = m.crop(1000, 20, 1150, 120)
     inner = weight > 0.2
     assert np.abs(colour[inner] - img[inner]).max() < 1.0
-    assert len(m.tiles) <= 4 * 3 and m.memory_bytes == len(m.tiles) * 64 * 64 * 16
+    assert len(m.tiles) <= 4 * 3 and m.memory_bytes == m.hot_tiles * 64 * 64 * 16
     # a long strip of frames: tiles grow with the strip, not with its bounding box squared
     for k in range(20):
         m.blend(img, np.array([[1.0, 0, 1000.0 + 120 * k], [0, 1.0, 20.0], [0, 0, 1.0]]))
@@ -94,3 +94,22 @@ def test_mosaic_weight_is_capped_so_changes_show_through():
     colour, weight = m.crop(0, 0, 50, 50)
     assert weight.max() <= 2.0 + 1e-4
     assert colour[25, 25, 0] > 200   # the new ground took over after a few frames
+
+
+def test_old_tiles_are_kept_compressed_and_come_back_unchanged():
+    rng = np.random.default_rng(1)
+    img = cv2.GaussianBlur(rng.integers(0, 255, (100, 150, 3)).astype(np.uint8), (0, 0), 2)
+    m = Mosaic(MosaicGrid(0.1, 0.0, 0.0), tile_px=64, max_hot_tiles=4)
+    m.blend(img, np.eye(3))
+    before, w_before = m.crop(0, 0, 150, 100)
+    for k in range(1, 30):   # fly away: the first tiles go cold
+        m.blend(img, np.array([[1.0, 0, 200.0 * k], [0, 1.0, 0], [0, 0, 1.0]]))
+    assert m.hot_tiles <= 4 < len(m.tiles)
+    assert m.memory_bytes < len(m.tiles) * 64 * 64 * 16 / 3
+    after, w_after = m.crop(0, 0, 150, 100)
+    seen = w_before > 0.1
+    assert np.abs(after[seen] - before[seen]).max() <= 1.0                    # 8-bit colour
+    assert np.abs(w_after - w_before).max() <= m.max_weight / 255 + 1e-6     # 8-bit weight
+    m.blend(img, np.eye(3))   # a frame lands there again: warmed up and blended
+    again, w_again = m.crop(0, 0, 150, 100)
+    assert np.abs(again[seen] - before[seen]).max() <= 1.5 and (w_again[seen] > w_after[seen]).all()
