@@ -1,7 +1,9 @@
 """Frames from the bus (``fleet/<f>/drone/<id>/frame``): JPEG plus the pose at capture."""
 from __future__ import annotations
 
+import threading
 import time
+from collections import deque
 
 import cv2
 import numpy as np
@@ -16,23 +18,31 @@ from fleetd.frames import Frame
 
 
 class BusFrameSource:
-    def __init__(self, bus: Bus, drone_id: str = "*"):
+    """Keeps the newest ``keep`` frames (undecoded); a reader slower than the camera skips the older ones."""
+
+    def __init__(self, bus: Bus, drone_id: str = "*", keep: int = 4):
         self._bus = bus
-        self._sub = bus.session.declare_subscriber(FleetKeys(bus.cfg.fleet).drone_frame(drone_id),
-                                                   zenoh.handlers.RingChannel(4))
+        self._pending: deque[tuple[str, bytes]] = deque(maxlen=keep)
+        self._ready = threading.Condition()
+        self._sub = bus.session.declare_subscriber(FleetKeys(bus.cfg.fleet).drone_frame(drone_id), self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        with self._ready:
+            self._pending.append((str(sample.key_expr), sample.payload.to_bytes()))
+            self._ready.notify()
 
     def next_frame(self, timeout_s: float) -> Frame | None:
         deadline = time.monotonic() + timeout_s
         while True:
-            sample = self._sub.try_recv()
-            if sample is not None:
-                frame = self._decode(str(sample.key_expr), sample.payload.to_bytes())
-                if frame is not None:
-                    return frame
-                continue
-            if time.monotonic() >= deadline:
-                return None
-            time.sleep(0.005)
+            with self._ready:
+                while not self._pending:
+                    left = deadline - time.monotonic()
+                    if left <= 0 or not self._ready.wait(left):
+                        return None
+                key, payload = self._pending.popleft()
+            frame = self._decode(key, payload)
+            if frame is not None:
+                return frame
 
     def _decode(self, key: str, payload: bytes) -> Frame | None:
         try:
