@@ -1,0 +1,237 @@
+"""Compiled search kernels on an 8-connected grid (numba): A* and Jump Point Search.
+
+Movement rules (those of the Moving AI benchmarks): 8-connected, a straight step costs 1
+cell and a diagonal one sqrt(2), and **no corner cutting** — a diagonal step is legal only
+when both orthogonal cells beside it are free.  A* may weight each step by the cost of the
+cell it enters (>= 1); JPS needs uniform cost and is exact only then.
+
+JPS (Harabor & Grastien, AAAI 2011) in its no-corner-cutting form: a straight scan stops at
+a cell with a forced neighbour (a free cell beside it whose cell one step back is
+blocked); a diagonal scan stops where either of its two straight scans finds something.
+Each jump point is a search node; the cells between are never expanded, which is why it
+expands far fewer nodes than A* and still returns an optimal path.
+
+The kernels take ``blocked`` (uint8, 1 = blocked) and return the parent of every closed
+node (flat index, -1 for none), the path length and the number of expansions; the
+callers in `fleetd.planning.grid_search` turn that into cells.  numba compiles them on
+first use (cached on disk); a board never imports this module.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+SQRT2 = math.sqrt(2.0)
+
+
+@njit(cache=True, inline="always")
+def _free(blocked, r, c):
+    return 0 <= r < blocked.shape[0] and 0 <= c < blocked.shape[1] and blocked[r, c] == 0
+
+
+@njit(cache=True, inline="always")
+def _octile(r0, c0, r1, c1):
+    dr, dc = abs(r1 - r0), abs(c1 - c0)
+    return max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
+
+
+# -- a binary min-heap of (key, value) in two arrays ------------------------------------
+@njit(cache=True)
+def _push(keys, vals, n, key, val):
+    if n == keys.shape[0]:
+        new_keys = np.empty(2 * n, np.float64)
+        new_vals = np.empty(2 * n, np.int64)
+        new_keys[:n] = keys
+        new_vals[:n] = vals
+        keys, vals = new_keys, new_vals
+    i = n
+    keys[i], vals[i] = key, val
+    while i > 0:
+        p = (i - 1) // 2
+        if keys[p] <= keys[i]:
+            break
+        keys[p], keys[i] = keys[i], keys[p]
+        vals[p], vals[i] = vals[i], vals[p]
+        i = p
+    return keys, vals, n + 1
+
+
+@njit(cache=True)
+def _pop(keys, vals, n):
+    key, val = keys[0], vals[0]
+    n -= 1
+    keys[0], vals[0] = keys[n], vals[n]
+    i = 0
+    while True:
+        left = 2 * i + 1
+        if left >= n:
+            break
+        m = left
+        if left + 1 < n and keys[left + 1] < keys[left]:
+            m = left + 1
+        if keys[i] <= keys[m]:
+            break
+        keys[m], keys[i] = keys[i], keys[m]
+        vals[m], vals[i] = vals[i], vals[m]
+        i = m
+    return key, val, n
+
+
+# Ties on f are broken toward the larger g (deeper nodes first): fewer expansions, same length.
+TIE = 1e-9
+
+
+@njit(cache=True)
+def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions):
+    h, w = blocked.shape
+    g = np.full(h * w, np.inf)
+    parent = np.full(h * w, -1, np.int64)
+    closed = np.zeros(h * w, np.uint8)
+    keys = np.empty(1024, np.float64)
+    vals = np.empty(1024, np.int64)
+    start, goal = sr * w + sc, gr * w + gc
+    g[start] = 0.0
+    keys, vals, n = _push(keys, vals, 0, _octile(sr, sc, gr, gc), start)
+    expansions = 0
+    while n > 0:
+        _, node, n = _pop(keys, vals, n)
+        if closed[node]:
+            continue
+        closed[node] = 1
+        expansions += 1
+        if node == goal:
+            return g[goal], parent, expansions
+        if max_expansions > 0 and expansions >= max_expansions:
+            return -2.0, parent, expansions
+        r, c = node // w, node % w
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                if dr == 0 and dc == 0:
+                    continue
+                rr, cc = r + dr, c + dc
+                if not _free(blocked, rr, cc):
+                    continue
+                if dr != 0 and dc != 0 and not (_free(blocked, r + dr, c) and _free(blocked, r, c + dc)):
+                    continue   # no corner cutting
+                nb = rr * w + cc
+                if closed[nb]:
+                    continue
+                step = (SQRT2 if dr != 0 and dc != 0 else 1.0) * cost[rr, cc]
+                ng = g[node] + step
+                if ng < g[nb]:
+                    g[nb] = ng
+                    parent[nb] = node
+                    keys, vals, n = _push(keys, vals, n, ng + _octile(rr, cc, gr, gc) - TIE * ng, nb)
+    return -1.0, parent, expansions
+
+
+@njit(cache=True)
+def _jump_straight(blocked, r, c, dr, dc, gr, gc):
+    """Scan from (r, c) along a straight direction; the jump point's (row, col), or (-1, -1)."""
+    while True:
+        r += dr
+        c += dc
+        if not _free(blocked, r, c):
+            return -1, -1
+        if r == gr and c == gc:
+            return r, c
+        if dc != 0:
+            if (_free(blocked, r - 1, c) and not _free(blocked, r - 1, c - dc)) or \
+               (_free(blocked, r + 1, c) and not _free(blocked, r + 1, c - dc)):
+                return r, c
+        else:
+            if (_free(blocked, r, c - 1) and not _free(blocked, r - dr, c - 1)) or \
+               (_free(blocked, r, c + 1) and not _free(blocked, r - dr, c + 1)):
+                return r, c
+
+
+@njit(cache=True)
+def _jump(blocked, r, c, dr, dc, gr, gc):
+    """The jump point reached from (r, c) going (dr, dc), or (-1, -1)."""
+    if dr == 0 or dc == 0:
+        return _jump_straight(blocked, r, c, dr, dc, gr, gc)
+    while True:
+        if not (_free(blocked, r + dr, c) and _free(blocked, r, c + dc) and _free(blocked, r + dr, c + dc)):
+            return -1, -1
+        r += dr
+        c += dc
+        if r == gr and c == gc:
+            return r, c
+        if _jump_straight(blocked, r, c, 0, dc, gr, gc)[0] != -1 or _jump_straight(blocked, r, c, dr, 0, gr, gc)[0] != -1:
+            return r, c
+
+
+@njit(cache=True)
+def _sign(x):
+    return (x > 0) - (x < 0)
+
+
+@njit(cache=True)
+def jps_kernel(blocked, sr, sc, gr, gc, max_expansions):
+    h, w = blocked.shape
+    g = np.full(h * w, np.inf)
+    parent = np.full(h * w, -1, np.int64)
+    closed = np.zeros(h * w, np.uint8)
+    keys = np.empty(1024, np.float64)
+    vals = np.empty(1024, np.int64)
+    start, goal = sr * w + sc, gr * w + gc
+    g[start] = 0.0
+    keys, vals, n = _push(keys, vals, 0, _octile(sr, sc, gr, gc), start)
+    expansions = 0
+    dirs = np.empty((8, 2), np.int64)
+    while n > 0:
+        _, node, n = _pop(keys, vals, n)
+        if closed[node]:
+            continue
+        closed[node] = 1
+        expansions += 1
+        if node == goal:
+            return g[goal], parent, expansions
+        if max_expansions > 0 and expansions >= max_expansions:
+            return -2.0, parent, expansions
+        r, c = node // w, node % w
+        # The directions worth trying from here (pruned by the direction we came from).
+        k = 0
+        p = parent[node]
+        if p < 0:
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    if dr != 0 or dc != 0:
+                        dirs[k, 0], dirs[k, 1] = dr, dc
+                        k += 1
+        else:
+            dr, dc = _sign(r - p // w), _sign(c - p % w)
+            if dr != 0 and dc != 0:
+                dirs[0, 0], dirs[0, 1] = dr, 0
+                dirs[1, 0], dirs[1, 1] = 0, dc
+                dirs[2, 0], dirs[2, 1] = dr, dc
+                k = 3
+            elif dc != 0:
+                dirs[0, 0], dirs[0, 1] = 0, dc
+                dirs[1, 0], dirs[1, 1] = -1, dc
+                dirs[2, 0], dirs[2, 1] = 1, dc
+                dirs[3, 0], dirs[3, 1] = -1, 0
+                dirs[4, 0], dirs[4, 1] = 1, 0
+                k = 5
+            else:
+                dirs[0, 0], dirs[0, 1] = dr, 0
+                dirs[1, 0], dirs[1, 1] = dr, -1
+                dirs[2, 0], dirs[2, 1] = dr, 1
+                dirs[3, 0], dirs[3, 1] = 0, -1
+                dirs[4, 0], dirs[4, 1] = 0, 1
+                k = 5
+        for i in range(k):
+            jr, jc = _jump(blocked, r, c, dirs[i, 0], dirs[i, 1], gr, gc)
+            if jr < 0:
+                continue
+            nb = jr * w + jc
+            if closed[nb]:
+                continue
+            ng = g[node] + _octile(r, c, jr, jc)
+            if ng < g[nb]:
+                g[nb] = ng
+                parent[nb] = node
+                keys, vals, n = _push(keys, vals, n, ng + _octile(jr, jc, gr, gc) - TIE * ng, nb)
+    return -1.0, parent, expansions

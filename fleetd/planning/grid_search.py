@@ -1,0 +1,171 @@
+"""Optimal paths on an occupancy grid (S6): plain A* and the constrained A* (Jump Point Search).
+
+`PlanningGrid` is what the searches see: blocked cells and a per-cell step cost (>= 1),
+made from the shared `fleetd.mapping.occupancy.OccupancyGrid` with a policy for unknown
+cells (blocked, or free at a higher cost).  `AStar` and `JumpPoint` search it and return a
+`GridPath` (cells, length in cells, expansions) or raise a typed `PlanningError`.
+
+JPS is exact only on uniform cost; on a grid whose unknown cells cost more it hands the
+search to A* and says so in the result (``planner``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from fleetd.mapping.occupancy import OCCUPIED, UNKNOWN, OccupancyGrid
+
+
+class PlanningError(Exception):
+    """A search that cannot give a path; ``code`` says why in one word."""
+
+    code = "planning_error"
+
+
+class OutsideMap(PlanningError):
+    code = "outside_map"
+
+
+class Occupied(PlanningError):
+    code = "occupied"
+
+
+class NoPath(PlanningError):
+    code = "no_path"
+
+
+class Cancelled(PlanningError):
+    code = "cancelled"
+
+
+Cell = tuple[int, int]   # (row, col)
+
+
+@dataclass(frozen=True)
+class PlanningGrid:
+    blocked: np.ndarray            # (rows, cols) uint8, 1 = blocked
+    cost: np.ndarray               # (rows, cols) float64 >= 1, the cost of entering a cell per unit step
+    res_m: float = 1.0
+    x0_m: float = 0.0              # west edge of column 0
+    y0_m: float = 0.0              # south edge of row 0
+
+    @property
+    def uniform(self) -> bool:
+        return bool(np.all(self.cost[self.blocked == 0] == 1.0))
+
+    @classmethod
+    def from_blocked(cls, blocked: np.ndarray, res_m: float = 1.0, x0_m: float = 0.0, y0_m: float = 0.0):
+        b = np.ascontiguousarray(blocked, dtype=np.uint8)
+        return cls(b, np.ones(b.shape, np.float64), res_m, x0_m, y0_m)
+
+    @classmethod
+    def from_occupancy(cls, occ: OccupancyGrid, unknown: Literal["blocked", "cost"] = "cost",
+                       unknown_cost: float = 2.0) -> "PlanningGrid":
+        """Occupied cells are blocked; unknown ones are blocked or cost ``unknown_cost`` per step."""
+        if unknown_cost < 1.0:
+            raise ValueError("unknown_cost must be >= 1 (the heuristic assumes every step costs at least its length)")
+        blocked = (occ.cells == OCCUPIED).astype(np.uint8)
+        cost = np.ones(occ.cells.shape, np.float64)
+        if unknown == "blocked":
+            blocked[occ.cells == UNKNOWN] = 1
+        else:
+            cost[occ.cells == UNKNOWN] = unknown_cost
+        return cls(blocked, cost, occ.res_m, occ.x0_m, occ.y0_m)
+
+    def cell_of(self, x_m: float, y_m: float) -> Cell:
+        return int(np.floor((y_m - self.y0_m) / self.res_m)), int(np.floor((x_m - self.x0_m) / self.res_m))
+
+    def centre_of(self, cell: Cell) -> tuple[float, float]:
+        return self.x0_m + (cell[1] + 0.5) * self.res_m, self.y0_m + (cell[0] + 0.5) * self.res_m
+
+
+@dataclass(frozen=True)
+class GridPath:
+    cells: list[Cell]              # start to goal, every cell (consecutive cells are neighbours)
+    length: float                  # in cells: straight steps 1, diagonal sqrt(2), times the cost of entered cells
+    expansions: int
+    planner: str
+
+
+def _check(grid: PlanningGrid, start: Cell, goal: Cell) -> None:
+    h, w = grid.blocked.shape
+    for name, (r, c) in (("start", start), ("goal", goal)):
+        if not (0 <= r < h and 0 <= c < w):
+            raise OutsideMap(f"{name} cell ({r}, {c}) is outside the {h} x {w} grid")
+        if grid.blocked[r, c]:
+            raise Occupied(f"{name} cell ({r}, {c}) is blocked")
+
+
+def _cells_between(a: Cell, b: Cell) -> list[Cell]:
+    """The straight or diagonal run of cells from a (exclusive) to b (inclusive), diagonal first."""
+    (r, c), out = a, []
+    while (r, c) != b:
+        r += (b[0] > r) - (b[0] < r)
+        c += (b[1] > c) - (b[1] < c)
+        out.append((r, c))
+    return out
+
+
+def _unwind(parent: np.ndarray, width: int, start: Cell, goal: Cell) -> list[Cell]:
+    nodes = []
+    node = goal[0] * width + goal[1]
+    start_i = start[0] * width + start[1]
+    while node != start_i:
+        nodes.append((int(node // width), int(node % width)))
+        node = int(parent[node])
+    nodes.append(start)
+    nodes.reverse()
+    cells = [nodes[0]]
+    for a, b in zip(nodes[:-1], nodes[1:]):
+        cells += _cells_between(a, b)
+    return cells
+
+
+class AStar:
+    """8-connected A*, octile heuristic, no corner cutting: the baseline."""
+
+    name = "astar"
+
+    def __init__(self, max_expansions: int = 0):
+        self.max_expansions = max_expansions   # 0: no limit; beyond it the search is `Cancelled`
+
+    def search(self, grid: PlanningGrid, start: Cell, goal: Cell) -> GridPath:
+        from fleetd.planning.grid_kernels import astar_kernel
+
+        _check(grid, start, goal)
+        length, parent, expansions = astar_kernel(grid.blocked, grid.cost, start[0], start[1], goal[0], goal[1],
+                                                  self.max_expansions)
+        return _result(length, parent, expansions, grid, start, goal, self.name)
+
+
+class JumpPoint:
+    """The constrained A* of S6: expansion along the axes, diagonals only where obstacles force them,
+    nodes pruned by the direction of arrival — Jump Point Search, optimal on uniform cost."""
+
+    name = "jump_point"
+
+    def __init__(self, max_expansions: int = 0):
+        self.max_expansions = max_expansions
+
+    def search(self, grid: PlanningGrid, start: Cell, goal: Cell) -> GridPath:
+        from fleetd.planning.grid_kernels import jps_kernel
+
+        if not grid.uniform:
+            return AStar(self.max_expansions).search(grid, start, goal)   # JPS is exact only on uniform cost
+        _check(grid, start, goal)
+        length, parent, expansions = jps_kernel(grid.blocked, start[0], start[1], goal[0], goal[1], self.max_expansions)
+        return _result(length, parent, expansions, grid, start, goal, self.name)
+
+
+def _result(length: float, parent: np.ndarray, expansions: int, grid: PlanningGrid, start: Cell, goal: Cell,
+            name: str) -> GridPath:
+    if length == -2.0:
+        raise Cancelled(f"search stopped after {expansions} expansions")
+    if length < 0:
+        raise NoPath(f"no path from {start} to {goal} ({expansions} cells reachable)")
+    return GridPath(_unwind(parent, grid.blocked.shape[1], start, goal), float(length), int(expansions), name)
+
+
+GRID_PLANNERS = {"astar": AStar, "jump_point": JumpPoint}

@@ -1,0 +1,134 @@
+"""Grid planners (S6) against the Moving AI benchmark's optimal lengths, and their rules and errors."""
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fleetd.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from fleetd.planning.grid_search import (
+    AStar,
+    Cancelled,
+    JumpPoint,
+    NoPath,
+    Occupied,
+    OutsideMap,
+    PlanningGrid,
+)
+from fleetd.planning.movingai import load, parse_map, parse_scen
+
+PLANNERS = [AStar, JumpPoint]
+
+
+def _benchmark(shared_data, name, every=1):
+    blocked, problems = load(shared_data / f"movingai/{name}.map", shared_data / f"movingai/{name}.map.scen")
+    return PlanningGrid.from_blocked(blocked), problems[::every]
+
+
+@pytest.mark.parametrize("planner", PLANNERS, ids=lambda p: p.name)
+@pytest.mark.parametrize("name,every", [("den312d", 1), ("Boston_0_256", 1), ("random512-40-5", 10)])
+def test_optimal_lengths_of_the_moving_ai_benchmark(shared_data, planner, name, every):
+    grid, problems = _benchmark(shared_data, name, every)
+    assert len(problems) >= (500 if every > 1 else 290)
+    p = planner()
+    wrong = []
+    for k, prob in enumerate(problems):
+        path = p.search(grid, prob.start, prob.goal)
+        if abs(path.length - prob.optimal) > 1e-4:
+            wrong.append((k, path.length, prob.optimal))
+    assert not wrong, wrong[:5]
+
+
+def _check_path(grid, path, start, goal):
+    cells = path.cells
+    assert cells[0] == start and cells[-1] == goal
+    length = 0.0
+    for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:]):
+        dr, dc = r1 - r0, c1 - c0
+        assert max(abs(dr), abs(dc)) == 1 and not grid.blocked[r1, c1]
+        if dr and dc:
+            assert not grid.blocked[r0 + dr, c0] and not grid.blocked[r0, c0 + dc], "corner cut"
+        length += math.sqrt(2) if dr and dc else 1.0
+    assert length == pytest.approx(path.length)
+
+
+def test_jump_point_expands_far_fewer_nodes_and_gives_a_valid_path(shared_data):
+    grid, problems = _benchmark(shared_data, "Boston_0_256", 10)
+    a_exp, j_exp = [], []
+    for prob in problems:
+        a, j = AStar().search(grid, prob.start, prob.goal), JumpPoint().search(grid, prob.start, prob.goal)
+        _check_path(grid, a, prob.start, prob.goal)
+        _check_path(grid, j, prob.start, prob.goal)
+        a_exp.append(a.expansions)
+        j_exp.append(j.expansions)
+    assert np.median(a_exp) >= 10 * np.median(j_exp)
+
+
+@pytest.mark.parametrize("planner", PLANNERS, ids=lambda p: p.name)
+def test_typed_errors(planner):
+    blocked = np.zeros((10, 10), np.uint8)
+    blocked[:, 5] = 1                                   # a wall: the two halves do not connect
+    grid = PlanningGrid.from_blocked(blocked)
+    with pytest.raises(OutsideMap, match="goal"):
+        planner().search(grid, (0, 0), (10, 3))
+    with pytest.raises(Occupied, match="start"):
+        planner().search(grid, (3, 5), (0, 0))
+    with pytest.raises(NoPath):
+        planner().search(grid, (0, 0), (9, 9))
+    blocked[9, 5] = 0
+    with pytest.raises(Cancelled):
+        planner(max_expansions=3).search(PlanningGrid.from_blocked(blocked), (0, 0), (0, 9))
+    assert planner().search(PlanningGrid.from_blocked(blocked), (0, 0), (0, 9)).length > 9
+
+
+def test_no_corner_cutting_between_two_diagonal_blocks():
+    blocked = np.zeros((3, 3), np.uint8)
+    blocked[0, 1] = blocked[1, 0] = 1                 # (0,0) touches (1,1) only at a corner
+    grid = PlanningGrid.from_blocked(blocked)
+    for planner in PLANNERS:
+        with pytest.raises(NoPath):
+            planner().search(grid, (0, 0), (2, 2))
+
+
+def test_unknown_cells_blocked_or_costly():
+    cells = np.full((5, 12), FREE, np.int8)
+    cells[1:4, 3:9] = UNKNOWN
+    cells[0, 3:9] = OCCUPIED                            # the way round is along row 4
+    occ = OccupancyGrid(0.5, 0.0, 0.0, cells)
+    blocked = PlanningGrid.from_occupancy(occ, unknown="blocked")
+    path = AStar().search(blocked, (2, 0), (2, 11))
+    assert all(cells[r, c] != UNKNOWN for r, c in path.cells)
+    costly = PlanningGrid.from_occupancy(occ, unknown="cost", unknown_cost=1.05)
+    through = JumpPoint().search(costly, (2, 0), (2, 11))
+    assert through.planner == "astar"                   # JPS is exact only on uniform cost: A* answers
+    assert through.length == pytest.approx(5 + 6 * 1.05)  # straight across 6 unknown cells beats the detour
+    assert through.length < path.length
+    with pytest.raises(ValueError, match="unknown_cost"):
+        PlanningGrid.from_occupancy(occ, unknown_cost=0.5)
+    assert blocked.centre_of(blocked.cell_of(3.2, 1.1)) == (3.25, 1.25)
+
+
+def test_formats_name_the_bad_line():
+    with pytest.raises(ValueError, match="height"):
+        parse_map("type octile\nmap\n...\n")
+    assert parse_map("type octile\nheight 2\nwidth 3\nmap\n.@.\nGTS\n").tolist() == [[0, 1, 0], [0, 1, 0]]
+    with pytest.raises(ValueError, match=r"scen:3: expected 9 fields"):
+        parse_scen("version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\t2.41421356\n0\tm.map\t3\n")
+
+
+def test_the_movingai_command(shared_data, tmp_path):
+    m, s = shared_data / "movingai/den312d.map", shared_data / "movingai/den312d.map.scen"
+    out = subprocess.run([sys.executable, "-m", "fleetd.main", "plan", "movingai", str(m), str(s), "--limit", "30"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert lines[-1] == "30 passed, 0 failed" and "median" in lines[-2] and "expansions" in lines[-2]
+    bad = tmp_path / "bad.scen"
+    rows = s.read_text().splitlines()[:4]
+    rows[2] = "\t".join(rows[2].split("\t")[:8] + ["99.0"])   # a wrong optimal length
+    bad.write_text("\n".join(rows) + "\n")
+    out = subprocess.run([sys.executable, "-m", "fleetd.main", "plan", "movingai", str(m), str(bad),
+                          "--planner", "astar"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    assert "optimal 99.000000" in out.stdout and out.stdout.strip().splitlines()[-1] == "2 passed, 1 failed"
