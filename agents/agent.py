@@ -42,8 +42,8 @@ class Agent:
         p = cfg.initial_pose
         self.fusion = PoseFusion(Pose(p.x_m, p.y_m, p.yaw_rad), cfg.fusion)
         self.automaton = RobotAutomaton()
-        self._track = make_controller(cfg.control.track)
-        self._reform = make_controller(cfg.control.reform)
+        self._track = make_controller(cfg.control.track, **cfg.control.track_gains)
+        self._reform = make_controller(cfg.control.reform, **cfg.control.reform_gains)
         self._limits = MotionLimits(cfg.limits.v_max_mps, cfg.limits.omega_max_radps)
         self._command: SlotCommand | None = None
         self._command_at: float | None = None

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from agents.bus import BusConfig
 from agents.config_file import FrozenConfig
@@ -32,6 +32,9 @@ class WatchdogConfig(FrozenConfig):
 class ControlConfig(FrozenConfig):
     track: str = "slot_pursuit"
     reform: str = "slot_pursuit"
+    # Gains of each law by name, e.g. track_gains = {k1 = 3.0, k2 = 3.0} for "s8_lyapunov".
+    track_gains: dict[str, float] = {}
+    reform_gains: dict[str, float] = {}
     # A robot within this distance of its slot reports at_slot (success_p / success_m) ...
     slot_tolerance_m: float = Field(default=0.25, gt=0)
     # ... and, when the slot is still, within this heading of the slot's.
@@ -45,6 +48,17 @@ class ControlConfig(FrozenConfig):
         if name not in REGISTRY:
             raise ValueError(f"unknown controller {name!r}; known: {', '.join(sorted(REGISTRY))}")
         return name
+
+    @model_validator(mode="after")
+    def _gains_fit(self) -> "ControlConfig":
+        from agents.control import make_controller
+
+        for which in ("track", "reform"):
+            try:
+                make_controller(getattr(self, which), **getattr(self, f"{which}_gains"))
+            except TypeError as exc:
+                raise ValueError(f"{which}_gains do not fit controller {getattr(self, which)!r}: {exc}") from None
+        return self
 
 
 class DriverConfig(FrozenConfig):
