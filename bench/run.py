@@ -13,7 +13,7 @@ import socket
 import time
 from pathlib import Path
 
-from bench import cpu, latency, mapping, registration, runtime_speed
+from bench import cpu, latency, mapping, planning, registration, runtime_speed
 
 GROUPS = {
     "runtime_speed": runtime_speed.run,
@@ -23,6 +23,7 @@ GROUPS = {
     "fleetd_cpu": cpu.fleetd_cpu,
     "registration": registration.run,
     "mapping": mapping.run,
+    "planning": planning.run,
 }
 
 

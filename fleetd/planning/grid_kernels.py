@@ -11,7 +11,7 @@ blocked); a diagonal scan stops where either of its two straight scans finds som
 Each jump point is a search node; the cells between are never expanded, which is why it
 expands far fewer nodes than A* and still returns an optimal path.
 
-The kernels take ``blocked`` (uint8, 1 = blocked) and return the parent of every closed
+The kernels take ``blocked`` (uint8, 1 = blocked, with a border of blocked cells: `pad`) and return the parent of every closed
 node (flat index, -1 for none), the path length and the number of expansions; the
 callers in `fleetd.planning.grid_search` turn that into cells.  numba compiles them on
 first use (cached on disk); a board never imports this module.
@@ -28,7 +28,15 @@ SQRT2 = math.sqrt(2.0)
 
 @njit(cache=True, inline="always")
 def _free(blocked, r, c):
-    return 0 <= r < blocked.shape[0] and 0 <= c < blocked.shape[1] and blocked[r, c] == 0
+    # ``blocked`` carries a border of blocked cells (see `pad`): no bounds test is needed
+    return blocked[r + 1, c + 1] == 0
+
+
+def pad(blocked: np.ndarray) -> np.ndarray:
+    """The grid with a one-cell border of blocked cells, as the kernels take it."""
+    out = np.ones((blocked.shape[0] + 2, blocked.shape[1] + 2), np.uint8)
+    out[1:-1, 1:-1] = blocked
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -85,7 +93,7 @@ TIE = 1e-9
 
 @njit(cache=True)
 def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions):
-    h, w = blocked.shape
+    h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
     g = np.full(h * w, np.inf)
     parent = np.full(h * w, -1, np.int64)
     closed = np.zeros(h * w, np.uint8)
@@ -170,7 +178,7 @@ def _sign(x):
 
 @njit(cache=True)
 def jps_kernel(blocked, sr, sc, gr, gc, max_expansions):
-    h, w = blocked.shape
+    h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
     g = np.full(h * w, np.inf)
     parent = np.full(h * w, -1, np.int64)
     closed = np.zeros(h * w, np.uint8)

@@ -11,6 +11,7 @@ search to A* and says so in the result (``planner``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -43,7 +44,7 @@ class Cancelled(PlanningError):
 Cell = tuple[int, int]   # (row, col)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PlanningGrid:
     blocked: np.ndarray            # (rows, cols) uint8, 1 = blocked
     cost: np.ndarray               # (rows, cols) float64 >= 1, the cost of entering a cell per unit step
@@ -51,9 +52,16 @@ class PlanningGrid:
     x0_m: float = 0.0              # west edge of column 0
     y0_m: float = 0.0              # south edge of row 0
 
-    @property
+    @cached_property
     def uniform(self) -> bool:
         return bool(np.all(self.cost[self.blocked == 0] == 1.0))
+
+    @cached_property
+    def padded(self) -> np.ndarray:
+        """The blocked mask with a border of blocked cells, as the search kernels take it."""
+        from fleetd.planning.grid_kernels import pad
+
+        return pad(self.blocked)
 
     @classmethod
     def from_blocked(cls, blocked: np.ndarray, res_m: float = 1.0, x0_m: float = 0.0, y0_m: float = 0.0):
@@ -135,7 +143,7 @@ class AStar:
         from fleetd.planning.grid_kernels import astar_kernel
 
         _check(grid, start, goal)
-        length, parent, expansions = astar_kernel(grid.blocked, grid.cost, start[0], start[1], goal[0], goal[1],
+        length, parent, expansions = astar_kernel(grid.padded, grid.cost, start[0], start[1], goal[0], goal[1],
                                                   self.max_expansions)
         return _result(length, parent, expansions, grid, start, goal, self.name)
 
@@ -155,7 +163,7 @@ class JumpPoint:
         if not grid.uniform:
             return AStar(self.max_expansions).search(grid, start, goal)   # JPS is exact only on uniform cost
         _check(grid, start, goal)
-        length, parent, expansions = jps_kernel(grid.blocked, start[0], start[1], goal[0], goal[1], self.max_expansions)
+        length, parent, expansions = jps_kernel(grid.padded, start[0], start[1], goal[0], goal[1], self.max_expansions)
         return _result(length, parent, expansions, grid, start, goal, self.name)
 
 
