@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections import Counter
 
 from agents.bus import Bus
@@ -25,7 +26,7 @@ class StationRuntime:
         self.cfg = cfg
         self.bus = bus or Bus(cfg.bus)
         self.keys = FleetKeys(cfg.bus.fleet)
-        self.station = Station(cfg)
+        self.station = Station(cfg, stopwatch=time.perf_counter)
         self.lock = threading.RLock()
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
         self.collisions: list[CollisionEvent] = []

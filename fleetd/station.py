@@ -20,6 +20,7 @@ import logging
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Callable
 
 from agents.geometry import Pose
 from agents.wire.messages import (
@@ -41,7 +42,7 @@ from fleetd.coordinator import (
 from fleetd.formation.wedge import wedge_offsets
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.mission import Mission, Point
-from fleetd.planning import make_planner
+from fleetd.planning import PlanningError, make_planner
 from fleetd.registry import FleetRegistry, RobotRecord
 
 log = logging.getLogger(__name__)
@@ -74,8 +75,10 @@ class Slot:
 
 
 class Station:
-    def __init__(self, cfg: StationConfig):
+    def __init__(self, cfg: StationConfig, stopwatch: Callable[[], float] | None = None):
+        """``stopwatch`` (seconds, e.g. ``time.perf_counter``, passed in by the runtime) times each plan."""
         self.cfg = cfg
+        self._stopwatch = stopwatch
         self.world = cfg.map.world_map()
         self.registry = FleetRegistry()
         self.coordinator = CoordinatorAutomaton()
@@ -83,6 +86,7 @@ class Station:
         self.planner = make_planner(cfg.planner)
         self.transitions: deque[Transition] = deque(maxlen=1000)
         self.route: list[Point] = []
+        self.plan_info = PlanInfo(cfg.planner)
         self.slot_errors: dict[str, float] = {}
         self.now = 0.0
         self._anchor: Pose | None = None
@@ -101,11 +105,30 @@ class Station:
             if not (math.isfinite(x) and math.isfinite(y)):
                 raise GoalRejected(i, (x, y), "is not a finite point")
             self.world.check_goal(i, x, y, self.cfg.mission.goal_clearance_m)
+        self._check_reachable(goals, append)
         if append:
             self.mission.append_goals(goals)
         else:
             self.mission.set_goals(goals)
         self.route = []
+
+    def _check_reachable(self, goals: list[Point], append: bool) -> None:
+        """With a grid planner: each goal must be reachable from the one before it (the first from
+        the leader, or from the last queued goal when appending)."""
+        if not hasattr(self.planner, "grid"):
+            return
+        leader = self.registry.leader()
+        prev = self.mission.goals[-1] if append and self.mission.goals else \
+            ((leader.state.pose.x_m, leader.state.pose.y_m) if leader is not None and leader.state is not None else None)
+        for i, goal in enumerate(goals):
+            if prev is not None:
+                try:
+                    self.planner.plan(self.world, prev, goal)
+                except PlanningError as exc:
+                    where = "the leader" if i == 0 and not append else f"({prev[0]:g}, {prev[1]:g})"
+                    raise GoalRejected(i, goal, f"is unreachable from {where}: {getattr(exc, 'code', '')}: {exc}") \
+                        from None
+            prev = goal
 
     def start(self, now: float) -> None:
         if self.coordinator.state is not CS.INITIAL:
@@ -228,7 +251,8 @@ class Station:
         if goal is None:   # goals replaced by an empty list mid-mission: hold here
             goal = (lp.x, lp.y)
         if not self.route or self.route[-1] != goal:
-            self.route = self.planner.plan(self.world, (lp.x, lp.y), goal)
+            if not self._plan((lp.x, lp.y), goal, now):
+                return {**{rec.robot_id: _hold(rec) for rec, _ in self._follower_offsets()}, leader.robot_id: _hold(leader)}
         waypoint = self.route[0]
         if len(self.route) > 1 and lp.distance_to(*waypoint) <= m.goal_tolerance_m:
             self.route.pop(0)
@@ -256,6 +280,24 @@ class Station:
             self._fire(CoordinatorInput.SUCCESS_M, now)
         return slots
 
+    def _plan(self, start: Point, goal: Point, now: float) -> bool:
+        """Plan the route to ``goal``; on failure hold the group and retry after ``PLAN_RETRY_S``."""
+        info = self.plan_info
+        if info.error is not None and info.goal == goal and now - info.stamp_s < PLAN_RETRY_S:
+            return False
+        t0 = self._stopwatch() if self._stopwatch else None
+        try:
+            route = self.planner.plan(self.world, start, goal)
+            error = None
+        except PlanningError as exc:
+            route, error = [], f"{getattr(exc, 'code', 'planning_error')}: {exc}"
+            log.warning("no route to (%.2f, %.2f): %s", goal[0], goal[1], error)
+        ms = None if t0 is None else (self._stopwatch() - t0) * 1000.0
+        self.plan_info = PlanInfo(self.planner.name, now, goal, route, error, ms, info.count + 1,
+                                  getattr(self.planner, "last_expansions", None))
+        self.route = list(route)
+        return error is None
+
     def _record_errors(self, slots: dict[str, Slot]) -> None:
         errors = {}
         for rec in self.registry.followers():
@@ -263,6 +305,23 @@ class Station:
             if slot is not None:
                 errors[rec.robot_id] = _pose(rec).distance_to(slot.pose.x, slot.pose.y)
         self.slot_errors = errors
+
+
+PLAN_RETRY_S = 1.0
+
+
+@dataclass(frozen=True)
+class PlanInfo:
+    """The last global plan: when, to where, the route, and how it went."""
+
+    planner: str
+    stamp_s: float = 0.0
+    goal: Point | None = None
+    route: list[Point] = field(default_factory=list)
+    error: str | None = None
+    planning_ms: float | None = None
+    count: int = 0
+    expansions: int | None = None
 
 
 def _pose(rec: RobotRecord) -> Pose:

@@ -19,6 +19,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
     prior = scenario.prior_map()
     raw = {
         "clock": clock,
+        "planner": m.planner,
         "bus": (bus or BusConfig()).model_dump(),
         "api": {"port": api_port},
         "map": {

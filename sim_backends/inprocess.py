@@ -51,7 +51,7 @@ class InProcessRuntime:
         self.scenario = scenario
         self.seed = scenario.scenario.seed if seed is None else seed
         self.world = SimWorld(scenario, np.random.default_rng(self.seed))
-        self.station = Station(station_config_for(scenario, clock="sim"))
+        self.station = Station(station_config_for(scenario, clock="sim"), stopwatch=time.perf_counter)
         self.agents: dict[str, Agent] = {}
         self.drivers: dict[str, InProcessDriver] = {}
         for spec in scenario.robots:

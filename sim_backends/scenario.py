@@ -145,6 +145,8 @@ class MissionSpec(FrozenConfig):
     formation: str = "wedge"
     spacing_m: float = Field(default=2.0, gt=0)
     leader_speed_mps: float = Field(default=0.6, gt=0)
+    # The station's global planner (fleetd.planning.PLANNERS): straight_line, astar, jump_point.
+    planner: str = "straight_line"
 
 
 class Scenario(FrozenConfig):

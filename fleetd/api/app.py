@@ -14,8 +14,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from fleetd.api import drone_routes, map_routes
-from fleetd.api.schemas import ErrorOut, FleetOut, GoalsRequest, MissionOut, RobotOut
-from fleetd.api.views import fleet_view, mission_view, robot_view
+from fleetd.api.schemas import ErrorOut, FleetOut, GoalsRequest, MissionOut, PlanOut, RobotOut
+from fleetd.api.views import fleet_view, mission_view, plan_view, robot_view
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.runtime import StationRuntime
 from fleetd.station import CommandRefused
@@ -70,6 +70,11 @@ def create_app(rt: StationRuntime) -> FastAPI:
     def get_mission() -> MissionOut:
         with rt.lock:
             return mission_view(rt)
+
+    @api.get("/plan", response_model=PlanOut, summary="The leader's current route and how it was planned.")
+    def get_plan() -> PlanOut:
+        with rt.lock:
+            return plan_view(rt)
 
     @api.post("/mission/goals", response_model=MissionOut, responses=ERRORS)
     def post_goals(req: GoalsRequest) -> MissionOut:

@@ -192,3 +192,15 @@ class ObstacleOut(BaseModel):
 class ObstaclesOut(BaseModel):
     stamp_s: float | None
     obstacles: list[ObstacleOut]
+
+
+class PlanOut(BaseModel):
+    planner: str
+    stamp_s: float | None = Field(default=None, description="fleet-clock time of the last plan")
+    goal: Point | None = None
+    route: list[Point] = Field(default_factory=list, description="waypoints after the leader's position")
+    route_length_m: float | None = None
+    planning_ms: float | None = Field(default=None, description="wall time of the last plan")
+    expansions: int | None = Field(default=None, description="nodes the grid search expanded")
+    plans: int = Field(description="plans made in this mission so far")
+    error: str | None = Field(default=None, description="why the last plan failed (the group holds)")

@@ -9,6 +9,7 @@ from fleetd.api.schemas import (
     DroneOut,
     FleetOut,
     MissionOut,
+    PlanOut,
     Point,
     PoseOut,
     RobotOut,
@@ -67,6 +68,21 @@ def drone_view(rt: StationRuntime) -> DroneOut | None:
                     alt_m=t.alt_m if fin else None, battery_v=t.battery_v if math.isfinite(t.battery_v) else None,
                     battery_pct=t.battery_pct if t.battery_pct >= 0 else None, behaviour=sup.behaviour,
                     reconnects=t.reconnects, last_error=sup.last_error)
+
+
+def plan_view(rt: StationRuntime) -> PlanOut:
+    st = rt.station
+    info = st.plan_info
+    route = [Point(x_m=x, y_m=y) for x, y in st.route]
+    length = None
+    leader = st.registry.leader()
+    if st.route and leader is not None and leader.state is not None:
+        pts = [(leader.state.pose.x_m, leader.state.pose.y_m)] + list(st.route)
+        length = sum(math.dist(a, b) for a, b in zip(pts[:-1], pts[1:]))
+    return PlanOut(planner=info.planner, stamp_s=info.stamp_s if info.count else None,
+                   goal=Point(x_m=info.goal[0], y_m=info.goal[1]) if info.goal else None, route=route,
+                   route_length_m=length, planning_ms=info.planning_ms, expansions=info.expansions, plans=info.count,
+                   error=info.error)
 
 
 def fleet_view(rt: StationRuntime) -> FleetOut:

@@ -1,4 +1,4 @@
 """Global planning: the `GlobalPlanner` seam and its implementations, chosen by name."""
-from fleetd.planning.planner import PLANNERS, GlobalPlanner, NoPath, make_planner
+from fleetd.planning.planner import PLANNERS, GlobalPlanner, NoPath, PlanningError, make_planner
 
-__all__ = ["PLANNERS", "GlobalPlanner", "NoPath", "make_planner"]
+__all__ = ["PLANNERS", "GlobalPlanner", "NoPath", "PlanningError", "make_planner"]

@@ -1,26 +1,24 @@
 """`GlobalPlanner`: from the leader's position to a goal, a route of waypoints (world frame, m).
 
-The first implementation, ``straight_line``, returns the goal itself: the leader drives
-straight at it.  Grid planners (A*, the constrained A* of S6) plug in under new names.
+``straight_line`` returns the goal itself: the leader drives straight at it.  ``astar`` and
+``jump_point`` (the constrained A* of S6) search the world map rasterised into an inflated
+occupancy grid and return the shortened route (`fleetd.planning.route`).
 """
 from __future__ import annotations
 
 from typing import Callable, Protocol
 
 from fleetd.mapping.world_map import WorldMap
+from fleetd.planning.grid_search import NoPath, PlanningError
 
 Point = tuple[float, float]
-
-
-class NoPath(Exception):
-    """No route from start to goal on the current map."""
 
 
 class GlobalPlanner(Protocol):
     name: str
 
     def plan(self, world: WorldMap, start: Point, goal: Point) -> list[Point]:
-        """Waypoints after ``start``, ending at ``goal``; raises `NoPath`."""
+        """Waypoints after ``start``, ending at ``goal``; raises a `PlanningError` (e.g. `NoPath`)."""
         ...
 
 
@@ -31,7 +29,21 @@ class StraightLinePlanner:
         return [goal]
 
 
-PLANNERS: dict[str, Callable[[], GlobalPlanner]] = {"straight_line": StraightLinePlanner}
+def _astar() -> GlobalPlanner:
+    from fleetd.planning.route import astar_route
+
+    return astar_route()
+
+
+def _jump_point() -> GlobalPlanner:
+    from fleetd.planning.route import jump_point_route
+
+    return jump_point_route()
+
+
+PLANNERS: dict[str, Callable[[], GlobalPlanner]] = {"straight_line": StraightLinePlanner, "astar": _astar,
+                                                    "jump_point": _jump_point}
+__all__ = ["PLANNERS", "GlobalPlanner", "NoPath", "PlanningError", "StraightLinePlanner", "make_planner"]
 
 
 def make_planner(name: str) -> GlobalPlanner:

@@ -173,3 +173,9 @@ def test_malformed_bus_messages_are_counted_and_fleetd_goes_on(api):
     assert [r["robot_id"] for r in fleet["robots"]] == ["r1"]
     report(robots, "r1", 3.0, 4.0, RobotRole.LEADER)
     wait_for(lambda: client.get("/api/v1/robots/r1").json()["pose"]["x_m"] == 3.0, 10, "a good state after the bad ones")
+
+
+def test_plan_endpoint(api):
+    client, rt, robots = api
+    body = client.get("/api/v1/plan").json()
+    assert body["planner"] == "straight_line" and body["plans"] == 0 and body["route"] == []

@@ -1,0 +1,92 @@
+"""Grid route planners behind `GlobalPlanner`: the world map rasterised, searched, shortened.
+
+The world map (bounds and obstacle polygons) becomes an occupancy grid of ``res_m`` cells,
+obstacles inflated by ``inflate_m`` (the robot's radius plus a margin), built once per map
+and reused.  The search (`AStar` or `JumpPoint`) runs between the cells of the start and the
+goal; a start inside the inflation (a robot that drifted close to an obstacle) searches from
+the nearest free cell.  The grid path is shortened by line-of-sight shortcuts on the same
+inflated grid, and the route is the kept vertices' centres, ending exactly at the goal.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from fleetd.mapping.occupancy import build_occupancy
+from fleetd.mapping.world_map import WorldMap
+from fleetd.planning.grid_search import AStar, JumpPoint, NoPath, Occupied, PlanningGrid
+from fleetd.planning.smoothing import shortcut
+
+Point = tuple[float, float]
+
+
+def world_grid(world: WorldMap, res_m: float, inflate_m: float) -> PlanningGrid:
+    bounds = (world.x_min, world.y_min, world.x_max, world.y_max)
+    rows = int(math.ceil((world.y_max - world.y_min) / res_m))
+    cols = int(math.ceil((world.x_max - world.x_min) / res_m))
+    occ = build_occupancy(bounds, res_m, [ob.polygon.array for ob in world.obstacles], np.ones((rows, cols), bool),
+                          inflate_m)
+    return PlanningGrid.from_occupancy(occ, unknown="blocked")
+
+
+def nearest_free(blocked: np.ndarray, cell: tuple[int, int], max_cells: int = 20) -> tuple[int, int] | None:
+    """The free cell nearest to ``cell`` (breadth-first, 8-connected) within ``max_cells`` steps."""
+    h, w = blocked.shape
+    seen = {cell}
+    queue = deque([(cell, 0)])
+    while queue:
+        (r, c), d = queue.popleft()
+        if 0 <= r < h and 0 <= c < w and not blocked[r, c]:
+            return r, c
+        if d >= max_cells:
+            continue
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                nb = (r + dr, c + dc)
+                if nb not in seen:
+                    seen.add(nb)
+                    queue.append((nb, d + 1))
+    return None
+
+
+class GridRoutePlanner:
+    def __init__(self, search, res_m: float = 0.25, inflate_m: float = 0.6):
+        self.search = search
+        self.name = search.name
+        self.res_m, self.inflate_m = res_m, inflate_m
+        self._grid: tuple[WorldMap, PlanningGrid] | None = None
+        self.last_expansions = 0
+
+    def grid(self, world: WorldMap) -> PlanningGrid:
+        if self._grid is None or self._grid[0] != world:
+            self._grid = (world, world_grid(world, self.res_m, self.inflate_m))
+        return self._grid[1]
+
+    def plan(self, world: WorldMap, start: Point, goal: Point) -> list[Point]:
+        grid = self.grid(world)
+        s_cell, g_cell = grid.cell_of(*start), grid.cell_of(*goal)
+        free_start = nearest_free(grid.blocked, s_cell)
+        if free_start is None:
+            raise Occupied(f"start ({start[0]:.2f}, {start[1]:.2f}) is enclosed by obstacles")
+        h, w = grid.blocked.shape
+        if not (0 <= g_cell[0] < h and 0 <= g_cell[1] < w) or grid.blocked[g_cell]:
+            raise Occupied(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is within {self.inflate_m:g} m of an obstacle "
+                           f"or outside the map")
+        path = self.search.search(grid, free_start, g_cell)
+        self.last_expansions = path.expansions
+        kept = shortcut(path.cells, grid.blocked)
+        route = [grid.centre_of(c) for c in kept[1:-1]] + [goal]
+        return route
+
+
+def astar_route() -> GridRoutePlanner:
+    return GridRoutePlanner(AStar())
+
+
+def jump_point_route() -> GridRoutePlanner:
+    return GridRoutePlanner(JumpPoint())
+
+
+__all__ = ["GridRoutePlanner", "NoPath", "astar_route", "jump_point_route", "world_grid"]

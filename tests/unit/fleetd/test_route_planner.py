@@ -1,0 +1,90 @@
+"""Grid route planners behind `GlobalPlanner`, and the station with one: routes round obstacles, goals
+that cannot be reached are refused, a lost route holds the group."""
+import math
+
+import pytest
+
+from fleetd.config import StationConfig
+from fleetd.mapping.polygon import Polygon
+from fleetd.mapping.world_map import GoalRejected, Obstacle, WorldMap
+from fleetd.planning import NoPath, PlanningError, make_planner
+from fleetd.planning.grid_search import Occupied
+from fleetd.planning.smoothing import polyline_length
+
+WALL = Obstacle("wall", Polygon(((9.0, -6.0), (11.0, -6.0), (11.0, 6.0), (9.0, 6.0))))
+WORLD = WorldMap(-2.0, -10.0, 22.0, 10.0, (WALL,))
+
+
+def _clear_of(world, route, start, margin):
+    pts = [start] + route
+    for a, b in zip(pts[:-1], pts[1:]):
+        for k in range(101):
+            x, y = a[0] + (b[0] - a[0]) * k / 100, a[1] + (b[1] - a[1]) * k / 100
+            for ob in world.obstacles:
+                assert ob.polygon.distance(x, y) >= margin, (x, y)
+
+
+@pytest.mark.parametrize("name", ["astar", "jump_point"])
+def test_route_goes_round_the_wall_and_ends_at_the_goal(name):
+    planner = make_planner(name)
+    route = planner.plan(WORLD, (0.0, 0.0), (20.0, 0.0))
+    assert route[-1] == (20.0, 0.0) and len(route) >= 2
+    _clear_of(WORLD, route, (0.0, 0.0), 0.35)
+    length = polyline_length([(0.0, 0.0)] + route)
+    # round either end of the 12 m wall with 0.6 m of inflation: about 2 * hypot(10, 6.6)
+    assert 2 * math.hypot(10, 6.6) - 0.5 < length < 2 * math.hypot(10, 6.6) + 1.5
+
+
+def test_the_two_grid_planners_agree_on_the_length():
+    a = polyline_length([(0.0, 0.0)] + make_planner("astar").plan(WORLD, (0.0, 0.0), (20.0, 3.0)))
+    j = polyline_length([(0.0, 0.0)] + make_planner("jump_point").plan(WORLD, (0.0, 0.0), (20.0, 3.0)))
+    assert j == pytest.approx(a, rel=0.05)
+
+
+def test_goals_in_obstacles_or_enclosed_are_planning_errors():
+    planner = make_planner("jump_point")
+    with pytest.raises(Occupied, match="goal"):
+        planner.plan(WORLD, (0.0, 0.0), (10.0, 0.0))
+    box = WorldMap(-2.0, -10.0, 22.0, 10.0, (Obstacle("box", Polygon(((14.0, -3.0), (20.0, -3.0), (20.0, 3.0),
+                                                                     (14.0, 3.0)))),
+                                             Obstacle("hole", Polygon(((16.0, -1.0), (18.0, -1.0), (18.0, 1.0),
+                                                                       (16.0, 1.0))))))
+    ring = WorldMap(-2.0, -10.0, 22.0, 10.0, tuple(
+        Obstacle(n, Polygon(p)) for n, p in (("s", ((12, -5), (20, -5), (20, -4), (12, -4))),
+                                             ("n", ((12, 4), (20, 4), (20, 5), (12, 5))),
+                                             ("w", ((12, -5), (13, -5), (13, 5), (12, 5))),
+                                             ("e", ((19, -5), (20, -5), (20, 5), (19, 5))))))
+    with pytest.raises(NoPath):
+        planner.plan(ring, (0.0, 0.0), (16.0, 0.0))
+    assert issubclass(NoPath, PlanningError) and box.obstacles
+
+
+def _station(planner):
+    from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
+    from fleetd.station import Station
+
+    cfg = StationConfig.model_validate({"planner": planner, "map": {
+        "bounds_m": [-2, -10, 22, 10],
+        "obstacles": [{"name": "wall", "polygon_m": [[9, -6], [11, -6], [11, 6], [9, 6]]},
+                      {"name": "s", "polygon_m": [[14, -5], [20, -5], [20, -4], [14, -4]]},
+                      {"name": "n", "polygon_m": [[14, 4], [20, 4], [20, 5], [14, 5]]},
+                      {"name": "w", "polygon_m": [[14, -5], [15, -5], [15, 5], [14, 5]]},
+                      {"name": "e", "polygon_m": [[19, -5], [20, -5], [20, 5], [19, 5]]}]}})
+    st = Station(cfg, stopwatch=lambda: 0.0)
+    st.on_presence("r1", True, 0.0)
+    st.on_robot_state(RobotState(stamp_s=0.0, robot_id="r1", role=RobotRole.LEADER, pose=Pose2D(x_m=0, y_m=0, yaw_rad=0),
+                                 v_mps=0, omega_radps=0, var_x_m2=0.01, var_y_m2=0.01, var_yaw_rad2=0.01,
+                                 automaton=RobotAutomatonState.STATIONARY), 0.0)
+    return st
+
+
+def test_station_refuses_unreachable_goals_with_a_grid_planner():
+    st = _station("jump_point")
+    st.set_goals([(20.0, 8.0)])                       # round the wall: fine
+    with pytest.raises(GoalRejected, match="goal 1 .* unreachable from \\(20, 8\\)") as exc:
+        st.set_goals([(20.0, 8.0), (17.0, 0.0)])      # inside the closed ring
+    assert exc.value.index == 1
+    with pytest.raises(GoalRejected, match="unreachable from the leader"):
+        st.set_goals([(17.0, 0.0)])
+    straight = _station("straight_line")
+    straight.set_goals([(17.0, 0.0)])                 # the straight-line planner cannot tell
