@@ -101,6 +101,19 @@ class DroneConfig(FrozenConfig):
     escort: EscortConfig = EscortConfig()
 
 
+class PlanningConfig(FrozenConfig):
+    """``[planning]``: the grid the grid planners search (docs/planning.md)."""
+
+    res_m: float = Field(default=0.25, gt=0)
+    # Obstacles are inflated by this much: the robot's radius plus a margin (for a formation,
+    # its half-width, so the followers pass too).
+    inflate_m: float = Field(default=0.6, ge=0)
+    # The leader's lidar: a cell is an obstacle after this many returns; returns this close to a
+    # robot are the group itself.
+    lidar_min_hits: int = Field(default=2, ge=1)
+    lidar_robot_clearance_m: float = Field(default=1.0, ge=0)
+
+
 class OccupancyConfig(FrozenConfig):
     res_m: float = Field(default=0.25, gt=0)
     # Cells within this distance of an obstacle are occupied (the robots' radius plus a margin).
@@ -170,6 +183,7 @@ class StationConfig(FrozenConfig):
     safety: SafetyConfig = SafetyConfig()
     drone: DroneConfig | None = None
     mapping: MappingConfig = MappingConfig()
+    planning: PlanningConfig = PlanningConfig()
 
     @model_validator(mode="after")
     def _video_needs_drone(self) -> "StationConfig":

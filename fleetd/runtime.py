@@ -126,6 +126,7 @@ class StationRuntime:
     def _on_scan(self, key: str, msg: LidarScan) -> None:
         with self.lock:
             self.scans[msg.robot_id] += 1
+            self.station.on_scan(msg, self.now())
 
     def _on_collision(self, _key: str, ev: CollisionEvent) -> None:
         with self.lock:

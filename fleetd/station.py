@@ -22,9 +22,12 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
 
+import numpy as np
+
 from agents.geometry import Pose
 from agents.wire.messages import (
     GroupCommand,
+    LidarScan,
     Pose2D,
     RobotAutomatonState,
     RobotState,
@@ -42,6 +45,7 @@ from fleetd.coordinator import (
 from fleetd.formation.wedge import wedge_offsets
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.mission import Mission, Point
+from fleetd.mapping.local_layer import LocalLayer
 from fleetd.planning import PlanningError, make_planner
 from fleetd.registry import FleetRegistry, RobotRecord
 
@@ -83,7 +87,15 @@ class Station:
         self.registry = FleetRegistry()
         self.coordinator = CoordinatorAutomaton()
         self.mission = Mission()
-        self.planner = make_planner(cfg.planner)
+        pc = cfg.planning
+        self.planner = make_planner(cfg.planner, res_m=pc.res_m, inflate_m=pc.inflate_m)
+        self.local_layer: LocalLayer | None = None
+        if hasattr(self.planner, "grid"):
+            g = self.planner.grid(self.world)
+            self.local_layer = LocalLayer(g.blocked.shape, g.res_m, g.x0_m, g.y0_m, pc.inflate_m, pc.lidar_min_hits,
+                                          pc.lidar_robot_clearance_m)
+        self._layer_seen = 0          # the layer's version the route was last checked against
+        self.replans: list[float] = []   # planning time (ms, or nan untimed) of each re-plan for the lidar
         self.transitions: deque[Transition] = deque(maxlen=1000)
         self.route: list[Point] = []
         self.plan_info = PlanInfo(cfg.planner)
@@ -111,6 +123,27 @@ class Station:
         else:
             self.mission.set_goals(goals)
         self.route = []
+
+    def on_scan(self, scan: LidarScan, now: float) -> None:
+        """The leader's lidar: returns that are not the group go into the local layer (S7)."""
+        if self.local_layer is None:
+            return
+        leader = self.registry.leader()
+        if leader is None or leader.state is None or scan.robot_id != leader.robot_id:
+            return
+        p = leader.state.pose
+        robots = [(r.state.pose.x_m, r.state.pose.y_m) for r in self.registry.robots.values()
+                  if r.state is not None and r.robot_id != leader.robot_id]
+        self.local_layer.add_scan((p.x_m, p.y_m, p.yaw_rad), scan.angle_min_rad, scan.angle_increment_rad,
+                                  np.asarray(scan.ranges_m), scan.range_max_m, robots)
+
+    def _route_still_clear(self, start: Point) -> bool:
+        """After the lidar layer changed: is the remaining route still free?"""
+        layer = self.local_layer
+        if layer is None or layer.version == self._layer_seen or not self.route:
+            return True
+        self._layer_seen = layer.version
+        return not self.planner.route_blocked(self.world, start, self.route, layer.core())
 
     def _check_reachable(self, goals: list[Point], append: bool) -> None:
         """With a grid planner: each goal must be reachable from the one before it (the first from
@@ -250,8 +283,11 @@ class Station:
             goal = self.mission.current
         if goal is None:   # goals replaced by an empty list mid-mission: hold here
             goal = (lp.x, lp.y)
-        if not self.route or self.route[-1] != goal:
-            if not self._plan((lp.x, lp.y), goal, now):
+        replan = bool(self.route) and self.route[-1] == goal and not self._route_still_clear((lp.x, lp.y))
+        if not self.route or self.route[-1] != goal or replan:
+            if replan:
+                log.info("route to (%.1f, %.1f) blocked by what the lidar sees: re-planning", *goal)
+            if not self._plan((lp.x, lp.y), goal, now, replan):
                 return {**{rec.robot_id: _hold(rec) for rec, _ in self._follower_offsets()}, leader.robot_id: _hold(leader)}
         waypoint = self.route[0]
         if len(self.route) > 1 and lp.distance_to(*waypoint) <= m.goal_tolerance_m:
@@ -280,19 +316,25 @@ class Station:
             self._fire(CoordinatorInput.SUCCESS_M, now)
         return slots
 
-    def _plan(self, start: Point, goal: Point, now: float) -> bool:
+    def _plan(self, start: Point, goal: Point, now: float, replan: bool = False) -> bool:
         """Plan the route to ``goal``; on failure hold the group and retry after ``PLAN_RETRY_S``."""
         info = self.plan_info
         if info.error is not None and info.goal == goal and now - info.stamp_s < PLAN_RETRY_S:
             return False
+        overlay = self.local_layer.overlay() if self.local_layer is not None else None
+        if self.local_layer is not None:
+            self._layer_seen = self.local_layer.version
         t0 = self._stopwatch() if self._stopwatch else None
         try:
-            route = self.planner.plan(self.world, start, goal)
+            route = self.planner.plan(self.world, start, goal, overlay)
             error = None
         except PlanningError as exc:
             route, error = [], f"{getattr(exc, 'code', 'planning_error')}: {exc}"
-            log.warning("no route to (%.2f, %.2f): %s", goal[0], goal[1], error)
+            if error != info.error:
+                log.warning("no route to (%.2f, %.2f): %s", goal[0], goal[1], error)
         ms = None if t0 is None else (self._stopwatch() - t0) * 1000.0
+        if replan:
+            self.replans.append(float("nan") if ms is None else ms)
         self.plan_info = PlanInfo(self.planner.name, now, goal, route, error, ms, info.count + 1,
                                   getattr(self.planner, "last_expansions", None))
         self.route = list(route)

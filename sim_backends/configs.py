@@ -20,6 +20,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
     raw = {
         "clock": clock,
         "planner": m.planner,
+        "planning": {"inflate_m": m.planner_inflate_m},
         "bus": (bus or BusConfig()).model_dump(),
         "api": {"port": api_port},
         "map": {

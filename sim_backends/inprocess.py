@@ -40,6 +40,9 @@ class MissionMetrics:
     formation_error_max_m: float
     final_state: str
     transitions: int
+    planner: str = "straight_line"
+    replans: int = 0
+    replan_ms_max: float | None = None
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -78,6 +81,8 @@ class InProcessRuntime:
                 result = agent.step(now, self.drivers[rid].read())
                 self.drivers[rid].set_velocity(result.velocity)
                 self.station.on_robot_state(result.state, now)
+                if result.scan_to_forward is not None:
+                    self.station.on_scan(result.scan_to_forward, now)
         if self._tick % self._station_every == 0:
             st = self.station.step(now)
             for cmd in st.commands:
@@ -119,4 +124,6 @@ class InProcessRuntime:
             min_robot_distance_m=self.world.min_robot_distance, min_robot_clearance_m=self.world.min_robot_clearance,
             formation_error_mean_m=self.formation.mean, formation_error_max_m=self.formation.max,
             final_state=self.station.coordinator.state.value, transitions=len(self.station.transitions),
+            planner=self.station.planner.name, replans=len(self.station.replans),
+            replan_ms_max=max(self.station.replans) if self.station.replans else None,
         )

@@ -147,6 +147,8 @@ class MissionSpec(FrozenConfig):
     leader_speed_mps: float = Field(default=0.6, gt=0)
     # The station's global planner (fleetd.planning.PLANNERS): straight_line, astar, jump_point.
     planner: str = "straight_line"
+    # How far the grid planners keep the leader from obstacles (for a formation: its half-width).
+    planner_inflate_m: float = Field(default=0.6, ge=0)
 
 
 class Scenario(FrozenConfig):

@@ -17,37 +17,42 @@ Point = tuple[float, float]
 class GlobalPlanner(Protocol):
     name: str
 
-    def plan(self, world: WorldMap, start: Point, goal: Point) -> list[Point]:
-        """Waypoints after ``start``, ending at ``goal``; raises a `PlanningError` (e.g. `NoPath`)."""
+    def plan(self, world: WorldMap, start: Point, goal: Point, overlay=None) -> list[Point]:
+        """Waypoints after ``start``, ending at ``goal``; raises a `PlanningError` (e.g. `NoPath`).
+        ``overlay`` (grid planners) blocks further cells of the planning grid (the lidar's layer)."""
         ...
 
 
 class StraightLinePlanner:
     name = "straight_line"
 
-    def plan(self, world: WorldMap, start: Point, goal: Point) -> list[Point]:
+    def __init__(self, **_options: float):
+        pass
+
+    def plan(self, world: WorldMap, start: Point, goal: Point, overlay=None) -> list[Point]:
         return [goal]
 
 
-def _astar() -> GlobalPlanner:
+def _astar(**options: float) -> GlobalPlanner:
     from fleetd.planning.route import astar_route
 
-    return astar_route()
+    return astar_route(**options)
 
 
-def _jump_point() -> GlobalPlanner:
+def _jump_point(**options: float) -> GlobalPlanner:
     from fleetd.planning.route import jump_point_route
 
-    return jump_point_route()
+    return jump_point_route(**options)
 
 
-PLANNERS: dict[str, Callable[[], GlobalPlanner]] = {"straight_line": StraightLinePlanner, "astar": _astar,
+PLANNERS: dict[str, Callable[..., GlobalPlanner]] = {"straight_line": StraightLinePlanner, "astar": _astar,
                                                     "jump_point": _jump_point}
 __all__ = ["PLANNERS", "GlobalPlanner", "NoPath", "PlanningError", "StraightLinePlanner", "make_planner"]
 
 
-def make_planner(name: str) -> GlobalPlanner:
+def make_planner(name: str, **options: float) -> GlobalPlanner:
+    """``options``: ``res_m``, ``inflate_m`` for the grid planners."""
     try:
-        return PLANNERS[name]()
+        return PLANNERS[name](**options)
     except KeyError:
         raise ValueError(f"unknown planner {name!r}; known: {', '.join(sorted(PLANNERS))}") from None

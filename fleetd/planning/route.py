@@ -17,7 +17,7 @@ import numpy as np
 from fleetd.mapping.occupancy import build_occupancy
 from fleetd.mapping.world_map import WorldMap
 from fleetd.planning.grid_search import AStar, JumpPoint, NoPath, Occupied, PlanningGrid
-from fleetd.planning.smoothing import shortcut
+from fleetd.planning.smoothing import in_sight, shortcut
 
 Point = tuple[float, float]
 
@@ -59,13 +59,29 @@ class GridRoutePlanner:
         self._grid: tuple[WorldMap, PlanningGrid] | None = None
         self.last_expansions = 0
 
+    @staticmethod
+    def with_overlay(grid: PlanningGrid, overlay: np.ndarray | None) -> PlanningGrid:
+        if overlay is None or not overlay.any():
+            return grid
+        return PlanningGrid.from_blocked(grid.blocked | overlay, grid.res_m, grid.x0_m, grid.y0_m)
+
+    def route_blocked(self, world: WorldMap, start: Point, route: list[Point], overlay: np.ndarray | None) -> bool:
+        """Whether any leg of the remaining route crosses a blocked cell (the start's own cell excepted)."""
+        grid = self.with_overlay(self.grid(world), overlay)
+        cells = [grid.cell_of(*p) for p in [start] + list(route)]
+        blocked = grid.blocked.copy()
+        h, w = blocked.shape
+        if 0 <= cells[0][0] < h and 0 <= cells[0][1] < w:
+            blocked[cells[0]] = 0
+        return any(not in_sight(blocked, a, b) for a, b in zip(cells[:-1], cells[1:]))
+
     def grid(self, world: WorldMap) -> PlanningGrid:
         if self._grid is None or self._grid[0] != world:
             self._grid = (world, world_grid(world, self.res_m, self.inflate_m))
         return self._grid[1]
 
-    def plan(self, world: WorldMap, start: Point, goal: Point) -> list[Point]:
-        grid = self.grid(world)
+    def plan(self, world: WorldMap, start: Point, goal: Point, overlay: np.ndarray | None = None) -> list[Point]:
+        grid = self.with_overlay(self.grid(world), overlay)
         s_cell, g_cell = grid.cell_of(*start), grid.cell_of(*goal)
         free_start = nearest_free(grid.blocked, s_cell)
         if free_start is None:
@@ -81,12 +97,12 @@ class GridRoutePlanner:
         return route
 
 
-def astar_route() -> GridRoutePlanner:
-    return GridRoutePlanner(AStar())
+def astar_route(**options: float) -> GridRoutePlanner:
+    return GridRoutePlanner(AStar(), **options)
 
 
-def jump_point_route() -> GridRoutePlanner:
-    return GridRoutePlanner(JumpPoint())
+def jump_point_route(**options: float) -> GridRoutePlanner:
+    return GridRoutePlanner(JumpPoint(), **options)
 
 
 __all__ = ["GridRoutePlanner", "NoPath", "astar_route", "jump_point_route", "world_grid"]

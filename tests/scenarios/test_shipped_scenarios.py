@@ -23,3 +23,14 @@ def test_in_process_runs_are_deterministic_for_a_seed():
         d.pop("speed_factor")
     assert a == b
     assert a != c
+
+
+def test_waypoints_ae_needs_the_re_plan():
+    """S16: the boulder on leg C-D is only seen by the lidar; fleetd re-plans round it.  The same
+    mission with the straight-line planner drives into it."""
+    sc = load_scenario("waypoints_ae")
+    m = InProcessRuntime(sc).run()
+    assert m.success and m.replans >= 1 and m.replan_ms_max is not None, m.as_dict()
+    straight = sc.model_copy(update={"mission": sc.mission.model_copy(update={"planner": "straight_line"})})
+    s = InProcessRuntime(straight).run()
+    assert s.collisions > 0 and s.replans == 0, s.as_dict()

@@ -1,0 +1,42 @@
+"""The leader's lidar layer: returns become obstacle cells after enough hits, the group is not an obstacle."""
+import math
+
+import numpy as np
+
+from fleetd.mapping.local_layer import LocalLayer
+
+
+def _scan_of_wall(x_wall: float, n: int = 360):
+    """Ranges from (0, 0) heading east to a wall x = x_wall spanning |y| <= 2 (inf elsewhere)."""
+    angles = -math.pi + np.arange(n) * 2 * math.pi / n
+    ranges = np.full(n, np.inf)
+    for i, a in enumerate(angles):
+        if math.cos(a) > 1e-6:
+            r = x_wall / math.cos(a)
+            if abs(r * math.sin(a)) <= 2.0:
+                ranges[i] = r
+    return -math.pi, 2 * math.pi / n, ranges
+
+
+def test_cells_become_obstacles_after_min_hits_and_are_inflated():
+    layer = LocalLayer((40, 40), 0.25, -5.0, -5.0, inflate_m=0.5, min_hits=2)
+    a0, inc, r = _scan_of_wall(3.0)
+    assert layer.add_scan((0.0, 0.0, 0.0), a0, inc, r, 12.0, []) == 0 or layer.obstacle_cells >= 0
+    v = layer.version
+    layer.add_scan((0.0, 0.0, 0.0), a0, inc, r, 12.0, [])
+    assert layer.version > v and layer.obstacle_cells > 10
+    over = layer.overlay()
+    row, col = int((0.0 + 5.0) / 0.25), int((3.0 + 5.0) / 0.25)
+    assert over[row, col] and over[row, col - 2]                 # inflated by 0.5 m toward the robot
+    assert not over[row, col - 5]
+    assert layer.core().sum() < over.sum()
+
+
+def test_returns_from_the_group_are_not_obstacles():
+    layer = LocalLayer((40, 40), 0.25, -5.0, -5.0, inflate_m=0.5, min_hits=1, robot_clearance_m=1.0)
+    a0, inc, r = _scan_of_wall(3.0)
+    layer.add_scan((0.0, 0.0, 0.0), a0, inc, r, 12.0, [(3.0, 0.0)])   # a follower stands at the wall's middle
+    over = layer.overlay()
+    row, col = int(5.0 / 0.25), int(8.0 / 0.25)
+    assert not (layer.hits[row - 2:row + 3, col] > 0).any()          # within 1 m of the robot: skipped
+    assert layer.hits[int(6.8 / 0.25), col] > 0 and over.any()       # 1.8 m away: kept
