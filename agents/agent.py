@@ -12,6 +12,8 @@ from dataclasses import dataclass
 from agents.automaton import ControlLaw, RobotAutomaton
 from agents.config import AgentConfig
 from agents.control import MotionLimits, SlotReference, make_controller
+from agents.control.dwa import choose as dwa_choose
+from agents.control.dwa import scan_points
 from agents.driver import SensorReadings
 from agents.geometry import Pose, wrap_angle
 from agents.localisation.fusion import PoseFusion
@@ -27,6 +29,9 @@ from agents.wire.messages import (
     StationHeartbeat,
     VelocityCommand,
 )
+
+
+SCAN_STALE_S = 0.5   # an older scan is not used by the local planner
 
 
 @dataclass(frozen=True)
@@ -54,6 +59,8 @@ class Agent:
         self.rejected_commands = 0
         self._v = 0.0
         self._omega = 0.0
+        self._scan: LidarScan | None = None
+        self.dwa_blocked = 0     # ticks on which the local planner found nothing safe
 
     # -- inbox: called by the runtime when a message arrives (in the agent's clock) --
     def on_command(self, cmd: SlotCommand, now: float) -> bool:
@@ -95,6 +102,8 @@ class Agent:
         if readings.odometry:
             last = readings.odometry[-1]
             self._v, self._omega = last.v_mps, last.omega_radps
+        if readings.scan is not None:
+            self._scan = readings.scan
 
         cmd = self._command
         halt = halt_reason(
@@ -120,6 +129,8 @@ class Agent:
             limits = MotionLimits(min(self._limits.v_max_mps, cmd.speed_limit_mps), self._limits.omega_max_radps)
             controller = self._track if law is ControlLaw.TRACK else self._reform
             v, omega = controller.compute(pose, ref, limits)
+            if self.cfg.control.local_planner == "dwa":
+                v, omega = self._local_plan(now, pose, ref, (v, omega), limits)
 
         velocity = VelocityCommand(stamp_s=now, deadline_s=now + self.cfg.watchdog.timeout_s,
                                    robot_id=self.cfg.robot_id, v_mps=v, omega_radps=omega)
@@ -136,6 +147,21 @@ class Agent:
             camera_fixes_refused=self.fusion.camera_refused,
         )
         return AgentOutput(velocity, state, readings.scan)
+
+    def _local_plan(self, now: float, pose: Pose, ref: SlotReference, desired: tuple[float, float],
+                    limits: MotionLimits) -> tuple[float, float]:
+        """S7: the dynamic window over the latest scan (if fresh), from the measured velocity."""
+        scan = self._scan
+        if scan is None or now - scan.stamp_s > SCAN_STALE_S:
+            return desired
+        returns = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges_m, scan.range_max_m)
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        dx, dy = ref.pose.x - pose.x, ref.pose.y - pose.y
+        target = (c * dx + s * dy, -s * dx + c * dy)
+        choice = dwa_choose(desired, (self._v, self._omega), target, returns, (limits.v_min_mps, limits.v_max_mps),
+                            limits.omega_max_radps, self.cfg.control.dwa)
+        self.dwa_blocked += choice.blocked
+        return choice.v, choice.omega
 
     def _at_slot(self, pose: Pose, cmd: SlotCommand) -> bool:
         ctl = self.cfg.control

@@ -7,6 +7,7 @@ from pydantic import Field, field_validator, model_validator
 
 from agents.bus import BusConfig
 from agents.config_file import FrozenConfig
+from agents.control.dwa import DwaConfig
 from agents.localisation.fusion import FusionConfig
 from agents.wire.messages import RobotRole
 
@@ -35,6 +36,9 @@ class ControlConfig(FrozenConfig):
     # Gains of each law by name, e.g. track_gains = {k1 = 3.0, k2 = 3.0} for "s8_lyapunov".
     track_gains: dict[str, float] = {}
     reform_gains: dict[str, float] = {}
+    # "dwa": a robot with a lidar bends its tracking command round what the lidar sees (S7).
+    local_planner: Literal["none", "dwa"] = "none"
+    dwa: DwaConfig = DwaConfig()
     # A robot within this distance of its slot reports at_slot (success_p / success_m) ...
     slot_tolerance_m: float = Field(default=0.25, gt=0)
     # ... and, when the slot is still, within this heading of the slot's.

@@ -7,7 +7,7 @@ robot's id, role, start pose and limits.
 from __future__ import annotations
 
 from agents.bus import BusConfig
-from agents.config import AgentConfig, InitialPose, LimitsConfig
+from agents.config import AgentConfig, ControlConfig, InitialPose, LimitsConfig
 from agents.config_file import parse_config
 from fleetd.config import CameraConfig, StationConfig
 from sim_backends.scenario import RobotSpec, Scenario
@@ -53,4 +53,5 @@ def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None
         initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
         limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps),
         marker_id=scenario.marker_ids()[robot.id],
+        control=ControlConfig(local_planner=robot.local_planner),
     )

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
@@ -92,6 +92,8 @@ class RobotSpec(FrozenConfig):
     odometry: OdometrySpec = OdometrySpec()
     gps: GpsSpec | None = GpsSpec()
     lidar: LidarSpec | None = None
+    # "dwa": the agent bends its tracking command round what its lidar sees (needs a lidar).
+    local_planner: Literal["none", "dwa"] = "none"
     # The ArUco marker (DICT_4X4_50) on the robot's top; default: its position in the list, from 1.
     marker_id: int | None = Field(default=None, ge=0, le=49)
 

@@ -26,11 +26,13 @@ def test_in_process_runs_are_deterministic_for_a_seed():
 
 
 def test_waypoints_ae_needs_the_re_plan():
-    """S16: the boulder on leg C-D is only seen by the lidar; fleetd re-plans round it.  The same
-    mission with the straight-line planner drives into it."""
+    """S16: the boulder on leg C-D is only seen by the lidar; fleetd re-plans round it (and the
+    leader's DWA keeps its clearance).  The same mission with neither drives into it."""
     sc = load_scenario("waypoints_ae")
     m = InProcessRuntime(sc).run()
     assert m.success and m.replans >= 1 and m.replan_ms_max is not None, m.as_dict()
-    straight = sc.model_copy(update={"mission": sc.mission.model_copy(update={"planner": "straight_line"})})
-    s = InProcessRuntime(straight).run()
+    robots = [r.model_copy(update={"local_planner": "none"}) for r in sc.robots]
+    blind = sc.model_copy(update={"mission": sc.mission.model_copy(update={"planner": "straight_line"}),
+                                  "robots": robots})
+    s = InProcessRuntime(blind).run()
     assert s.collisions > 0 and s.replans == 0, s.as_dict()
