@@ -87,13 +87,9 @@ def _pop(keys, vals, n):
     return key, val, n
 
 
-# Ties on f are broken toward the larger g (deeper nodes first): fewer expansions, same length.
-TIE = 1e-9
-
-
 @njit(cache=True)
-def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions):
-    h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
+def _start_search(h, w, sr, sc, gr, gc):
+    """Cost-so-far, parents, closed set and an open heap holding the start."""
     g = np.full(h * w, np.inf)
     parent = np.full(h * w, -1, np.int64)
     closed = np.zeros(h * w, np.uint8)
@@ -102,6 +98,17 @@ def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions):
     start, goal = sr * w + sc, gr * w + gc
     g[start] = 0.0
     keys, vals, n = _push(keys, vals, 0, _octile(sr, sc, gr, gc), start)
+    return g, parent, closed, keys, vals, n, start, goal
+
+
+# Ties on f are broken toward the larger g (deeper nodes first): fewer expansions, same length.
+TIE = 1e-9
+
+
+@njit(cache=True)
+def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions):
+    h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
+    g, parent, closed, keys, vals, n, start, goal = _start_search(h, w, sr, sc, gr, gc)
     expansions = 0
     while n > 0:
         _, node, n = _pop(keys, vals, n)
@@ -179,14 +186,7 @@ def _sign(x):
 @njit(cache=True)
 def jps_kernel(blocked, sr, sc, gr, gc, max_expansions):
     h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
-    g = np.full(h * w, np.inf)
-    parent = np.full(h * w, -1, np.int64)
-    closed = np.zeros(h * w, np.uint8)
-    keys = np.empty(1024, np.float64)
-    vals = np.empty(1024, np.int64)
-    start, goal = sr * w + sc, gr * w + gc
-    g[start] = 0.0
-    keys, vals, n = _push(keys, vals, 0, _octile(sr, sc, gr, gc), start)
+    g, parent, closed, keys, vals, n, start, goal = _start_search(h, w, sr, sc, gr, gc)
     expansions = 0
     dirs = np.empty((8, 2), np.int64)
     while n > 0:
