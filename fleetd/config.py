@@ -63,6 +63,11 @@ class MissionConfig(FrozenConfig):
     lag_slowdown_m: float = Field(default=0.8, gt=0)
     # ... and waits (speed limit 0) when one is farther than this.
     lag_stop_m: float = Field(default=2.5, gt=0)
+    # What the leader is sent: the next route waypoint (its slot law drives there), or a moving
+    # reference along a time-parameterised trajectory of the route (for a tracking law, S8).
+    leader_reference: Literal["waypoints", "trajectory"] = "waypoints"
+    leader_turn_rate_radps: float = Field(default=0.8, gt=0)
+    leader_accel_mps2: float = Field(default=0.4, gt=0)
 
 
 class SafetyConfig(FrozenConfig):

@@ -47,6 +47,8 @@ from fleetd.mapping.world_map import GoalRejected
 from fleetd.mission import Mission, Point
 from fleetd.mapping.local_layer import LocalLayer
 from fleetd.planning import PlanningError, make_planner
+from fleetd.planning.smoothing import in_sight
+from fleetd.planning.trajectory import Trajectory, TrajectoryLimits, plan_trajectory
 from fleetd.registry import FleetRegistry, RobotRecord
 
 log = logging.getLogger(__name__)
@@ -98,6 +100,9 @@ class Station:
         self.replans: list[float] = []   # planning time (ms, or nan untimed) of each re-plan for the lidar
         self.transitions: deque[Transition] = deque(maxlen=1000)
         self.route: list[Point] = []
+        self.trajectory: Trajectory | None = None
+        self._traj_tau = 0.0          # trajectory time reached (s), advanced slower when followers lag
+        self._traj_at: float | None = None
         self.plan_info = PlanInfo(cfg.planner)
         self.slot_errors: dict[str, float] = {}
         self.now = 0.0
@@ -306,6 +311,8 @@ class Station:
         at_goal = self.mission.on_last_goal and lp.distance_to(*goal) <= m.goal_tolerance_m
         if at_goal:   # arrived: hold here, facing as now (the bearing to a point this close is noise)
             slots[leader.robot_id] = _hold(leader)
+        elif self.trajectory is not None:
+            slots[leader.robot_id] = self._trajectory_slot(factor, now)
         else:
             yaw = math.atan2(waypoint[1] - lp.y, waypoint[0] - lp.x)
             slots[leader.robot_id] = Slot(Pose(waypoint[0], waypoint[1], yaw), speed_limit=m.leader_speed_mps * factor)
@@ -338,7 +345,35 @@ class Station:
         self.plan_info = PlanInfo(self.planner.name, now, goal, route, error, ms, info.count + 1,
                                   getattr(self.planner, "last_expansions", None))
         self.route = list(route)
+        self.trajectory = None
+        if error is None and self.cfg.mission.leader_reference == "trajectory" and route:
+            self._start_trajectory(start, route)
         return error is None
+
+    def _start_trajectory(self, start: Point, route: list[Point]) -> None:
+        m = self.cfg.mission
+        leader = self.registry.leader()
+        yaw = leader.state.pose.yaw_rad if leader is not None and leader.state is not None else None
+        v0 = max(0.0, leader.state.v_mps) if leader is not None and leader.state is not None else 0.0
+        lim = TrajectoryLimits(m.leader_speed_mps, m.leader_turn_rate_radps, m.leader_accel_mps2)
+        clear = None
+        if hasattr(self.planner, "grid"):
+            grid = self.planner.grid(self.world)
+            clear = lambda a, b: in_sight(grid.blocked, grid.cell_of(*a), grid.cell_of(*b))  # noqa: E731
+        try:
+            self.trajectory = plan_trajectory([start] + list(route), lim, clear=clear, initial_yaw=yaw,
+                                              v_start=v0 if v0 > 0.05 else 0.0)
+        except ValueError:   # start and goal the same point
+            self.trajectory = None
+        self._traj_tau, self._traj_at = 0.0, None
+
+    def _trajectory_slot(self, factor: float, now: float) -> Slot:
+        """The leader's moving reference; the trajectory's clock runs at ``factor`` (followers lagging)."""
+        if self._traj_at is not None:
+            self._traj_tau += max(0.0, now - self._traj_at) * factor
+        self._traj_at = now
+        x, y, yaw, v, w = self.trajectory.at(self._traj_tau)
+        return Slot(Pose(x, y, yaw), v * factor, w * factor, self.cfg.mission.leader_speed_mps)
 
     def _record_errors(self, slots: dict[str, Slot]) -> None:
         errors = {}

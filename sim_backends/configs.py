@@ -28,7 +28,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
             "origin": scenario.world.origin.model_dump(),
             "obstacles": [{"name": o.name, "polygon_m": [list(v) for v in o.polygon.vertices]} for o in prior.obstacles],
         },
-        "mission": {"formation": m.formation, "spacing_m": m.spacing_m, "leader_speed_mps": m.leader_speed_mps,
+        "mission": {"leader_reference": m.leader_reference, "formation": m.formation, "spacing_m": m.spacing_m, "leader_speed_mps": m.leader_speed_mps,
                     "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots)},
     }
     if drone_url and scenario.drone is not None:
@@ -53,5 +53,5 @@ def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None
         initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
         limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps),
         marker_id=scenario.marker_ids()[robot.id],
-        control=ControlConfig(local_planner=robot.local_planner),
+        control=ControlConfig(local_planner=robot.local_planner, track=robot.track_law, track_gains=robot.track_gains),
     )

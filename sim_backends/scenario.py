@@ -94,6 +94,9 @@ class RobotSpec(FrozenConfig):
     lidar: LidarSpec | None = None
     # "dwa": the agent bends its tracking command round what its lidar sees (needs a lidar).
     local_planner: Literal["none", "dwa"] = "none"
+    # The law that tracks the robot's slot or reference (agents.control.REGISTRY), and its gains.
+    track_law: str = "slot_pursuit"
+    track_gains: dict[str, float] = {}
     # The ArUco marker (DICT_4X4_50) on the robot's top; default: its position in the list, from 1.
     marker_id: int | None = Field(default=None, ge=0, le=49)
 
@@ -151,6 +154,8 @@ class MissionSpec(FrozenConfig):
     planner: str = "straight_line"
     # How far the grid planners keep the leader from obstacles (for a formation: its half-width).
     planner_inflate_m: float = Field(default=0.6, ge=0)
+    # "trajectory": the leader is sent a moving reference along the planned route (S8).
+    leader_reference: Literal["waypoints", "trajectory"] = "waypoints"
 
 
 class Scenario(FrozenConfig):

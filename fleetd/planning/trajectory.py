@@ -117,9 +117,10 @@ def _pieces(points: list[Point], lim: TrajectoryLimits, clear: Callable[[Point, 
     return out
 
 
-def _speed_profile(s: np.ndarray, cap: np.ndarray, a_max: float) -> np.ndarray:
+def _speed_profile(s: np.ndarray, cap: np.ndarray, a_max: float, v_start: float = 0.0) -> np.ndarray:
     v = cap.copy()
-    v[0] = v[-1] = 0.0
+    v[0] = min(max(v_start, 0.0), cap[0])
+    v[-1] = 0.0
     ds = np.diff(s)
     for i in range(1, len(s)):                       # accelerate
         v[i] = min(v[i], math.sqrt(v[i - 1] ** 2 + 2.0 * a_max * ds[i - 1]))
@@ -130,18 +131,21 @@ def _speed_profile(s: np.ndarray, cap: np.ndarray, a_max: float) -> np.ndarray:
 
 def plan_trajectory(points: list[Point], lim: TrajectoryLimits = TrajectoryLimits(), dt_s: float = 0.05,
                     clear: Callable[[Point, Point], bool] | None = None, initial_yaw: float | None = None,
-                    ds_m: float = 0.02) -> Trajectory:
-    """The trajectory through ``points`` (world metres), from rest to rest; ``clear(a, b)`` says whether
-    a straight chord is free (fillets that would cut into an obstacle shrink)."""
+                    ds_m: float = 0.02, v_start: float = 0.0) -> Trajectory:
+    """The trajectory through ``points`` (world metres), to rest at the end; ``clear(a, b)`` says whether
+    a straight chord is free (fillets that would cut into an obstacle shrink).  From rest, the robot
+    first turns on the spot from ``initial_yaw``; already moving (``v_start`` > 0, a re-plan), it
+    keeps its speed and the tracking law takes up the heading change."""
     if len(points) < 2 or all(math.dist(points[0], p) < 1e-9 for p in points[1:]):
         raise ValueError("a trajectory needs at least two distinct points")
     if min(lim.v_max_mps, lim.omega_max_radps, lim.a_max_mps2, lim.alpha_max_radps2) <= 0:
         raise ValueError("limits must be > 0")
-    ts, xs, ys, yaws, vs, ws = [0.0], [points[0][0]], [points[0][1]], [], [0.0], [0.0]
-    pieces = _pieces(points, lim, clear, initial_yaw)
+    ts, xs, ys, yaws, vs, ws = [0.0], [points[0][0]], [points[0][1]], [], [max(v_start, 0.0)], [0.0]
+    pieces = _pieces(points, lim, clear, initial_yaw if v_start <= 0.0 else None)
     yaws.append(pieces[0].yaw)
     t0 = 0.0
     run: list[_Piece] = []
+    first_run = [True]
 
     def emit(t, x, y, yaw, v, w):
         ts.append(t)
@@ -175,7 +179,8 @@ def plan_trajectory(points: list[Point], lim: TrajectoryLimits = TrajectoryLimit
         # a sample bounds the speed of both intervals it touches
         k_near = np.maximum(np.abs(k), np.abs(np.append(k[1:], k[-1])))
         cap = np.minimum(lim.v_max_mps, lim.omega_max_radps / np.maximum(k_near, 1e-9))
-        v = _speed_profile(s, cap, lim.a_max_mps2)
+        v = _speed_profile(s, cap, lim.a_max_mps2, v_start if first_run[0] else 0.0)
+        first_run[0] = False
         # time at each s sample (trapezoid on 1/v), then resample at dt
         dt_seg = np.diff(s) / np.maximum(0.5 * (v[1:] + v[:-1]), 1e-6)
         t_s = t0 + np.concatenate([[0.0], np.cumsum(dt_seg)])

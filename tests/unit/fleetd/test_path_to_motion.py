@@ -72,3 +72,12 @@ def test_sharp_reversal_turns_on_the_spot():
     assert abs(math.remainder(tr.yaw[-1] - math.pi, math.tau)) < 1e-6 and len(turned) > 3
     with pytest.raises(ValueError):
         plan_trajectory([(1.0, 1.0), (1.0, 1.0)])
+
+
+def test_a_re_plan_while_moving_keeps_the_speed():
+    tr = plan_trajectory([(0.0, 0.0), (3.0, 1.0), (6.0, 0.0)], TrajectoryLimits(v_max_mps=0.6), initial_yaw=0.5,
+                         v_start=0.5)
+    assert tr.v[0] == pytest.approx(0.5) and tr.v[1] > 0.4
+    assert not ((tr.v == 0) & (np.abs(tr.omega) > 0)).any()      # no stop to turn on the spot
+    rest = plan_trajectory([(0.0, 0.0), (3.0, 1.0)], TrajectoryLimits(), initial_yaw=math.pi / 2)
+    assert ((rest.v == 0) & (np.abs(rest.omega) > 0)).any()        # from rest it turns first
