@@ -203,4 +203,6 @@ class PlanOut(BaseModel):
     planning_ms: float | None = Field(default=None, description="wall time of the last plan")
     expansions: int | None = Field(default=None, description="nodes the grid search expanded")
     plans: int = Field(description="plans made in this mission so far")
+    replans: int = Field(default=0, description="of which re-plans because the lidar found the route blocked")
+    replan_ms_max: float | None = None
     error: str | None = Field(default=None, description="why the last plan failed (the group holds)")

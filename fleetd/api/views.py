@@ -82,7 +82,7 @@ def plan_view(rt: StationRuntime) -> PlanOut:
     return PlanOut(planner=info.planner, stamp_s=info.stamp_s if info.count else None,
                    goal=Point(x_m=info.goal[0], y_m=info.goal[1]) if info.goal else None, route=route,
                    route_length_m=length, planning_ms=info.planning_ms, expansions=info.expansions, plans=info.count,
-                   error=info.error)
+                   replans=len(st.replans), replan_ms_max=max(st.replans) if st.replans else None, error=info.error)
 
 
 def fleet_view(rt: StationRuntime) -> FleetOut:

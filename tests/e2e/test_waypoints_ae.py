@@ -1,0 +1,39 @@
+"""S16 with real processes: the leader passes A..E and re-plans round the boulder it sees with its lidar.
+
+The same scenario as the in-process test (tests/scenarios), here over Zenoh: the leader agent
+forwards its scans, fleetd's station puts them in its lidar layer and re-plans, and the
+leader tracks the new trajectory with its DWA on."""
+import pytest
+
+from sim_backends.launch import Stack
+from tests.conftest import free_port, free_port_range, wait_for
+from tests.e2e.conftest import E2E_SPEED, Observer
+
+pytestmark = pytest.mark.e2e
+
+
+def test_waypoints_a_to_e_with_a_re_plan(tmp_path):
+    base = free_port_range(9)
+    stack = Stack("waypoints_ae", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
+                  fleet=f"wae{base}", with_drone=False)
+    stack.start()
+    obs = Observer(stack)
+    try:
+        stack.wait_online(timeout_s=60)
+        body = stack.start_mission()
+        assert len(body["goals"]) == 5
+        limit = stack.scenario.scenario.time_limit_s / E2E_SPEED + 60
+
+        def done():
+            _, fleet = stack.request("GET", "/fleet")
+            return fleet["mission"]["goals_reached"] == 5 and fleet["coordinator_state"] == "initial" and fleet
+        fleet = wait_for(done, limit, "goals A..E reached", poll_s=1.0)
+        _, plan = stack.request("GET", "/plan")
+        assert plan["planner"] == "jump_point" and plan["replans"] >= 1, plan
+        assert plan["replan_ms_max"] is not None and plan["error"] is None
+        assert fleet["collisions"] == 0
+        truth = obs.latest_truth()
+        assert truth is not None and truth.collisions == 0
+    finally:
+        obs.close()
+        stack.stop()
