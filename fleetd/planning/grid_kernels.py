@@ -11,7 +11,8 @@ blocked); a diagonal scan stops where either of its two straight scans finds som
 Each jump point is a search node; the cells between are never expanded, which is why it
 expands far fewer nodes than A* and still returns an optimal path.
 
-The kernels take ``blocked`` (uint8, 1 = blocked, with a border of blocked cells: `pad`) and return the parent of every closed
+The kernels take ``blocked`` (uint8, 1 = blocked, with a border of blocked cells: `pad`) and
+reusable search buffers (`new_buffers`: no per-query allocation or fill), and return the parent of every closed
 node (flat index, -1 for none), the path length and the number of expansions; the
 callers in `fleetd.planning.grid_search` turn that into cells.  numba compiles them on
 first use (cached on disk); a board never imports this module.
@@ -88,17 +89,27 @@ def _pop(keys, vals, n):
 
 
 @njit(cache=True)
-def _start_search(h, w, sr, sc, gr, gc):
-    """Cost-so-far, parents, closed set and an open heap holding the start."""
-    g = np.full(h * w, np.inf)
-    parent = np.full(h * w, -1, np.int64)
-    closed = np.zeros(h * w, np.uint8)
+def _start_search(buf, sr, sc, gr, gc, w):
+    """Reset the reusable buffers for one query (by bumping the generation: no O(cells) fill) and
+    open the start.  ``buf`` = (g, parent, seen, closed, gen): a cell's g and parent count only
+    where ``seen == gen``, and it is closed where ``closed == gen``."""
+    g, parent, seen, closed, gen_arr = buf
+    gen_arr[0] += 1
+    gen = gen_arr[0]
     keys = np.empty(1024, np.float64)
     vals = np.empty(1024, np.int64)
     start, goal = sr * w + sc, gr * w + gc
     g[start] = 0.0
+    parent[start] = -1
+    seen[start] = gen
     keys, vals, n = _push(keys, vals, 0, _octile(sr, sc, gr, gc), start)
-    return g, parent, closed, keys, vals, n, start, goal
+    return g, parent, seen, closed, gen, keys, vals, n, start, goal
+
+
+def new_buffers(cells: int):
+    """Search buffers for a grid of ``cells`` cells, reused across queries (see `_start_search`)."""
+    return (np.empty(cells, np.float64), np.full(cells, -1, np.int64), np.zeros(cells, np.uint32),
+            np.zeros(cells, np.uint32), np.zeros(1, np.uint32))
 
 
 # Ties on f are broken toward the larger g (deeper nodes first): fewer expansions, same length.
@@ -106,15 +117,15 @@ TIE = 1e-9
 
 
 @njit(cache=True)
-def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions):
+def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions, buf):
     h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
-    g, parent, closed, keys, vals, n, start, goal = _start_search(h, w, sr, sc, gr, gc)
+    g, parent, seen, closed, gen, keys, vals, n, start, goal = _start_search(buf, sr, sc, gr, gc, w)
     expansions = 0
     while n > 0:
         _, node, n = _pop(keys, vals, n)
-        if closed[node]:
+        if closed[node] == gen:
             continue
-        closed[node] = 1
+        closed[node] = gen
         expansions += 1
         if node == goal:
             return g[goal], parent, expansions
@@ -131,11 +142,12 @@ def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions):
                 if dr != 0 and dc != 0 and not (_free(blocked, r + dr, c) and _free(blocked, r, c + dc)):
                     continue   # no corner cutting
                 nb = rr * w + cc
-                if closed[nb]:
+                if closed[nb] == gen:
                     continue
                 step = (SQRT2 if dr != 0 and dc != 0 else 1.0) * cost[rr, cc]
                 ng = g[node] + step
-                if ng < g[nb]:
+                if seen[nb] != gen or ng < g[nb]:
+                    seen[nb] = gen
                     g[nb] = ng
                     parent[nb] = node
                     keys, vals, n = _push(keys, vals, n, ng + _octile(rr, cc, gr, gc) - TIE * ng, nb)
@@ -184,16 +196,16 @@ def _sign(x):
 
 
 @njit(cache=True)
-def jps_kernel(blocked, sr, sc, gr, gc, max_expansions):
+def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf):
     h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
-    g, parent, closed, keys, vals, n, start, goal = _start_search(h, w, sr, sc, gr, gc)
+    g, parent, seen, closed, gen, keys, vals, n, start, goal = _start_search(buf, sr, sc, gr, gc, w)
     expansions = 0
     dirs = np.empty((8, 2), np.int64)
     while n > 0:
         _, node, n = _pop(keys, vals, n)
-        if closed[node]:
+        if closed[node] == gen:
             continue
-        closed[node] = 1
+        closed[node] = gen
         expansions += 1
         if node == goal:
             return g[goal], parent, expansions
@@ -235,10 +247,11 @@ def jps_kernel(blocked, sr, sc, gr, gc, max_expansions):
             if jr < 0:
                 continue
             nb = jr * w + jc
-            if closed[nb]:
+            if closed[nb] == gen:
                 continue
             ng = g[node] + _octile(r, c, jr, jc)
-            if ng < g[nb]:
+            if seen[nb] != gen or ng < g[nb]:
+                seen[nb] = gen
                 g[nb] = ng
                 parent[nb] = node
                 keys, vals, n = _push(keys, vals, n, ng + _octile(jr, jc, gr, gc) - TIE * ng, nb)

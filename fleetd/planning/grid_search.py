@@ -57,6 +57,13 @@ class PlanningGrid:
         return bool(np.all(self.cost[self.blocked == 0] == 1.0))
 
     @cached_property
+    def buffers(self):
+        """Search buffers reused by every query on this grid (one search at a time)."""
+        from fleetd.planning.grid_kernels import new_buffers
+
+        return new_buffers(self.blocked.size)
+
+    @cached_property
     def padded(self) -> np.ndarray:
         """The blocked mask with a border of blocked cells, as the search kernels take it."""
         from fleetd.planning.grid_kernels import pad
@@ -144,7 +151,7 @@ class AStar:
 
         _check(grid, start, goal)
         length, parent, expansions = astar_kernel(grid.padded, grid.cost, start[0], start[1], goal[0], goal[1],
-                                                  self.max_expansions)
+                                                  self.max_expansions, grid.buffers)
         return _result(length, parent, expansions, grid, start, goal, self.name)
 
 
@@ -163,7 +170,8 @@ class JumpPoint:
         if not grid.uniform:
             return AStar(self.max_expansions).search(grid, start, goal)   # JPS is exact only on uniform cost
         _check(grid, start, goal)
-        length, parent, expansions = jps_kernel(grid.padded, start[0], start[1], goal[0], goal[1], self.max_expansions)
+        length, parent, expansions = jps_kernel(grid.padded, start[0], start[1], goal[0], goal[1], self.max_expansions,
+                                                grid.buffers)
         return _result(length, parent, expansions, grid, start, goal, self.name)
 
 
