@@ -92,6 +92,8 @@ class Station:
         pc = cfg.planning
         self.planner = make_planner(cfg.planner, res_m=pc.res_m, inflate_m=pc.inflate_m)
         self.local_layer: LocalLayer | None = None
+        if hasattr(self.planner, "warm_up"):
+            self.planner.warm_up()
         if hasattr(self.planner, "grid"):
             g = self.planner.grid(self.world)
             self.local_layer = LocalLayer(g.blocked.shape, g.res_m, g.x0_m, g.y0_m, pc.inflate_m, pc.lidar_min_hits,

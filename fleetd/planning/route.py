@@ -75,6 +75,12 @@ class GridRoutePlanner:
             blocked[cells[0]] = 0
         return any(not in_sight(blocked, a, b) for a, b in zip(cells[:-1], cells[1:]))
 
+    def warm_up(self) -> None:
+        """Compile the search kernel now (numba compiles on first use, seconds on a fresh install),
+        so that the first goal request or plan of a mission does not stall the station."""
+        tiny = PlanningGrid.from_blocked(np.zeros((3, 3), np.uint8))
+        self.search.search(tiny, (0, 0), (2, 2))
+
     def grid(self, world: WorldMap) -> PlanningGrid:
         if self._grid is None or self._grid[0] != world:
             self._grid = (world, world_grid(world, self.res_m, self.inflate_m))
