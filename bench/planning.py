@@ -30,6 +30,35 @@ def _time(fn, problems) -> tuple[np.ndarray, np.ndarray]:
     return np.array(times) * 1000.0, np.array(exps)
 
 
+def replan_1000(rng: np.random.Generator, trials: int = 20) -> tuple[float, float, float]:
+    """A re-plan on a 1000x1000 grid (10 % random blocks) after an obstacle lands on the route:
+    median ms of the re-plan (full search, not incremental), of the first plan, and the share found."""
+    from fleetd.planning.grid_search import NoPath
+
+    first, again, found = [], [], 0
+    for _ in range(trials):
+        blocked = (rng.random((1000, 1000)) < 0.10).astype(np.uint8)
+        blocked[0:5, 0:5] = 0
+        blocked[-5:, -5:] = 0
+        grid = PlanningGrid.from_blocked(blocked)
+        jps = JumpPoint()
+        t0 = time.perf_counter()
+        path = jps.search(grid, (2, 2), (997, 997))
+        first.append(time.perf_counter() - t0)
+        r, c = path.cells[len(path.cells) // 2]
+        blocked = blocked.copy()
+        blocked[max(r - 15, 0):r + 15, max(c - 15, 0):c + 15] = 1      # a 30-cell obstacle on the route
+        grid = PlanningGrid.from_blocked(blocked)
+        t0 = time.perf_counter()
+        try:
+            jps.search(grid, path.cells[len(path.cells) // 4], (997, 997))
+            found += 1
+        except NoPath:
+            pass
+        again.append(time.perf_counter() - t0)
+    return 1000 * float(np.median(again)), 1000 * float(np.median(first)), found / trials
+
+
 def run(per_map: int = 200) -> list[dict]:
     if not DATA.is_dir():
         return [{"figure": "grid planners on Moving AI maps", "value": "skipped", "unit": "",
@@ -67,4 +96,10 @@ def run(per_map: int = 200) -> list[dict]:
                          "value": round(float(np.median(jt)), 3), "unit": "ms", "target": "",
                          "reference": "pyastar2d.astar_path, median", "reference_value": round(float(np.median(pt)), 3),
                          "ratio": round(float(np.median(jt) / np.median(pt)), 3)})
+    JumpPoint().search(PlanningGrid.from_blocked(np.zeros((3, 3), np.uint8)), (0, 0), (2, 2))   # compile
+    again, first, found = replan_1000(np.random.default_rng(5))
+    rows.append({"figure": "re-plan on a 1000x1000 grid (10 % blocked) after an obstacle lands on the route, "
+                           f"jump_point, full search ({found:.0%} found a way)", "value": round(again, 1), "unit": "ms",
+                 "target": "<= 50 (incremental where little changed: not done)", "reference": "first plan, median",
+                 "reference_value": round(first, 1), "ratio": round(again / first, 3)})
     return rows
