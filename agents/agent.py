@@ -14,6 +14,7 @@ from agents.config import AgentConfig
 from agents.control import MotionLimits, SlotReference, make_controller
 from agents.control.dwa import choose as dwa_choose
 from agents.control.dwa import scan_points
+from agents.control.tracking import tracking_errors
 from agents.driver import SensorReadings
 from agents.geometry import Pose, wrap_angle
 from agents.localisation.fusion import PoseFusion
@@ -155,10 +156,8 @@ class Agent:
         if scan is None or now - scan.stamp_s > SCAN_STALE_S:
             return desired
         returns = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges_m, scan.range_max_m)
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        dx, dy = ref.pose.x - pose.x, ref.pose.y - pose.y
-        target = (c * dx + s * dy, -s * dx + c * dy)
-        choice = dwa_choose(desired, (self._v, self._omega), target, returns, (limits.v_min_mps, limits.v_max_mps),
+        e_x, e_y, _ = tracking_errors(pose, ref.pose)
+        choice = dwa_choose(desired, (self._v, self._omega), (e_x, e_y), returns, (limits.v_min_mps, limits.v_max_mps),
                             limits.omega_max_radps, self.cfg.control.dwa)
         self.dwa_blocked += choice.blocked
         return choice.v, choice.omega

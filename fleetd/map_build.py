@@ -17,7 +17,6 @@ from fleetd.drone.camera_model import CameraModel
 from fleetd.frames.directory import DirectoryFrameSource
 from fleetd.map_service import encode_png
 from fleetd.mapping.map_builder import MapBuilder
-from fleetd.perception.obstacles import polygon_area
 
 
 def _fail(msg: str) -> int:
@@ -89,14 +88,12 @@ def build_map(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "mosaic.png").write_bytes(encode_png(np.dstack([layers.image, np.where(layers.seen, 255, 0).astype(np.uint8)])))
+    (out / "mosaic.png").write_bytes(encode_png(layers.mosaic_bgra()))
     (out / "occupancy.png").write_bytes(encode_png(layers.occupancy.to_image()))
-    obstacles = [{"id": k, "polygon_m": [[round(float(x), 3), round(float(y), 3)] for x, y in p],
-                  "area_m2": round(polygon_area(p), 3)} for k, p in enumerate(layers.obstacles_m)]
+    obstacles = layers.obstacle_records()
     (out / "obstacles.json").write_text(json.dumps({"frame": "local ENU, metres", "obstacles": obstacles}, indent=1) + "\n")
     h, w = layers.seen.shape
-    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float) @ layers.px_to_world.T
-    extent = [float(corners[:, 0].min()), float(corners[:, 1].min()), float(corners[:, 0].max()), float(corners[:, 1].max())]
+    extent = list(layers.extent_m())
     occ = layers.occupancy
     (out / "map.json").write_text(json.dumps({
         "mosaic": {"file": "mosaic.png", "width_px": w, "height_px": h, "res_m": layers.res_m,

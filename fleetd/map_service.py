@@ -149,7 +149,7 @@ class MapService:
             if cached is not None and cached[0] == self.version:
                 return cached[1]
         if kind == "mosaic":
-            img = np.dstack([layers.image, np.where(layers.seen, 255, 0).astype(np.uint8)])
+            img = layers.mosaic_bgra()
         elif kind == "occupancy":
             img = layers.occupancy.to_image()
         else:

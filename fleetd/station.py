@@ -344,7 +344,7 @@ class Station:
         ms = None if t0 is None else (self._stopwatch() - t0) * 1000.0
         if replan:
             self.replans.append(float("nan") if ms is None else ms)
-        self.plan_info = PlanInfo(self.planner.name, now, goal, route, error, ms, info.count + 1,
+        self.plan_info = PlanInfo(self.planner.name, now, goal, error, ms, info.count + 1,
                                   getattr(self.planner, "last_expansions", None))
         self.route = list(route)
         self.trajectory = None
@@ -391,12 +391,11 @@ PLAN_RETRY_S = 1.0
 
 @dataclass(frozen=True)
 class PlanInfo:
-    """The last global plan: when, to where, the route, and how it went."""
+    """The last global plan: when, to where, and how it went (the route itself is `Station.route`)."""
 
     planner: str
     stamp_s: float = 0.0
     goal: Point | None = None
-    route: list[Point] = field(default_factory=list)
     error: str | None = None
     planning_ms: float | None = None
     count: int = 0

@@ -5,7 +5,6 @@ the images and the polygons (the metadata says ``available: false``).
 """
 from __future__ import annotations
 
-import numpy as np
 from fastapi import APIRouter, Response
 from fastapi.responses import JSONResponse
 
@@ -19,7 +18,6 @@ from fleetd.api.schemas import (
     OccupancyOut,
 )
 from fleetd.map_service import MapService
-from fleetd.perception.obstacles import polygon_area
 from fleetd.runtime import StationRuntime
 
 ERRORS = {404: {"model": ErrorOut}}
@@ -44,10 +42,8 @@ def map_view(svc: MapService) -> MapOut:
     if layers is None:
         return out
     h, w = layers.seen.shape
-    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float) @ layers.px_to_world.T
     out.mosaic = MapImageOut(width_px=w, height_px=h, res_m=layers.res_m, px_to_world=layers.px_to_world.tolist(),
-                             extent_m=(float(corners[:, 0].min()), float(corners[:, 1].min()),
-                                       float(corners[:, 0].max()), float(corners[:, 1].max())))
+                             extent_m=layers.extent_m())
     occ = layers.occupancy
     if occ is not None:
         out.occupancy = OccupancyOut(res_m=occ.res_m, x0_m=occ.x0_m, y0_m=occ.y0_m, width=occ.shape[1],
@@ -92,6 +88,5 @@ def install(api: APIRouter, rt: StationRuntime) -> None:
         layers = rt.map.layers
         if layers is None:
             return _err("map_empty", "no frame has been placed in the map yet")
-        return ObstaclesOut(stamp_s=layers.stamp_s, obstacles=[
-            ObstacleOut(id=k, polygon_m=[(round(float(x), 3), round(float(y), 3)) for x, y in p],
-                        area_m2=round(polygon_area(p), 3)) for k, p in enumerate(layers.obstacles_m)])
+        return ObstaclesOut(stamp_s=layers.stamp_s,
+                            obstacles=[ObstacleOut(**rec) for rec in layers.obstacle_records()])

@@ -74,6 +74,25 @@ class MapLayers:
     obstacles_m: tuple[np.ndarray, ...]    # polygons, world metres
     occupancy: OccupancyGrid | None
 
+    def mosaic_bgra(self) -> np.ndarray:
+        """The mosaic with an alpha channel: opaque where seen, transparent elsewhere."""
+        return np.dstack([self.image, np.where(self.seen, 255, 0).astype(np.uint8)])
+
+    def extent_m(self) -> tuple[float, float, float, float]:
+        """x_min, y_min, x_max, y_max of the mosaic image in the world."""
+        return _extent(self.seen.shape, self.px_to_world)
+
+    def obstacle_records(self) -> list[dict]:
+        """The obstacles as ``{"id", "polygon_m", "area_m2"}`` (millimetre rounding), for JSON."""
+        return [{"id": k, "polygon_m": [(round(float(x), 3), round(float(y), 3)) for x, y in p],
+                 "area_m2": round(polygon_area(p), 3)} for k, p in enumerate(self.obstacles_m)]
+
+
+def _extent(shape: tuple[int, int], px_to_world: np.ndarray) -> tuple[float, float, float, float]:
+    h, w = shape
+    c = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float) @ px_to_world.T
+    return float(c[:, 0].min()), float(c[:, 1].min()), float(c[:, 0].max()), float(c[:, 1].max())
+
 
 @dataclass
 class MapStats:
@@ -329,13 +348,12 @@ class MapBuilder:
 
     def _occupancy(self, seen: np.ndarray, px_to_world: np.ndarray, polygons: list[np.ndarray]) -> OccupancyGrid:
         occ = self.cfg.occupancy
-        h, w = seen.shape
-        corners = (np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float) @ px_to_world.T)[:, :2]
+        ex0, ey0, ex1, ey1 = _extent(seen.shape, px_to_world)
         bx0, by0, bx1, by1 = self.bounds_m
-        x0 = math.floor(min(bx0, corners[:, 0].min()) / occ.res_m) * occ.res_m
-        y0 = math.floor(min(by0, corners[:, 1].min()) / occ.res_m) * occ.res_m
-        x1 = math.ceil(max(bx1, corners[:, 0].max()) / occ.res_m) * occ.res_m
-        y1 = math.ceil(max(by1, corners[:, 1].max()) / occ.res_m) * occ.res_m
+        x0 = math.floor(min(bx0, ex0) / occ.res_m) * occ.res_m
+        y0 = math.floor(min(by0, ey0) / occ.res_m) * occ.res_m
+        x1 = math.ceil(max(bx1, ex1) / occ.res_m) * occ.res_m
+        y1 = math.ceil(max(by1, ey1) / occ.res_m) * occ.res_m
         rows, cols = int(round((y1 - y0) / occ.res_m)), int(round((x1 - x0) / occ.res_m))
         # Cell (i, j) centre -> mosaic image pixel; the seen share of each cell, by area.
         r = occ.res_m

@@ -16,7 +16,7 @@ import numpy as np
 
 from fleetd.mapping.occupancy import build_occupancy
 from fleetd.mapping.world_map import WorldMap
-from fleetd.planning.grid_search import AStar, JumpPoint, NoPath, Occupied, PlanningGrid
+from fleetd.planning.grid_search import AStar, JumpPoint, Occupied, PlanningGrid
 from fleetd.planning.smoothing import in_sight, shortcut
 
 Point = tuple[float, float]
@@ -111,4 +111,4 @@ def jump_point_route(**options: float) -> GridRoutePlanner:
     return GridRoutePlanner(JumpPoint(), **options)
 
 
-__all__ = ["GridRoutePlanner", "NoPath", "astar_route", "jump_point_route", "world_grid"]
+__all__ = ["GridRoutePlanner", "astar_route", "jump_point_route", "world_grid"]

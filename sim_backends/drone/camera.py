@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from fleetd.drone.camera_model import CameraModel, CameraPose, camera_rotation, ground_homography, project
+from fleetd.drone.camera_model import CameraModel, CameraPose, ground_homography, project
 
 ARUCO_DICT = cv2.aruco.DICT_4X4_50
 
