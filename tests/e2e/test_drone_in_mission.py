@@ -37,7 +37,12 @@ def test_escort_over_the_moving_group_and_frames_on_the_bus(stack, observer):
     wait_for(over_group, 90, "the drone to hold station over the moving group", poll_s=0.5)
 
     frames = BusFrameSource(observer.bus, stack.scenario.drone.id)
-    frame = wait_for(lambda: frames.next_frame(0.5), 30, "a camera frame on the bus")
+    def level_frame():
+        # the simulated drone pitches up to ~17° on its escort setpoint updates; judge the markers
+        # on a frame taken level, as the map does (mapping.max_tilt_deg)
+        f = frames.next_frame(0.5)
+        return f if f is not None and abs(f.roll_rad) < 0.09 and abs(f.pitch_rad) < 0.09 else None
+    frame = wait_for(level_frame, 30, "a level camera frame on the bus")
     assert frame.has_pose and frame.alt_m > 10.0 and frame.image.shape == (960, 1280, 3)
     # The markers the camera shows sit where the frame's pose projects the robots (within the
     # jitter and JPEG noise of the simulated camera; exact agreement is the camera's unit test).
