@@ -37,7 +37,7 @@ def _cpu_percent(procs: dict[str, psutil.Process], seconds: float) -> dict[str, 
 def agent_cpu(seconds: float = 20.0) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         base = _port()
-        stack = Stack("default", Path(tmp) / "run", base_port=20000 + base % 20000, api_port=_port(),
+        stack = Stack("default", Path(tmp) / "run", base_port=20000 + base % 12000, api_port=_port(),
                       speed_factor=1.0, fleet="benchcpu", log_level="WARNING", with_drone=False)
         stack.start()
         floor = None

@@ -122,6 +122,15 @@ class Stack:
         except urllib.error.HTTPError as err:
             return err.code, json.loads(err.read() or b"{}")
 
+    def log_tail(self, name: str, lines: int = 30) -> str:
+        """The last ``lines`` lines of process ``name``'s log (for error messages)."""
+        path = self.run_dir / f"{name}.log"
+        try:
+            text = path.read_text(errors="replace")
+        except OSError as err:
+            return f"({path}: {err})"
+        return "\n".join(text.splitlines()[-lines:]) + f"\n({path})"
+
     def wait_online(self, timeout_s: float = 60.0) -> dict:
         """Wait until fleetd answers and every robot of the scenario is online with a state."""
         n = len(self.scenario.robots)
@@ -130,7 +139,8 @@ class Stack:
         while time.monotonic() < deadline:
             for name, proc in self.procs.items():
                 if proc.poll() is not None:
-                    raise RuntimeError(f"{name} exited with code {proc.returncode}; see {self.run_dir / (name + '.log')}")
+                    raise RuntimeError(f"{name} exited with code {proc.returncode}; the end of its log:\n"
+                                       + self.log_tail(name))
             try:
                 status, last = self.request("GET", "/fleet")
                 if status == 200 and sum(1 for r in last["robots"] if r["online"] and r["pose"]) == n:

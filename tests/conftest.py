@@ -12,16 +12,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = ROOT.parent / "shared" / "data"
 
+# Below Linux's ephemeral range (32768-60999): a port handed out here must not be taken by some
+# process's outgoing connection before the test's server binds it.
+_PORT_LO, _PORT_HI = 20000, 32768
 _port_lock = threading.Lock()
-_next_port = [20000 + (int(time.time() * 1000) % 20000)]
+_next_port = [_PORT_LO + (int(time.time() * 1000) % (_PORT_HI - _PORT_LO))]
 
 
 def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    """A TCP port on 127.0.0.1 that nothing listens on now, outside the ephemeral range."""
     with _port_lock:
         while True:
             port = _next_port[0]
-            _next_port[0] = 20000 + (port - 20000 + 1) % 30000
+            _next_port[0] = _PORT_LO + (port - _PORT_LO + 1) % (_PORT_HI - _PORT_LO)
             with socket.socket() as s:
                 try:
                     s.bind(("127.0.0.1", port))
