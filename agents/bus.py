@@ -68,12 +68,20 @@ class Inbox(Generic[M]):
         return out
 
 
+class BusOpenError(RuntimeError):
+    """The Zenoh session could not be opened (e.g. a listen endpoint is already in use)."""
+
+
 class Bus:
     """One Zenoh session with typed helpers.  Callbacks run on Zenoh's threads."""
 
     def __init__(self, cfg: BusConfig):
         self.cfg = cfg
-        self.session = zenoh.open(zenoh_config(cfg))
+        try:
+            self.session = zenoh.open(zenoh_config(cfg))
+        except zenoh.ZError as err:
+            raise BusOpenError(f"cannot open the bus (bus.listen = {list(cfg.listen)}, "
+                               f"bus.connect = {list(cfg.connect)}): {err}") from None
         self.drops = DropCounter()
         self._publishers: dict[tuple[str, bool], zenoh.Publisher] = {}
         self._keep: list[object] = []

@@ -24,9 +24,14 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"fleet-agent: {exc}", file=sys.stderr)
         return 2
+    from agents.bus import BusOpenError
     from agents.runtime import AgentRuntime
 
-    runtime = AgentRuntime(cfg)
+    try:
+        runtime = AgentRuntime(cfg)
+    except BusOpenError as exc:
+        print(f"fleet-agent: {exc}", file=sys.stderr)
+        return 1
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())

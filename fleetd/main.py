@@ -51,7 +51,13 @@ def main(argv: list[str] | None = None) -> int:
                 signal.signal(sig, self.handle_exit)
             yield
 
-    runtime = StationRuntime(cfg)
+    from agents.bus import BusOpenError
+
+    try:
+        runtime = StationRuntime(cfg)
+    except BusOpenError as exc:
+        print(f"fleetd: {exc}", file=sys.stderr)
+        return 1
     runtime.start()
     app = create_app(runtime)
     server = Server(uvicorn.Config(app, host=cfg.api.host, port=cfg.api.port, log_level="warning"))

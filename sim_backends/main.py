@@ -37,13 +37,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
-    from agents.bus import BusConfig
+    from agents.bus import BusConfig, BusOpenError
     from sim_backends.scenario import load_scenario
     from sim_backends.server import SimServer
 
     scenario = load_scenario(args.scenario)
     bus = BusConfig(fleet=args.fleet, listen=tuple(args.listen), connect=tuple(args.connect))
-    server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed, drone_mavlink=args.drone_mavlink)
+    try:
+        server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed, drone_mavlink=args.drone_mavlink)
+    except BusOpenError as exc:
+        print(f"fleet-sim: {exc}", file=sys.stderr)
+        return 1
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: server.stop())
     thread = threading.Thread(target=server.run, name="sim", daemon=True)

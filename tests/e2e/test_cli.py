@@ -47,6 +47,26 @@ def test_bad_config_names_file_and_key(tmp_path, argv, needle):
     assert str(bad) in out.stderr and needle in out.stderr
 
 
+@pytest.mark.parametrize("argv", [
+    ["fleetd.main", "--config", "{cfg}", "--port", "{port}"],
+    ["agents.main", "--robot-id", "r1", "--config", "{cfg}"],
+    ["sim_backends.main", "serve", "--scenario", "default", "--listen", "{listen}"],
+])
+def test_a_taken_bus_endpoint_is_named_without_a_traceback(tmp_path, argv):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        listen = f"tcp/127.0.0.1:{taken.getsockname()[1]}"
+        cfg = tmp_path / "c.toml"
+        cfg.write_text(f'[bus]\nlisten = ["{listen}"]\n')
+        subs = {"{cfg}": str(cfg), "{port}": str(free_port()), "{listen}": listen}
+        out = subprocess.run([PY, "-m", *[subs.get(a, a) for a in argv]], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1
+    assert "cannot open the bus" in out.stderr and listen in out.stderr and "Traceback" not in out.stderr
+
+
 def test_demo_runs_the_mission_and_shuts_every_child_down_on_sigterm(tmp_path):
     port = free_port()
     proc = subprocess.Popen([PY, "-m", "sim_backends.main", "run", "--scenario", "default", "--speed", "4",
