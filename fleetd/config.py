@@ -117,6 +117,8 @@ class PlanningConfig(FrozenConfig):
     # robot are the group itself.
     lidar_min_hits: int = Field(default=2, ge=1)
     lidar_robot_clearance_m: float = Field(default=1.0, ge=0)
+    # The obstacles fleetd derives from the drone's frames (S3) block the planning grid too.
+    drone_obstacles: bool = True
 
 
 class OccupancyConfig(FrozenConfig):

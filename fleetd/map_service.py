@@ -56,8 +56,10 @@ def encode_png(image: np.ndarray) -> bytes:
 class MapService:
     def __init__(self, cfg: StationConfig, source: FrameSource,
                  on_placement: Callable[[Frame, FramePlacement], None] | None = None,
-                 robots_xy: Callable[[], list[tuple[float, float]]] | None = None):
-        """``robots_xy`` says where the robots report themselves (world metres), to keep them out of the map."""
+                 robots_xy: Callable[[], list[tuple[float, float]]] | None = None,
+                 on_layers: Callable[[MapLayers], None] | None = None):
+        """``robots_xy`` says where the robots report themselves (world metres), to keep them out of the map;
+        ``on_layers`` receives each re-derived map (obstacles, occupancy) on the map thread."""
         camera = None
         if cfg.drone is not None:
             c = cfg.drone.camera
@@ -67,6 +69,7 @@ class MapService:
         self.source = source
         self.on_placement = on_placement
         self.robots_xy = robots_xy
+        self.on_layers = on_layers
         self.timings = Timings()
         self.layers: MapLayers | None = None
         self.version = 0
@@ -105,6 +108,11 @@ class MapService:
         if layers is not None:
             self.layers = layers
             self.version += 1
+            if self.on_layers is not None:
+                try:
+                    self.on_layers(layers)
+                except Exception:
+                    log.exception("map layers callback failed")
 
     def run(self) -> None:
         period = 1.0 / self.cfg.max_frame_hz

@@ -50,7 +50,13 @@ class StationRuntime:
         if cfg.mapping.enabled:
             from fleetd.map_service import MapService
 
-            self.map = MapService(cfg, self._frame_source(cfg), self._on_placement, self._robot_positions)
+            self.map = MapService(cfg, self._frame_source(cfg), self._on_placement, self._robot_positions,
+                                  self._on_map_layers)
+
+    def _on_map_layers(self, layers) -> None:
+        """The drone map's obstacles go into the planning layer (routes through them are re-planned)."""
+        with self.lock:
+            self.station.on_drone_obstacles(list(layers.obstacles_m))
 
     def _robot_positions(self) -> list[tuple[float, float]]:
         with self.lock:

@@ -99,7 +99,7 @@ class Station:
             self.local_layer = LocalLayer(g.blocked.shape, g.res_m, g.x0_m, g.y0_m, pc.inflate_m, pc.lidar_min_hits,
                                           pc.lidar_robot_clearance_m)
         self._layer_seen = 0          # the layer's version the route was last checked against
-        self.replans: list[float] = []   # planning time (ms, or nan untimed) of each re-plan for the lidar
+        self.replans: list[float] = []   # planning time (ms, or nan untimed) of each re-plan for the layer
         self.transitions: deque[Transition] = deque(maxlen=1000)
         self.route: list[Point] = []
         self.trajectory: Trajectory | None = None
@@ -124,6 +124,7 @@ class Station:
             if not (math.isfinite(x) and math.isfinite(y)):
                 raise GoalRejected(i, (x, y), "is not a finite point")
             self.world.check_goal(i, x, y, self.cfg.mission.goal_clearance_m)
+            self._check_goal_in_layer(i, (x, y))
         self._check_reachable(goals, append)
         if append:
             self.mission.append_goals(goals)
@@ -144,13 +145,34 @@ class Station:
         self.local_layer.add_scan((p.x_m, p.y_m, p.yaw_rad), scan.angle_min_rad, scan.angle_increment_rad,
                                   np.asarray(scan.ranges_m), scan.range_max_m, robots)
 
+    def on_drone_obstacles(self, polygons_m: list) -> None:
+        """The drone map's obstacles (world metres), each time fleetd re-derives them: into the
+        planning layer (replacing the previous set) unless ``planning.drone_obstacles`` is off."""
+        if self.local_layer is not None and self.cfg.planning.drone_obstacles:
+            self.local_layer.set_drone_obstacles(polygons_m)
+
     def _route_still_clear(self, start: Point) -> bool:
-        """After the lidar layer changed: is the remaining route still free?"""
+        """After the planning layer changed (lidar or drone map): is the remaining route still free?"""
         layer = self.local_layer
         if layer is None or layer.version == self._layer_seen or not self.route:
             return True
         self._layer_seen = layer.version
         return not self.planner.route_blocked(self.world, start, self.route, layer.core())
+
+    def _check_goal_in_layer(self, index: int, goal: Point) -> None:
+        """A goal on a cell that the drone map or the lidar blocked (inflated) is refused."""
+        layer = self.local_layer
+        if layer is None:
+            return
+        grid = self.planner.grid(self.world)
+        r, c = grid.cell_of(*goal)
+        if 0 <= r < layer.shape[0] and 0 <= c < layer.shape[1] and layer.overlay()[r, c]:
+            raise GoalRejected(index, goal, f"is within {layer.inflate_m:g} m of an obstacle seen by "
+                                            f"{' and '.join(layer.sources_near(r, c))}")
+
+    def _overlay(self):
+        """The cells the lidar and the drone map blocked, over the planning grid (None without a grid)."""
+        return self.local_layer.overlay() if self.local_layer is not None else None
 
     def _check_reachable(self, goals: list[Point], append: bool) -> None:
         """With a grid planner: each goal must be reachable from the one before it (the first from
@@ -163,7 +185,7 @@ class Station:
         for i, goal in enumerate(goals):
             if prev is not None:
                 try:
-                    self.planner.plan(self.world, prev, goal)
+                    self.planner.plan(self.world, prev, goal, self._overlay())
                 except PlanningError as exc:
                     where = "the leader" if i == 0 and not append else f"({prev[0]:g}, {prev[1]:g})"
                     raise GoalRejected(i, goal, f"is unreachable from {where}: {getattr(exc, 'code', '')}: {exc}") \
@@ -330,7 +352,7 @@ class Station:
         info = self.plan_info
         if info.error is not None and info.goal == goal and now - info.stamp_s < PLAN_RETRY_S:
             return False
-        overlay = self.local_layer.overlay() if self.local_layer is not None else None
+        overlay = self._overlay()
         if self.local_layer is not None:
             self._layer_seen = self.local_layer.version
         t0 = self._stopwatch() if self._stopwatch else None

@@ -1,18 +1,22 @@
-"""The leader's lidar as a layer over the planning grid (S7): obstacles the drone map did not have.
+"""What the mission learns about obstacles, as a layer over the planning grid (S7): the leader's
+lidar and the drone's map, on top of the configured world map.
 
 Each scan's returns (finite ranges short of the maximum) are put in the world frame through
 the leader's pose and counted per cell of the planning grid; a cell is an obstacle once
 ``min_hits`` returns fell in it (one stray return is noise).  Returns within
 ``robot_clearance_m`` of a robot's reported position are the group itself and are skipped.
-`overlay` is the obstacle cells inflated like the map's, for the planner; ``version`` grows
-whenever a cell becomes an obstacle, so the station knows when to look at its route again.
+The drone's map (S3) comes as obstacle polygons in world metres, each time fleetd re-derives
+it; they replace the previous set (`set_drone_obstacles`).  `overlay` is the union of both,
+inflated like the configured map's, for the planner; ``version`` grows whenever the blocked
+cells change, so the station knows when to look at its route again.
 """
 from __future__ import annotations
 
-import math
 
 import cv2
 import numpy as np
+
+from fleetd.mapping.occupancy import inflation_disk, rasterise
 
 
 class LocalLayer:
@@ -21,12 +25,10 @@ class LocalLayer:
         self.shape, self.res_m, self.x0_m, self.y0_m = shape, res_m, x0_m, y0_m
         self.inflate_m, self.min_hits, self.robot_clearance_m = inflate_m, min_hits, robot_clearance_m
         self.hits = np.zeros(shape, np.uint16)
+        self.drone = np.zeros(shape, np.uint8)   # the drone map's obstacle cells, not inflated
         self.version = 0
         self._overlay: np.ndarray | None = None
-        r = inflate_m / res_m
-        k = int(math.ceil(r))
-        yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
-        self._disk = ((xx * xx + yy * yy) <= r * r + 1e-9).astype(np.uint8)
+        self._disk = inflation_disk(inflate_m, res_m)
 
     def add_scan(self, pose: tuple[float, float, float], angle_min: float, increment: float, ranges: np.ndarray,
                  range_max: float, robots_xy: list[tuple[float, float]]) -> int:
@@ -53,14 +55,43 @@ class LocalLayer:
             self._overlay = None
         return new
 
+    def set_drone_obstacles(self, polygons_m: list[np.ndarray]) -> int:
+        """The drone map's obstacles (world metres), replacing the previous ones; returns the cells
+        that became obstacles."""
+        cells = rasterise(self.shape, self.res_m, self.x0_m, self.y0_m, polygons_m)
+        if np.array_equal(cells, self.drone):
+            return 0
+        new = int(np.count_nonzero(cells & ~self.drone))
+        self.drone = cells
+        self.version += 1
+        self._overlay = None
+        return new
+
+    def lidar_mask(self) -> np.ndarray:
+        """The cells the lidar marked as obstacles (bool, not inflated)."""
+        return self.hits >= self.min_hits
+
+    def sources_near(self, row: int, col: int) -> list[str]:
+        """Which sources block cell (row, col) once inflated: "the drone map", "the lidar"."""
+        k = self._disk.shape[0] // 2
+        win = np.s_[max(0, row - k):row + k + 1, max(0, col - k):col + k + 1]
+        return [name for name, mask in (("the drone map", self.drone), ("the lidar", self.lidar_mask()))
+                if mask[win].any()]
+
     @property
     def obstacle_cells(self) -> int:
-        return int(np.count_nonzero(self.hits >= self.min_hits))
+        """Cells the lidar marked as obstacles."""
+        return int(np.count_nonzero(self.lidar_mask()))
+
+    @property
+    def drone_cells(self) -> int:
+        """Cells the drone map marked as obstacles."""
+        return int(np.count_nonzero(self.drone))
 
     def overlay(self) -> np.ndarray:
-        """Obstacle cells inflated by ``inflate_m`` (uint8, 1 = blocked)."""
+        """Obstacle cells of both sources inflated by ``inflate_m`` (uint8, 1 = blocked)."""
         if self._overlay is None:
-            occ = (self.hits >= self.min_hits).astype(np.uint8)
+            occ = self.lidar_mask().astype(np.uint8) | self.drone
             self._overlay = cv2.dilate(occ, self._disk) if occ.any() else occ
         return self._overlay
 

@@ -51,6 +51,26 @@ class OccupancyGrid:
         return img[::-1].copy()
 
 
+def rasterise(shape: tuple[int, int], res_m: float, x0_m: float, y0_m: float,
+              polygons_m: list[np.ndarray]) -> np.ndarray:
+    """Polygons (world metres) as a uint8 mask over a grid of ``shape`` cells (row 0 south):
+    a cell is 1 where its centre is inside a polygon or on its edge (OpenCV fills edge cells)."""
+    occ = np.zeros(shape, np.uint8)
+    for poly in polygons_m:
+        # cell-index coordinates, 16x sub-pixel precision
+        px = np.round(((np.asarray(poly, float) - (x0_m, y0_m)) / res_m - 0.5) * 16).astype(np.int32)
+        cv2.fillPoly(occ, [px], 1, lineType=cv2.LINE_8, shift=4)
+    return occ
+
+
+def inflation_disk(inflate_m: float, res_m: float) -> np.ndarray:
+    """The structuring element that inflates a mask by ``inflate_m``: cells within that distance."""
+    r = inflate_m / res_m
+    k = int(math.ceil(r))
+    yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
+    return ((xx * xx + yy * yy) <= r * r + 1e-9).astype(np.uint8)
+
+
 def build_occupancy(bounds_m: tuple[float, float, float, float], res_m: float, polygons_m: list[np.ndarray],
                     seen: np.ndarray, inflate_m: float) -> OccupancyGrid:
     """Rasterise obstacle polygons (world metres) over ``bounds_m`` (x0, y0, x1, y1).
@@ -61,17 +81,9 @@ def build_occupancy(bounds_m: tuple[float, float, float, float], res_m: float, p
     rows, cols = int(math.ceil((y1 - y0) / res_m)), int(math.ceil((x1 - x0) / res_m))
     if seen.shape != (rows, cols):
         raise ValueError(f"seen has shape {seen.shape}, the grid is {(rows, cols)}")
-    occ = np.zeros((rows, cols), np.uint8)
-    for poly in polygons_m:
-        # cell-index coordinates, 16x sub-pixel precision; a cell is filled if its centre is inside
-        px = np.round(((np.asarray(poly) - (x0, y0)) / res_m - 0.5) * 16).astype(np.int32)
-        cv2.fillPoly(occ, [px], 1, lineType=cv2.LINE_8, shift=4)
+    occ = rasterise((rows, cols), res_m, x0, y0, polygons_m)
     if inflate_m > 0 and occ.any():
-        r = inflate_m / res_m
-        k = int(math.ceil(r))
-        yy, xx = np.mgrid[-k:k + 1, -k:k + 1]
-        disk = ((xx * xx + yy * yy) <= r * r + 1e-9).astype(np.uint8)
-        occ = cv2.dilate(occ, disk)
+        occ = cv2.dilate(occ, inflation_disk(inflate_m, res_m))
     cells = np.full((rows, cols), UNKNOWN, np.int8)
     cells[seen] = FREE
     cells[occ > 0] = OCCUPIED

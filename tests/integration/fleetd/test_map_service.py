@@ -117,3 +117,35 @@ def test_mapping_can_be_disabled(bus_mesh):
         assert r.status_code == 404 and r.json()["error"] == "mapping_disabled"
     finally:
         rt.close()
+
+
+def test_obstacles_the_drone_maps_block_planning(bus_mesh, flight):
+    """The station is told of no obstacle; the drone's frames show three.  Once the map is derived
+    they are in the planning grid: a goal on one is refused naming the drone map."""
+    frames, cam = flight
+    cfg = StationConfig.model_validate({
+        "bus": bus_mesh.config().model_dump(), "map": {"bounds_m": list(SCENARIO.world.bounds_m)},
+        "planner": "jump_point", "mapping": {"layers_period_s": 0.0, "pose_std_m": 0.1, "yaw_std_deg": 0.3}})
+    rt = StationRuntime(cfg)
+    rt.start()
+    peer = bus_mesh()
+    client = TestClient(create_app(rt))
+    try:
+        time.sleep(0.5)
+        wait_for(lambda: (announce_robots(peer), len(rt.station.registry.robots) == 4)[1], 10, "robot states")
+        rock = next(ob for ob in SCENARIO.world.obstacles if ob.name == "rock_north")
+        centre = np.mean(np.asarray(rock.polygon_m), axis=0)
+        goal = {"goals": [{"x_m": float(centre[0]), "y_m": float(centre[1])}]}
+        assert client.post("/api/v1/mission/goals", json=goal).status_code == 200   # nothing known there yet
+        for k, f in enumerate(frames):
+            send_frame(peer, k, f, cam)
+            wait_for(lambda: rt.map.stats()["frames"] >= k + 1, 20, f"frame {k} processed")
+        wait_for(lambda: rt.station.local_layer.drone_cells > 0, 10, "the drone map's obstacles in the planning grid")
+        r = client.post("/api/v1/mission/goals", json=goal)
+        assert r.status_code == 422, r.json()
+        assert r.json()["field"] == "body.goals.0" and "seen by the drone map" in r.json()["message"]
+        mapped = client.get("/api/v1/map/obstacles").json()["obstacles"]
+        assert len(mapped) >= 3
+    finally:
+        client.close()
+        rt.close()
