@@ -30,33 +30,50 @@ def _time(fn, problems) -> tuple[np.ndarray, np.ndarray]:
     return np.array(times) * 1000.0, np.array(exps)
 
 
-def replan_1000(rng: np.random.Generator, trials: int = 20) -> tuple[float, float, float]:
-    """A re-plan on a 1000x1000 grid (10 % random blocks) after an obstacle lands on the route:
-    median ms of the re-plan (full search, not incremental), of the first plan, and the share found."""
+def replan_1000(rng: np.random.Generator, trials: int = 20) -> dict[str, float]:
+    """Re-plans on a 1000x1000 grid (10 % random blocks), the robot a quarter of the way along:
+    after a 30-cell obstacle lands on the route, and after one lands off it.  Median ms of
+    ``jump_point`` searching afresh and of ``dstar_lite`` repairing its search (the grid's
+    buffers and the diff of the cells are inside the timings), and of each first plan."""
+    from fleetd.planning.dstar_lite import IncrementalSearch
     from fleetd.planning.grid_search import NoPath
 
-    first, again, found = [], [], 0
+    t: dict[str, list[float]] = {k: [] for k in ("jps_first", "jps_on", "jps_off", "dsl_first", "dsl_on", "dsl_off")}
+    found = 0
+    goal = (997, 997)
+
+    def timed(key, fn):
+        t0 = time.perf_counter()
+        try:
+            out = fn()
+        except NoPath:
+            out = None
+        t[key].append(time.perf_counter() - t0)
+        return out
+
     for _ in range(trials):
         blocked = (rng.random((1000, 1000)) < 0.10).astype(np.uint8)
         blocked[0:5, 0:5] = 0
         blocked[-5:, -5:] = 0
-        grid = PlanningGrid.from_blocked(blocked)
-        jps = JumpPoint()
-        t0 = time.perf_counter()
-        path = jps.search(grid, (2, 2), (997, 997))
-        first.append(time.perf_counter() - t0)
+        path = timed("jps_first", lambda: JumpPoint().search(PlanningGrid.from_blocked(blocked), (2, 2), goal))
+        inc = IncrementalSearch()
+        timed("dsl_first", lambda: inc.search(PlanningGrid.from_blocked(blocked), (2, 2), goal))
+        here = path.cells[len(path.cells) // 4]
         r, c = path.cells[len(path.cells) // 2]
-        blocked = blocked.copy()
-        blocked[max(r - 15, 0):r + 15, max(c - 15, 0):c + 15] = 1      # a 30-cell obstacle on the route
-        grid = PlanningGrid.from_blocked(blocked)
-        t0 = time.perf_counter()
-        try:
-            jps.search(grid, path.cells[len(path.cells) // 4], (997, 997))
+        on = blocked.copy()
+        on[max(r - 15, 0):r + 15, max(c - 15, 0):c + 15] = 1         # a 30-cell obstacle on the route
+        off = blocked.copy()
+        off[850:880, 100:130] = 1                                     # and one far from it
+        timed("jps_off", lambda: JumpPoint().search(PlanningGrid.from_blocked(off), here, goal))
+        timed("dsl_off", lambda: inc.search(PlanningGrid.from_blocked(off), here, goal))
+        a = timed("jps_on", lambda: JumpPoint().search(PlanningGrid.from_blocked(on | off), here, goal))
+        b = timed("dsl_on", lambda: inc.search(PlanningGrid.from_blocked(on | off), here, goal))
+        if a is not None:
             found += 1
-        except NoPath:
-            pass
-        again.append(time.perf_counter() - t0)
-    return 1000 * float(np.median(again)), 1000 * float(np.median(first)), found / trials
+            assert b is not None and abs(a.length - b.length) < 1e-6, "D* Lite and JPS disagree"
+    out = {k: 1000 * float(np.median(v)) for k, v in t.items()}
+    out["found"] = found / trials
+    return out
 
 
 def run(per_map: int = 200) -> list[dict]:
@@ -96,10 +113,20 @@ def run(per_map: int = 200) -> list[dict]:
                          "value": round(float(np.median(jt)), 3), "unit": "ms", "target": "",
                          "reference": "pyastar2d.astar_path, median", "reference_value": round(float(np.median(pt)), 3),
                          "ratio": round(float(np.median(jt) / np.median(pt)), 3)})
-    JumpPoint().search(PlanningGrid.from_blocked(np.zeros((3, 3), np.uint8)), (0, 0), (2, 2))   # compile
-    again, first, found = replan_1000(np.random.default_rng(5))
-    rows.append({"figure": "re-plan on a 1000x1000 grid (10 % blocked) after an obstacle lands on the route, "
-                           f"jump_point, full search ({found:.0%} found a way)", "value": round(again, 1), "unit": "ms",
-                 "target": "<= 50 (incremental where little changed: not done)", "reference": "first plan, median",
-                 "reference_value": round(first, 1), "ratio": round(again / first, 3)})
+    from fleetd.planning.dstar_lite import IncrementalSearch
+    from fleetd.planning.route import GridRoutePlanner
+
+    for search in (JumpPoint(), IncrementalSearch()):
+        GridRoutePlanner(search).warm_up()     # compile outside the timings
+    rp = replan_1000(np.random.default_rng(5))
+    for where in ("on", "off"):
+        what = "lands on the route" if where == "on" else "lands off the route"
+        rows.append({"figure": f"1000x1000 grid (10 % blocked): re-plan after an obstacle {what}, dstar_lite "
+                               f"repairing ({rp['found']:.0%} found a way)", "value": round(rp[f"dsl_{where}"], 1),
+                     "unit": "ms", "target": "<= 50, incremental", "reference": "jump_point searching afresh",
+                     "reference_value": round(rp[f"jps_{where}"], 1),
+                     "ratio": round(rp[f"dsl_{where}"] / rp[f"jps_{where}"], 3)})
+    rows.append({"figure": "1000x1000 grid: first plan, dstar_lite", "value": round(rp["dsl_first"], 1), "unit": "ms",
+                 "target": "", "reference": "jump_point", "reference_value": round(rp["jps_first"], 1),
+                 "ratio": round(rp["dsl_first"] / rp["jps_first"], 3)})
     return rows

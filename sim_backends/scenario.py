@@ -150,7 +150,7 @@ class MissionSpec(FrozenConfig):
     formation: str = "wedge"
     spacing_m: float = Field(default=2.0, gt=0)
     leader_speed_mps: float = Field(default=0.6, gt=0)
-    # The station's global planner (fleetd.planning.PLANNERS): straight_line, astar, jump_point.
+    # The station's global planner (fleetd.planning.PLANNERS): straight_line, astar, jump_point, dstar_lite.
     planner: str = "straight_line"
     # How far the grid planners keep the leader from obstacles (for a formation: its half-width).
     planner_inflate_m: float = Field(default=0.6, ge=0)

@@ -229,19 +229,24 @@ def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf):
                 dirs[2, 0], dirs[2, 1] = dr, dc
                 k = 3
             elif dc != 0:
+                # Going along a row: straight on, and round a forced neighbour on either side (a free
+                # cell beside us whose cell one step back is blocked); the other cells beside us are
+                # reached at least as short without passing here.
                 dirs[0, 0], dirs[0, 1] = 0, dc
-                dirs[1, 0], dirs[1, 1] = -1, dc
-                dirs[2, 0], dirs[2, 1] = 1, dc
-                dirs[3, 0], dirs[3, 1] = -1, 0
-                dirs[4, 0], dirs[4, 1] = 1, 0
-                k = 5
+                k = 1
+                for side in (-1, 1):
+                    if _free(blocked, r + side, c) and not _free(blocked, r + side, c - dc):
+                        dirs[k, 0], dirs[k, 1] = side, 0
+                        dirs[k + 1, 0], dirs[k + 1, 1] = side, dc
+                        k += 2
             else:
                 dirs[0, 0], dirs[0, 1] = dr, 0
-                dirs[1, 0], dirs[1, 1] = dr, -1
-                dirs[2, 0], dirs[2, 1] = dr, 1
-                dirs[3, 0], dirs[3, 1] = 0, -1
-                dirs[4, 0], dirs[4, 1] = 0, 1
-                k = 5
+                k = 1
+                for side in (-1, 1):
+                    if _free(blocked, r, c + side) and not _free(blocked, r - dr, c + side):
+                        dirs[k, 0], dirs[k, 1] = 0, side
+                        dirs[k + 1, 0], dirs[k + 1, 1] = dr, side
+                        k += 2
         for i in range(k):
             jr, jc = _jump(blocked, r, c, dirs[i, 0], dirs[i, 1], gr, gc)
             if jr < 0:

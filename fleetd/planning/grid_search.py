@@ -104,7 +104,8 @@ class GridPath:
     planner: str
 
 
-def _check(grid: PlanningGrid, start: Cell, goal: Cell) -> None:
+def check_cells(grid: PlanningGrid, start: Cell, goal: Cell) -> None:
+    """Raise `OutsideMap` or `Occupied` for a start or goal cell a search cannot take."""
     h, w = grid.blocked.shape
     for name, (r, c) in (("start", start), ("goal", goal)):
         if not (0 <= r < h and 0 <= c < w):
@@ -149,7 +150,7 @@ class AStar:
     def search(self, grid: PlanningGrid, start: Cell, goal: Cell) -> GridPath:
         from fleetd.planning.grid_kernels import astar_kernel
 
-        _check(grid, start, goal)
+        check_cells(grid, start, goal)
         length, parent, expansions = astar_kernel(grid.padded, grid.cost, start[0], start[1], goal[0], goal[1],
                                                   self.max_expansions, grid.buffers)
         return _result(length, parent, expansions, grid, start, goal, self.name)
@@ -169,7 +170,7 @@ class JumpPoint:
 
         if not grid.uniform:
             return AStar(self.max_expansions).search(grid, start, goal)   # JPS is exact only on uniform cost
-        _check(grid, start, goal)
+        check_cells(grid, start, goal)
         length, parent, expansions = jps_kernel(grid.padded, start[0], start[1], goal[0], goal[1], self.max_expansions,
                                                 grid.buffers)
         return _result(length, parent, expansions, grid, start, goal, self.name)
@@ -184,4 +185,10 @@ def _result(length: float, parent: np.ndarray, expansions: int, grid: PlanningGr
     return GridPath(_unwind(parent, grid.blocked.shape[1], start, goal), float(length), int(expansions), name)
 
 
-GRID_PLANNERS = {"astar": AStar, "jump_point": JumpPoint}
+def _incremental(max_expansions: int = 0):
+    from fleetd.planning.dstar_lite import IncrementalSearch
+
+    return IncrementalSearch(max_expansions)
+
+
+GRID_PLANNERS = {"astar": AStar, "jump_point": JumpPoint, "dstar_lite": _incremental}

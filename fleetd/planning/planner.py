@@ -1,8 +1,9 @@
 """`GlobalPlanner`: from the leader's position to a goal, a route of waypoints (world frame, m).
 
-``straight_line`` returns the goal itself: the leader drives straight at it.  ``astar`` and
-``jump_point`` (the constrained A* of S6) search the world map rasterised into an inflated
-occupancy grid and return the shortened route (`fleetd.planning.route`).
+``straight_line`` returns the goal itself: the leader drives straight at it.  ``astar``,
+``jump_point`` (the constrained A* of S6) and ``dstar_lite`` (incremental: a re-plan repairs
+the previous search) search the world map rasterised into an inflated occupancy grid and
+return the shortened route (`fleetd.planning.route`).
 """
 from __future__ import annotations
 
@@ -45,8 +46,14 @@ def _jump_point(**options: float) -> GlobalPlanner:
     return jump_point_route(**options)
 
 
+def _dstar_lite(**options: float) -> GlobalPlanner:
+    from fleetd.planning.route import dstar_lite_route
+
+    return dstar_lite_route(**options)
+
+
 PLANNERS: dict[str, Callable[..., GlobalPlanner]] = {"straight_line": StraightLinePlanner, "astar": _astar,
-                                                    "jump_point": _jump_point}
+                                                    "jump_point": _jump_point, "dstar_lite": _dstar_lite}
 __all__ = ["PLANNERS", "GlobalPlanner", "NoPath", "PlanningError", "StraightLinePlanner", "make_planner"]
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from fleetd.mapping.occupancy import build_occupancy
 from fleetd.mapping.world_map import WorldMap
-from fleetd.planning.grid_search import AStar, JumpPoint, Occupied, PlanningGrid
+from fleetd.planning.grid_search import GRID_PLANNERS, AStar, JumpPoint, Occupied, PlanningGrid
 from fleetd.planning.smoothing import in_sight, shortcut
 
 Point = tuple[float, float]
@@ -78,8 +78,10 @@ class GridRoutePlanner:
     def warm_up(self) -> None:
         """Compile the search kernel now (numba compiles on first use, seconds on a fresh install),
         so that the first goal request or plan of a mission does not stall the station."""
-        tiny = PlanningGrid.from_blocked(np.zeros((3, 3), np.uint8))
-        self.search.search(tiny, (0, 0), (2, 2))
+        tiny = np.zeros((3, 3), np.uint8)
+        self.search.search(PlanningGrid.from_blocked(tiny), (0, 0), (2, 2))
+        tiny[1, 1] = 1     # the same goal again after a change: an incremental search's repair kernels
+        self.search.search(PlanningGrid.from_blocked(tiny), (0, 1), (2, 2))
 
     def grid(self, world: WorldMap) -> PlanningGrid:
         if self._grid is None or self._grid[0] != world:
@@ -111,4 +113,9 @@ def jump_point_route(**options: float) -> GridRoutePlanner:
     return GridRoutePlanner(JumpPoint(), **options)
 
 
-__all__ = ["GridRoutePlanner", "astar_route", "jump_point_route", "world_grid"]
+def dstar_lite_route(**options: float) -> GridRoutePlanner:
+    """Re-plans repair the last search (D* Lite) instead of starting over."""
+    return GridRoutePlanner(GRID_PLANNERS["dstar_lite"](), **options)
+
+
+__all__ = ["GridRoutePlanner", "astar_route", "dstar_lite_route", "jump_point_route", "world_grid"]

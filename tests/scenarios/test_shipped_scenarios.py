@@ -36,3 +36,11 @@ def test_waypoints_ae_needs_the_re_plan():
                                   "robots": robots})
     s = InProcessRuntime(blind).run()
     assert s.collisions > 0 and s.replans == 0, s.as_dict()
+
+
+def test_waypoints_ae_with_the_incremental_planner():
+    """The same mission with D* Lite: each re-plan repairs the search to the current goal."""
+    sc = load_scenario("waypoints_ae")
+    inc = sc.model_copy(update={"mission": sc.mission.model_copy(update={"planner": "dstar_lite"})})
+    m = InProcessRuntime(inc).run()
+    assert m.success and m.collisions == 0 and m.goals_reached == 5 and m.replans >= 1, m.as_dict()

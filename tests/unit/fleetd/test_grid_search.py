@@ -16,9 +16,10 @@ from fleetd.planning.grid_search import (
     OutsideMap,
     PlanningGrid,
 )
+from fleetd.planning.dstar_lite import IncrementalSearch
 from fleetd.planning.movingai import load, parse_map, parse_scen
 
-PLANNERS = [AStar, JumpPoint]
+PLANNERS = [AStar, JumpPoint, IncrementalSearch]
 
 
 def _benchmark(shared_data, name, every=1):
