@@ -1,7 +1,9 @@
 """Grid planners on the Moving AI maps (S6): query time and node expansions, 200 problems per map.
 
-Ours: ``jump_point`` (the constrained A*) and ``astar``, both on compiled kernels, same
-movement rules as the benchmark (8-connected, diagonal sqrt(2), no corner cutting).
+Ours: ``jump_point`` (the constrained A*, guided by a 16-landmark differential heuristic,
+and without it) and ``astar`` (octile), all on compiled kernels, same movement rules as the
+benchmark (8-connected, diagonal sqrt(2), no corner cutting).  The landmark table is built
+once per map and timed apart.
 Reference in the same run: ``pyastar2d`` (C++ A*, from PyPI), when installed (``.[bench]``);
 it lets diagonal steps cut corners, so its paths can be shorter than the benchmark's optimum
 and its search is not the same problem — its times are a speed reference only.
@@ -18,6 +20,9 @@ from fleetd.planning.movingai import load
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/movingai"
 MAPS = ("den312d", "Boston_0_256", "random512-40-5")
+LANDMARKS = 16
+# The issue's anchors, measured on this kind of machine (median per query).
+WARTHOG_ASTAR_MS = {"den312d": "(0.037 ms)", "Boston_0_256": "(0.33 ms)", "random512-40-5": "(7.6 ms)"}
 
 
 def _time(fn, problems) -> tuple[np.ndarray, np.ndarray]:
@@ -30,15 +35,17 @@ def _time(fn, problems) -> tuple[np.ndarray, np.ndarray]:
     return np.array(times) * 1000.0, np.array(exps)
 
 
-def replan_1000(rng: np.random.Generator, trials: int = 20) -> dict[str, float]:
+def replan_1000(rng: np.random.Generator, trials: int = 10) -> dict[str, float]:
     """Re-plans on a 1000x1000 grid (10 % random blocks), the robot a quarter of the way along:
     after a 30-cell obstacle lands on the route, and after one lands off it.  Median ms of
-    ``jump_point`` searching afresh and of ``dstar_lite`` repairing its search (the grid's
-    buffers and the diff of the cells are inside the timings), and of each first plan."""
+    ``jump_point`` searching afresh (octile only, and guided by the landmark table of the map as it
+    was before the obstacle) and of ``dstar_lite`` repairing its search (the grid's buffers and
+    the diff of the cells are inside the timings), and of each first plan."""
     from fleetd.planning.dstar_lite import IncrementalSearch
     from fleetd.planning.grid_search import NoPath
 
-    t: dict[str, list[float]] = {k: [] for k in ("jps_first", "jps_on", "jps_off", "dsl_first", "dsl_on", "dsl_off")}
+    t: dict[str, list[float]] = {k: [] for k in ("jps_first", "jps_on", "jps_off", "dsl_first", "dsl_on", "dsl_off",
+                                                 "jpl_on", "jpl_off")}
     found = 0
     goal = (997, 997)
 
@@ -64,6 +71,11 @@ def replan_1000(rng: np.random.Generator, trials: int = 20) -> dict[str, float]:
         on[max(r - 15, 0):r + 15, max(c - 15, 0):c + 15] = 1         # a 30-cell obstacle on the route
         off = blocked.copy()
         off[850:880, 100:130] = 1                                     # and one far from it
+        base = PlanningGrid.from_blocked(blocked)
+        base.landmarks(LANDMARKS)       # the map's table, built when the map is (outside the timings)
+        guided = JumpPoint(landmarks=LANDMARKS)
+        timed("jpl_off", lambda: guided.search(PlanningGrid.from_blocked(off), here, goal, heuristic_grid=base))
+        timed("jpl_on", lambda: guided.search(PlanningGrid.from_blocked(on | off), here, goal, heuristic_grid=base))
         timed("jps_off", lambda: JumpPoint().search(PlanningGrid.from_blocked(off), here, goal))
         timed("dsl_off", lambda: inc.search(PlanningGrid.from_blocked(off), here, goal))
         a = timed("jps_on", lambda: JumpPoint().search(PlanningGrid.from_blocked(on | off), here, goal))
@@ -90,20 +102,33 @@ def run(per_map: int = 200) -> list[dict]:
         idx = np.linspace(0, len(problems) - 1, min(per_map, len(problems))).round().astype(int)
         problems = [problems[i] for i in idx]
         grid = PlanningGrid.from_blocked(blocked)
-        jps, astar = JumpPoint(), AStar()
-        jps.search(grid, problems[0].start, problems[0].goal)     # compile outside the timings
-        astar.search(grid, problems[0].start, problems[0].goal)
+        jps, plain_jps, astar = JumpPoint(landmarks=LANDMARKS), JumpPoint(), AStar()
+        PlanningGrid.from_blocked(blocked).landmarks(1)          # compile outside the timings
+        t0 = time.perf_counter()
+        grid.landmarks(LANDMARKS)
+        table_ms = (time.perf_counter() - t0) * 1000.0
+        for s in (jps, plain_jps, astar):
+            s.search(grid, problems[0].start, problems[0].goal)
         jt, je = _time(lambda p: jps.search(grid, p.start, p.goal).expansions, problems)
+        pt0, pe0 = _time(lambda p: plain_jps.search(grid, p.start, p.goal).expansions, problems)
         at, ae = _time(lambda p: astar.search(grid, p.start, p.goal).expansions, problems)
         rows += [
-            {"figure": f"{name}: jump_point query time, median / p95", "value": f"{np.median(jt):.3f} / "
-             f"{np.percentile(jt, 95):.3f}", "unit": "ms", "target": "<= 10 (random512)" if "random" in name else "",
+            {"figure": f"{name}: jump_point ({LANDMARKS} landmarks) query time, median / p95",
+             "value": f"{np.median(jt):.3f} / {np.percentile(jt, 95):.3f}", "unit": "ms",
+             "target": "<= 10 (random512); faster than warthog A* " + WARTHOG_ASTAR_MS[name],
              "reference": "our astar, median", "reference_value": round(float(np.median(at)), 3),
              "ratio": round(float(np.median(jt) / np.median(at)), 3)},
-            {"figure": f"{name}: jump_point expansions, median / p95", "value": f"{np.median(je):.0f} / "
-             f"{np.percentile(je, 95):.0f}", "unit": "nodes", "target": ">= 10x fewer than astar",
-             "reference": "our astar, median", "reference_value": float(np.median(ae)),
-             "ratio": round(float(np.median(je) / np.median(ae)), 4)},
+            {"figure": f"{name}: jump_point ({LANDMARKS} landmarks) expansions, median / p95",
+             "value": f"{np.median(je):.0f} / {np.percentile(je, 95):.0f}", "unit": "nodes",
+             "target": ">= 10x fewer than astar", "reference": "our astar, median",
+             "reference_value": float(np.median(ae)), "ratio": round(float(np.median(je) / np.median(ae)), 4)},
+            {"figure": f"{name}: jump_point without landmarks (octile only), median query time / expansions",
+             "value": f"{np.median(pt0):.3f} ms / {np.median(pe0):.0f}", "unit": "", "target": "",
+             "reference": "our astar, median time", "reference_value": round(float(np.median(at)), 3),
+             "ratio": round(float(np.median(pt0) / np.median(at)), 3)},
+            {"figure": f"{name}: the {LANDMARKS}-landmark table, once per map", "value": round(table_ms, 1),
+             "unit": "ms", "target": "", "reference": "one jump_point query, median",
+             "reference_value": round(float(np.median(jt)), 3), "ratio": round(table_ms / float(np.median(jt)), 1)},
         ]
         if pyastar2d is not None:
             weights = np.where(blocked > 0, np.inf, 1.0).astype(np.float32)
@@ -126,6 +151,11 @@ def run(per_map: int = 200) -> list[dict]:
                      "unit": "ms", "target": "<= 50, incremental", "reference": "jump_point searching afresh",
                      "reference_value": round(rp[f"jps_{where}"], 1),
                      "ratio": round(rp[f"dsl_{where}"] / rp[f"jps_{where}"], 3)})
+        rows.append({"figure": f"1000x1000 grid: re-plan after an obstacle {what}, jump_point guided by the map's "
+                               f"{LANDMARKS} landmarks", "value": round(rp[f"jpl_{where}"], 1), "unit": "ms",
+                     "target": "<= 50", "reference": "jump_point, octile only",
+                     "reference_value": round(rp[f"jps_{where}"], 1),
+                     "ratio": round(rp[f"jpl_{where}"] / rp[f"jps_{where}"], 3)})
     rows.append({"figure": "1000x1000 grid: first plan, dstar_lite", "value": round(rp["dsl_first"], 1), "unit": "ms",
                  "target": "", "reference": "jump_point", "reference_value": round(rp["jps_first"], 1),
                  "ratio": round(rp["dsl_first"] / rp["jps_first"], 3)})

@@ -119,6 +119,9 @@ class PlanningConfig(FrozenConfig):
     lidar_robot_clearance_m: float = Field(default=1.0, ge=0)
     # The obstacles fleetd derives from the drone's frames (S3) block the planning grid too.
     drone_obstacles: bool = True
+    # jump_point: landmarks of the differential heuristic, computed on the map's grid once per
+    # map (0: the octile distance only).  docs/planning.md.
+    landmarks: int = Field(default=16, ge=0, le=64)
 
 
 class OccupancyConfig(FrozenConfig):

@@ -1,9 +1,11 @@
 """``fleetd plan ...``: planning tools.
 
-``fleetd plan movingai MAP.map MAP.map.scen [--planner NAME] [--limit N]`` solves the
-benchmark's problems with a grid planner, prints every problem whose length differs from
-the optimal one by more than 1e-4, the median and p95 query time and node expansions, and
-ends with ``N passed, M failed`` (exit 1 if any failed, 2 on unreadable input).
+``fleetd plan movingai MAP.map MAP.map.scen [--planner NAME] [--landmarks K] [--limit N]``
+solves the benchmark's problems with a grid planner, prints every problem whose length
+differs from the optimal one by more than 1e-4, the median and p95 query time and node
+expansions, and ends with ``N passed, M failed`` (exit 1 if any failed, 2 on unreadable
+input).  ``jump_point`` is guided by K landmarks (differential heuristic, default 16; the
+one-off table is timed and printed apart from the queries).
 """
 from __future__ import annotations
 
@@ -21,6 +23,8 @@ def main(argv: list[str]) -> int:
     mai.add_argument("map")
     mai.add_argument("scen")
     mai.add_argument("--planner", default="jump_point", choices=sorted(GRID_PLANNERS))
+    mai.add_argument("--landmarks", type=int, default=16,
+                     help="jump_point: landmarks of the differential heuristic (0: octile only); default 16")
     mai.add_argument("--limit", type=int, help="at most this many problems, spread evenly over the file")
     args = ap.parse_args(argv)
 
@@ -37,8 +41,17 @@ def main(argv: list[str]) -> int:
     if args.limit is not None and 0 < args.limit < len(problems):
         idx = np.linspace(0, len(problems) - 1, args.limit).round().astype(int)
         problems = [problems[i] for i in idx]
+    if args.landmarks < 0:
+        print("fleetd plan movingai: --landmarks must be >= 0", file=sys.stderr)
+        return 2
     grid = PlanningGrid.from_blocked(blocked)
     planner = GRID_PLANNERS[args.planner]()
+    if args.planner == "jump_point" and args.landmarks:
+        planner.landmarks = args.landmarks
+        grid.landmarks(0)   # compile
+        t0 = time.perf_counter()
+        grid.landmarks(args.landmarks)
+        print(f"{args.landmarks} landmarks: table in {(time.perf_counter() - t0) * 1000:.0f} ms (once per map)")
     if problems:   # compile (first use) outside the timings
         try:
             planner.search(grid, problems[0].start, problems[0].goal)

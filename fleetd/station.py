@@ -90,7 +90,7 @@ class Station:
         self.coordinator = CoordinatorAutomaton()
         self.mission = Mission()
         pc = cfg.planning
-        self.planner = make_planner(cfg.planner, res_m=pc.res_m, inflate_m=pc.inflate_m)
+        self.planner = make_planner(cfg.planner, res_m=pc.res_m, inflate_m=pc.inflate_m, landmarks=pc.landmarks)
         self.local_layer: LocalLayer | None = None
         if hasattr(self.planner, "warm_up"):
             self.planner.warm_up()

@@ -46,6 +46,22 @@ def _octile(r0, c0, r1, c1):
     return max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
 
 
+@njit(cache=True, inline="always")
+def _heuristic(r, c, w, gr, gc, lm):
+    """The octile distance, raised by the differential heuristic of the landmarks ``lm`` (k x cells,
+    each row one landmark's distances; k may be 0): |d(L, goal) - d(L, n)| <= d(n, goal) for every
+    landmark L by the triangle inequality, so the max stays admissible and consistent."""
+    h = _octile(r, c, gr, gc)
+    n, goal = r * w + c, gr * w + gc
+    for i in range(lm.shape[0]):
+        a, b = lm[i, goal], lm[i, n]
+        if a < math.inf and b < math.inf:
+            d = abs(a - b)
+            if d > h:
+                h = d
+    return h
+
+
 # -- a binary min-heap of (key, value) in two arrays ------------------------------------
 @njit(cache=True)
 def _push(keys, vals, n, key, val):
@@ -196,7 +212,7 @@ def _sign(x):
 
 
 @njit(cache=True)
-def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf):
+def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf, lm):
     h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
     g, parent, seen, closed, gen, keys, vals, n, start, goal = _start_search(buf, sr, sc, gr, gc, w)
     expansions = 0
@@ -259,5 +275,96 @@ def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf):
                 seen[nb] = gen
                 g[nb] = ng
                 parent[nb] = node
-                keys, vals, n = _push(keys, vals, n, ng + _octile(jr, jc, gr, gc) - TIE * ng, nb)
+                keys, vals, n = _push(keys, vals, n, ng + _heuristic(jr, jc, w, gr, gc, lm) - TIE * ng, nb)
     return -1.0, parent, expansions
+
+
+@njit(cache=True)
+def dijkstra_kernel(blocked, sr, sc):
+    """Distances (cells) from (sr, sc) to every cell under the same movement rules; inf where
+    unreachable."""
+    h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
+    dist = np.full(h * w, math.inf)
+    done = np.zeros(h * w, np.bool_)
+    keys = np.empty(1024, np.float64)
+    vals = np.empty(1024, np.int64)
+    dist[sr * w + sc] = 0.0
+    keys, vals, n = _push(keys, vals, 0, 0.0, sr * w + sc)
+    while n > 0:
+        d, node, n = _pop(keys, vals, n)
+        if done[node]:
+            continue
+        done[node] = True
+        r, c = node // w, node % w
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                if dr == 0 and dc == 0:
+                    continue
+                rr, cc = r + dr, c + dc
+                if not _free(blocked, rr, cc):
+                    continue
+                if dr != 0 and dc != 0 and not (_free(blocked, r + dr, c) and _free(blocked, r, c + dc)):
+                    continue
+                nb = rr * w + cc
+                nd = d + (SQRT2 if dr != 0 and dc != 0 else 1.0)
+                if nd < dist[nb]:
+                    dist[nb] = nd
+                    keys, vals, n = _push(keys, vals, n, nd, nb)
+    return dist
+
+
+def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
+    """``k`` landmarks' distance rows (k x cells) for the differential heuristic, placed by farthest
+    points: each new landmark is the reachable cell farthest from those already chosen, starting
+    from the cell farthest from the middle free cell (in raster order).  Fewer rows when fewer
+    cells are reachable; (0 x cells) when ``k`` is 0 or the grid has no free cell."""
+    h, w = blocked_padded.shape[0] - 2, blocked_padded.shape[1] - 2
+    free = np.flatnonzero(blocked_padded[1:-1, 1:-1].ravel() == 0)
+    out = np.empty((0, h * w))
+    if k <= 0 or len(free) == 0:
+        return out
+    start = int(free[len(free) // 2])
+    d0 = dijkstra_kernel(blocked_padded, start // w, start % w)
+    nearest = np.where(np.isfinite(d0), d0, -1.0)   # distance to the nearest landmark so far
+    rows = []
+    for _ in range(k):
+        cell = int(np.argmax(nearest))
+        if nearest[cell] <= 0:
+            break
+        d = dijkstra_kernel(blocked_padded, cell // w, cell % w)
+        rows.append(d)
+        nearest = np.minimum(nearest, np.where(np.isfinite(d), d, np.inf))
+    return np.array(rows) if rows else out
+
+
+@njit(cache=True)
+def unwind_kernel(parent, w, start, goal):
+    """The cells (n x 2: row, col) from ``start`` to ``goal`` (flat indices) by the parents, with the
+    cells between consecutive nodes filled in (diagonal steps first, then straight)."""
+    nodes = 1
+    node = goal
+    while node != start:
+        node = parent[node]
+        nodes += 1
+    chain = np.empty(nodes, np.int64)
+    node = goal
+    for i in range(nodes - 1, -1, -1):
+        chain[i] = node
+        if i:
+            node = parent[node]
+    total = 1
+    for i in range(1, nodes):
+        a, b = chain[i - 1], chain[i]
+        total += max(abs(b // w - a // w), abs(b % w - a % w))
+    out = np.empty((total, 2), np.int64)
+    r, c = start // w, start % w
+    out[0, 0], out[0, 1] = r, c
+    k = 1
+    for i in range(1, nodes):
+        br, bc = chain[i] // w, chain[i] % w
+        while r != br or c != bc:
+            r += (br > r) - (br < r)
+            c += (bc > c) - (bc < c)
+            out[k, 0], out[k, 1] = r, c
+            k += 1
+    return out

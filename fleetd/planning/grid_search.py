@@ -70,6 +70,16 @@ class PlanningGrid:
 
         return pad(self.blocked)
 
+    def landmarks(self, k: int) -> np.ndarray:
+        """The differential heuristic's table for ``k`` landmarks (k x cells, see
+        `grid_kernels.landmarks`), computed once per grid and ``k``."""
+        from fleetd.planning.grid_kernels import landmarks
+
+        cache = self.__dict__.setdefault("_landmarks", {})
+        if k not in cache:
+            cache[k] = landmarks(self.padded, k)
+        return cache[k]
+
     @classmethod
     def from_blocked(cls, blocked: np.ndarray, res_m: float = 1.0, x0_m: float = 0.0, y0_m: float = 0.0):
         b = np.ascontiguousarray(blocked, dtype=np.uint8)
@@ -114,29 +124,11 @@ def check_cells(grid: PlanningGrid, start: Cell, goal: Cell) -> None:
             raise Occupied(f"{name} cell ({r}, {c}) is blocked")
 
 
-def _cells_between(a: Cell, b: Cell) -> list[Cell]:
-    """The straight or diagonal run of cells from a (exclusive) to b (inclusive), diagonal first."""
-    (r, c), out = a, []
-    while (r, c) != b:
-        r += (b[0] > r) - (b[0] < r)
-        c += (b[1] > c) - (b[1] < c)
-        out.append((r, c))
-    return out
-
-
 def _unwind(parent: np.ndarray, width: int, start: Cell, goal: Cell) -> list[Cell]:
-    nodes = []
-    node = goal[0] * width + goal[1]
-    start_i = start[0] * width + start[1]
-    while node != start_i:
-        nodes.append((int(node // width), int(node % width)))
-        node = int(parent[node])
-    nodes.append(start)
-    nodes.reverse()
-    cells = [nodes[0]]
-    for a, b in zip(nodes[:-1], nodes[1:]):
-        cells += _cells_between(a, b)
-    return cells
+    from fleetd.planning.grid_kernels import unwind_kernel
+
+    cells = unwind_kernel(parent, width, start[0] * width + start[1], goal[0] * width + goal[1])
+    return list(zip(cells[:, 0].tolist(), cells[:, 1].tolist()))
 
 
 class AStar:
@@ -147,7 +139,8 @@ class AStar:
     def __init__(self, max_expansions: int = 0):
         self.max_expansions = max_expansions   # 0: no limit; beyond it the search is `Cancelled`
 
-    def search(self, grid: PlanningGrid, start: Cell, goal: Cell) -> GridPath:
+    def search(self, grid: PlanningGrid, start: Cell, goal: Cell, heuristic_grid: PlanningGrid | None = None) -> GridPath:
+        """``heuristic_grid`` is accepted for a common signature and not used (octile only)."""
         from fleetd.planning.grid_kernels import astar_kernel
 
         check_cells(grid, start, goal)
@@ -158,21 +151,32 @@ class AStar:
 
 class JumpPoint:
     """The constrained A* of S6: expansion along the axes, diagonals only where obstacles force them,
-    nodes pruned by the direction of arrival — Jump Point Search, optimal on uniform cost."""
+    nodes pruned by the direction of arrival — Jump Point Search, optimal on uniform cost.
+
+    ``landmarks`` > 0 guides it with the differential heuristic of that many landmarks on
+    ``heuristic_grid`` (default: the searched grid).  The heuristic stays a lower bound on any
+    grid that blocks at least the cells ``heuristic_grid`` blocks (added obstacles only lengthen
+    paths), so a map's table serves every overlay of lidar and drone obstacles on it."""
 
     name = "jump_point"
 
-    def __init__(self, max_expansions: int = 0):
+    def __init__(self, max_expansions: int = 0, landmarks: int = 0):
         self.max_expansions = max_expansions
+        self.landmarks = landmarks
 
-    def search(self, grid: PlanningGrid, start: Cell, goal: Cell) -> GridPath:
+    def search(self, grid: PlanningGrid, start: Cell, goal: Cell,
+               heuristic_grid: PlanningGrid | None = None) -> GridPath:
         from fleetd.planning.grid_kernels import jps_kernel
 
         if not grid.uniform:
             return AStar(self.max_expansions).search(grid, start, goal)   # JPS is exact only on uniform cost
         check_cells(grid, start, goal)
+        base = grid if heuristic_grid is None else heuristic_grid
+        if base is not grid and (base.blocked.shape != grid.blocked.shape or np.any(base.blocked > grid.blocked)):
+            raise ValueError("heuristic_grid must block a subset of the searched grid's cells")
+        lm = base.landmarks(self.landmarks)
         length, parent, expansions = jps_kernel(grid.padded, start[0], start[1], goal[0], goal[1], self.max_expansions,
-                                                grid.buffers)
+                                                grid.buffers, lm)
         return _result(length, parent, expansions, grid, start, goal, self.name)
 
 

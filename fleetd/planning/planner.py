@@ -58,7 +58,7 @@ __all__ = ["PLANNERS", "GlobalPlanner", "NoPath", "PlanningError", "StraightLine
 
 
 def make_planner(name: str, **options: float) -> GlobalPlanner:
-    """``options``: ``res_m``, ``inflate_m`` for the grid planners."""
+    """``options``: ``res_m``, ``inflate_m``, ``landmarks`` (jump_point) for the grid planners."""
     try:
         return PLANNERS[name](**options)
     except KeyError:

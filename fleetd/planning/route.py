@@ -52,6 +52,10 @@ def nearest_free(blocked: np.ndarray, cell: tuple[int, int], max_cells: int = 20
 
 
 class GridRoutePlanner:
+    """``search`` on the world map's grid; the lidar's and the drone's cells come as an overlay
+    that only adds blocked cells, so a heuristic table of the map (`JumpPoint`'s landmarks)
+    serves every plan on it."""
+
     def __init__(self, search, res_m: float = 0.25, inflate_m: float = 0.6):
         self.search = search
         self.name = search.name
@@ -84,8 +88,11 @@ class GridRoutePlanner:
         self.search.search(PlanningGrid.from_blocked(tiny), (0, 1), (2, 2))
 
     def grid(self, world: WorldMap) -> PlanningGrid:
+        """The world map's grid (no overlay), built once per map, with its heuristic table."""
         if self._grid is None or self._grid[0] != world:
-            self._grid = (world, world_grid(world, self.res_m, self.inflate_m))
+            grid = world_grid(world, self.res_m, self.inflate_m)
+            grid.landmarks(getattr(self.search, "landmarks", 0))
+            self._grid = (world, grid)
         return self._grid[1]
 
     def plan(self, world: WorldMap, start: Point, goal: Point, overlay: np.ndarray | None = None) -> list[Point]:
@@ -98,22 +105,22 @@ class GridRoutePlanner:
         if not (0 <= g_cell[0] < h and 0 <= g_cell[1] < w) or grid.blocked[g_cell]:
             raise Occupied(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is within {self.inflate_m:g} m of an obstacle "
                            f"or outside the map")
-        path = self.search.search(grid, free_start, g_cell)
+        path = self.search.search(grid, free_start, g_cell, heuristic_grid=self.grid(world))
         self.last_expansions = path.expansions
         kept = shortcut(path.cells, grid.blocked)
         route = [grid.centre_of(c) for c in kept[1:-1]] + [goal]
         return route
 
 
-def astar_route(**options: float) -> GridRoutePlanner:
-    return GridRoutePlanner(AStar(), **options)
+def astar_route(landmarks: int = 0, **options: float) -> GridRoutePlanner:
+    return GridRoutePlanner(AStar(), **options)   # the baseline: octile only
 
 
-def jump_point_route(**options: float) -> GridRoutePlanner:
-    return GridRoutePlanner(JumpPoint(), **options)
+def jump_point_route(landmarks: int = 0, **options: float) -> GridRoutePlanner:
+    return GridRoutePlanner(JumpPoint(landmarks=int(landmarks)), **options)
 
 
-def dstar_lite_route(**options: float) -> GridRoutePlanner:
+def dstar_lite_route(landmarks: int = 0, **options: float) -> GridRoutePlanner:
     """Re-plans repair the last search (D* Lite) instead of starting over."""
     return GridRoutePlanner(GRID_PLANNERS["dstar_lite"](), **options)
 

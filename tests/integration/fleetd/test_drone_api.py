@@ -90,7 +90,12 @@ def test_escort_follows_the_group(drone_api):
         report(10.0)
         s = drone.autopilot.state
         return math.hypot(s.x - (10.0 + lead), s.y - 20.0) < 1.0 and s.z > 11.0
-    wait_for(over_group, 60, "the drone to hold station over the group", poll_s=0.2)
+    try:
+        wait_for(over_group, 60, "the drone to hold station over the group", poll_s=0.2)
+    except AssertionError as err:   # say where it was and why, for a run that cannot be repeated
+        s = drone.autopilot.state
+        raise AssertionError(f"{err}; drone mode {drone.autopilot.mode.name} at ({s.x:.1f}, {s.y:.1f}, {s.z:.1f}), "
+                             f"fleetd: {client.get('/api/v1/drone').json()}") from None
     assert client.post("/api/v1/drone/rtl").json()["behaviour"] == "return"
 
 

@@ -19,7 +19,14 @@ from fleetd.planning.grid_search import (
 from fleetd.planning.dstar_lite import IncrementalSearch
 from fleetd.planning.movingai import load, parse_map, parse_scen
 
-PLANNERS = [AStar, JumpPoint, IncrementalSearch]
+
+
+def jump_point_landmarks(**options):
+    return JumpPoint(landmarks=16, **options)
+
+
+jump_point_landmarks.name = "jump_point_landmarks"
+PLANNERS = [AStar, JumpPoint, jump_point_landmarks, IncrementalSearch]
 
 
 def _benchmark(shared_data, name, every=1):
@@ -64,6 +71,38 @@ def test_jump_point_expands_far_fewer_nodes_and_gives_a_valid_path(shared_data):
         a_exp.append(a.expansions)
         j_exp.append(j.expansions)
     assert np.median(a_exp) >= 10 * np.median(j_exp)
+
+
+def test_landmarks_cut_expansions_tenfold_on_the_random_map(shared_data):
+    """On random512-40-5 JPS alone expands only ~2.5x fewer nodes than A*; the differential
+    heuristic of 16 landmarks takes it past 10x (counts, not times)."""
+    grid, problems = _benchmark(shared_data, "random512-40-5", 40)
+    a_exp = [AStar().search(grid, p.start, p.goal).expansions for p in problems]
+    l_exp = [jump_point_landmarks().search(grid, p.start, p.goal).expansions for p in problems]
+    assert np.median(a_exp) >= 10 * np.median(l_exp)
+
+
+def test_a_map_s_landmarks_stay_exact_when_obstacles_are_added():
+    rng = np.random.default_rng(8)
+    base = (rng.random((60, 60)) < 0.2).astype(np.uint8)
+    base[:2, :2] = 0
+    base[-2:, -2:] = 0
+    base_grid = PlanningGrid.from_blocked(base)
+    jps = jump_point_landmarks()
+    for _ in range(10):
+        more = base | (rng.random((60, 60)) < 0.08).astype(np.uint8)
+        more[:2, :2] = 0
+        more[-2:, -2:] = 0
+        grid = PlanningGrid.from_blocked(more)
+        try:
+            want = AStar().search(grid, (0, 0), (59, 59)).length
+        except NoPath:
+            continue
+        assert jps.search(grid, (0, 0), (59, 59), heuristic_grid=base_grid).length == pytest.approx(want, abs=1e-9)
+    fewer = base.copy()
+    fewer[base == 1] = 0
+    with pytest.raises(ValueError, match="subset"):
+        jps.search(PlanningGrid.from_blocked(fewer), (0, 0), (59, 59), heuristic_grid=base_grid)
 
 
 @pytest.mark.parametrize("planner", PLANNERS, ids=lambda p: p.name)
