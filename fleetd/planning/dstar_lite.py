@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fleetd.planning.grid_kernels import _free, pad
+from fleetd.planning.grid_kernels import _can_step, _free, pad
 
 UNIT = 1 << 32
 DIAG = int(round(math.sqrt(2.0) * UNIT))
@@ -40,14 +40,10 @@ def _octile(r0, c0, r1, c1):
 
 @njit(cache=True, inline="always")
 def _step_cost(blocked, r, c, rr, cc):
-    """Cost of the step (r, c) -> (rr, cc) between 8-neighbours, inf where it is not allowed."""
-    if not (_free(blocked, r, c) and _free(blocked, rr, cc)):
+    """Cost of the step (r, c) -> (rr, cc) between 8-neighbours, INF where it is not allowed."""
+    if not (_free(blocked, r, c) and _can_step(blocked, r, c, rr - r, cc - c)):
         return INF
-    if r != rr and c != cc:
-        if not (_free(blocked, rr, c) and _free(blocked, r, cc)):
-            return INF
-        return DIAG
-    return UNIT
+    return DIAG if r != rr and c != cc else UNIT
 
 
 @njit(cache=True, inline="always")
@@ -107,10 +103,10 @@ def _drop_stale(k1, k2, vals, n, qk1, qk2, open_):
 
 
 @njit(cache=True)
-def _best_rhs(blocked, w, u, g):
-    """min over u's successors s of c(u, s) + g(s)."""
+def _best_successor(blocked, w, u, g):
+    """(min over u's successors s of c(u, s) + g(s), that s); (INF, -1) when none is reachable."""
     r, c = u // w, u % w
-    best = INF
+    best, arg = INF, -1
     for dr in (-1, 0, 1):
         for dc in (-1, 0, 1):
             if dr == 0 and dc == 0:
@@ -119,8 +115,13 @@ def _best_rhs(blocked, w, u, g):
             if step < INF:
                 v = step + g[(r + dr) * w + c + dc]
                 if v < best:
-                    best = v
-    return best
+                    best, arg = v, (r + dr) * w + c + dc
+    return best, arg
+
+
+@njit(cache=True)
+def _best_rhs(blocked, w, u, g):
+    return _best_successor(blocked, w, u, g)[0]
 
 
 @njit(cache=True)
@@ -240,17 +241,7 @@ def extract_path(blocked, start, goal, g):
     u, k = start, 0
     out[0] = u
     while u != goal and k < h * w - 1:
-        r, c = u // w, u % w
-        best, nxt = INF, -1
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                if dr == 0 and dc == 0:
-                    continue
-                step = _step_cost(blocked, r, c, r + dr, c + dc)
-                if step < INF:
-                    v = step + g[(r + dr) * w + c + dc]
-                    if v < best:
-                        best, nxt = v, (r + dr) * w + c + dc
+        nxt = _best_successor(blocked, w, u, g)[1]
         if nxt < 0:
             return out[:0]
         u = nxt

@@ -33,6 +33,15 @@ def _free(blocked, r, c):
     return blocked[r + 1, c + 1] == 0
 
 
+@njit(cache=True, inline="always")
+def _can_step(blocked, r, c, dr, dc):
+    """Whether the step (dr, dc) from a free cell (r, c) is allowed: its target free and, for a
+    diagonal, both cells beside it free (no corner cutting)."""
+    if not _free(blocked, r + dr, c + dc):
+        return False
+    return dr == 0 or dc == 0 or (_free(blocked, r + dr, c) and _free(blocked, r, c + dc))
+
+
 def pad(blocked: np.ndarray) -> np.ndarray:
     """The grid with a one-cell border of blocked cells, as the kernels take it."""
     out = np.ones((blocked.shape[0] + 2, blocked.shape[1] + 2), np.uint8)
@@ -152,11 +161,9 @@ def astar_kernel(blocked, cost, sr, sc, gr, gc, max_expansions, buf):
             for dc in (-1, 0, 1):
                 if dr == 0 and dc == 0:
                     continue
-                rr, cc = r + dr, c + dc
-                if not _free(blocked, rr, cc):
+                if not _can_step(blocked, r, c, dr, dc):
                     continue
-                if dr != 0 and dc != 0 and not (_free(blocked, r + dr, c) and _free(blocked, r, c + dc)):
-                    continue   # no corner cutting
+                rr, cc = r + dr, c + dc
                 nb = rr * w + cc
                 if closed[nb] == gen:
                     continue
@@ -300,12 +307,9 @@ def dijkstra_kernel(blocked, sr, sc):
             for dc in (-1, 0, 1):
                 if dr == 0 and dc == 0:
                     continue
-                rr, cc = r + dr, c + dc
-                if not _free(blocked, rr, cc):
+                if not _can_step(blocked, r, c, dr, dc):
                     continue
-                if dr != 0 and dc != 0 and not (_free(blocked, r + dr, c) and _free(blocked, r, c + dc)):
-                    continue
-                nb = rr * w + cc
+                nb = (r + dr) * w + c + dc
                 nd = d + (SQRT2 if dr != 0 and dc != 0 else 1.0)
                 if nd < dist[nb]:
                     dist[nb] = nd
