@@ -78,6 +78,10 @@ class MissionOut(BaseModel):
     goals_reached: int
     route: list[Point]
     formation: str
+    planner: str
+    planning_ms: float | None = Field(default=None, description="wall time of the last plan (GET /plan for more)")
+    replan_ms: list[float] = Field(default_factory=list,
+                                   description="wall time of each re-plan for a blocked route, oldest first (last 100)")
     transitions: list[TransitionOut]
 
 
@@ -203,6 +207,6 @@ class PlanOut(BaseModel):
     planning_ms: float | None = Field(default=None, description="wall time of the last plan")
     expansions: int | None = Field(default=None, description="nodes the grid search expanded")
     plans: int = Field(description="plans made in this mission so far")
-    replans: int = Field(default=0, description="of which re-plans because the lidar found the route blocked")
+    replans: int = Field(default=0, description="of which re-plans because the lidar or the drone map blocked the route")
     replan_ms_max: float | None = None
     error: str | None = Field(default=None, description="why the last plan failed (the group holds)")

@@ -31,6 +31,9 @@ def test_waypoints_a_to_e_with_a_re_plan(tmp_path):
         _, plan = stack.request("GET", "/plan")
         assert plan["planner"] == "jump_point" and plan["replans"] >= 1, plan
         assert plan["replan_ms_max"] is not None and plan["error"] is None
+        _, mission = stack.request("GET", "/mission")
+        assert len(mission["replan_ms"]) == plan["replans"] and max(mission["replan_ms"]) == \
+            pytest.approx(plan["replan_ms_max"], abs=1e-3)
         assert fleet["collisions"] == 0
         truth = obs.latest_truth()
         assert truth is not None and truth.collisions == 0
