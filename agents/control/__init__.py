@@ -4,6 +4,7 @@ Every law implements `agents.control.law.Controller`; the agent picks one by the
 automaton's output (track / re-form) from the names in its config, through `REGISTRY`.
 """
 from agents.control import slot_pursuit  # noqa: F401  (registers "slot_pursuit")
+from agents.control import tactical  # noqa: F401  (registers "tactical_reform" and "tactical_keep")
 from agents.control import tracking  # noqa: F401  (registers "s8_lyapunov" and "kanayama")
 from agents.control.law import (
     REGISTRY,

@@ -14,6 +14,10 @@ class SlotReference:
     pose: Pose
     v_ref_mps: float = 0.0
     omega_ref_radps: float = 0.0
+    # For the formation-keeping law (S14): the group's velocity (world frame, m/s) and where the
+    # neighbours are (world frame, m); the other laws ignore them.
+    group_velocity: tuple[float, float] = (0.0, 0.0)
+    neighbours: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

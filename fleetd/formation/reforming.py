@@ -1,0 +1,183 @@
+"""Re-forming without collisions (S12): robots move from their current positions to their new
+slots along straight lines, in one of two modes.
+
+``yield`` is the thesis's rule: every robot drives straight at its slot at the constant
+speed ``speed_mps``; a robot within ``goal_tol_m`` (d*) of its slot has arrived; when two
+robots come within the safety distance ``safety_m`` (d), the one nearer its own slot stops
+and lets the other pass (step ⑤: if d_ig > d_jg, R_j waits, else R_i).  "Lets pass" is
+kept until the two are more than d apart again: re-deciding at every instant makes the two
+take turns, each step bringing the mover nearer its slot than the one waiting, and walks
+both into the crossing point.  A static obstacle within d of a robot's next position makes
+it wait the same way (an obstacle never gives way).  Nothing in the rule keeps a moving
+robot off one that has already arrived (it is nearest its slot, so it is the one that
+"waits"), and robots can hold each other up in a cycle: `simulate_yield` counts both
+(collisions, deadlocks) rather than hide them.
+
+``capt`` has a guarantee (Turpin, Michael & Kumar, "CAPT", IJRR 2014): with the assignment
+that minimises the sum of squared distances (`fleetd.formation.auction`) and all robots on
+straight lines that start and end together (x_i(t) = s_i + (g_i - s_i) t/T), no two robots
+of radius R come closer than 2R if every two starts and every two goals are more than
+2√2·R apart.  `capt_condition` checks that; `plan_reform` uses CAPT where it holds and the
+yield rule where it does not.  `capt_min_separation` is the exact closest approach of the
+synchronised lines (a quadratic per pair), not a sampled one.
+
+Positions are world metres (n x 2); times seconds.  Pure: no clock, no I/O.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fleetd.formation.auction import assign_slots
+
+
+@dataclass(frozen=True)
+class ReformParams:
+    speed_mps: float = 0.5          # v: constant speed along the straight line
+    safety_m: float = 1.0           # d: two robots this close make one wait
+    goal_tol_m: float = 0.05        # d*: arrived
+    radius_m: float = 0.3           # R: a collision is two centres closer than 2R
+    dt_s: float = 0.02
+    max_time_s: float = 120.0
+    deadlock_s: float = 5.0         # nobody moving this long while someone has not arrived
+
+
+@dataclass
+class ReformResult:
+    mode: str                       # "yield" or "capt"
+    time_s: float                   # until every robot arrived (max_time_s if not)
+    arrived: bool
+    collisions: int                 # pairs that came closer than 2R (each pair counted once)
+    deadlock: bool
+    min_separation_m: float
+    assignment: np.ndarray = field(repr=False)   # slot of each robot
+
+
+def capt_condition(starts, goals, radius_m: float) -> bool:
+    """Every two starts and every two goals more than 2√2·R apart."""
+    return _min_pairwise(starts) > 2 * math.sqrt(2) * radius_m and _min_pairwise(goals) > 2 * math.sqrt(2) * radius_m
+
+
+def _min_pairwise(p) -> float:
+    p = np.asarray(p, float)
+    if len(p) < 2:
+        return math.inf
+    d = np.linalg.norm(p[:, None] - p[None], axis=2)
+    return float(d[np.triu_indices(len(p), 1)].min())
+
+
+def _closest_approach(s: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Per pair (i < j), the closest two robots come on synchronised straight lines s -> g."""
+    i, j = np.triu_indices(len(s), 1)
+    r0 = s[i] - s[j]                              # relative position at tau = 0
+    dv = (g[i] - s[i]) - (g[j] - s[j])            # its change over the whole move (tau in [0, 1])
+    a = (dv * dv).sum(axis=1)
+    b = (r0 * dv).sum(axis=1)
+    tau = np.where(a > 1e-15, np.clip(-b / np.maximum(a, 1e-15), 0.0, 1.0), 0.0)
+    return np.linalg.norm(r0 + tau[:, None] * dv, axis=1)
+
+
+def capt_min_separation(starts, goals) -> float:
+    """The closest two robots come on synchronised straight lines from ``starts`` to ``goals``."""
+    s, g = np.asarray(starts, float), np.asarray(goals, float)
+    return float(_closest_approach(s, g).min()) if len(s) > 1 else math.inf
+
+
+def simulate_capt(starts, goals_assigned, params: ReformParams) -> ReformResult:
+    """Synchronised straight lines: the farthest robot at ``speed_mps``, the others slower."""
+    s, g = np.asarray(starts, float), np.asarray(goals_assigned, float)
+    t = float(np.linalg.norm(g - s, axis=1).max() / params.speed_mps) if len(s) else 0.0
+    closest = _closest_approach(s, g) if len(s) > 1 else np.zeros(0)
+    sep = float(closest.min()) if len(closest) else math.inf
+    collisions = int((closest < 2 * params.radius_m).sum())
+    return ReformResult("capt", t, True, collisions, False, sep, np.arange(len(s)))
+
+
+def _obstacle_clearance(points: np.ndarray, obstacles: list[np.ndarray]) -> np.ndarray:
+    """Distance from each point to the nearest obstacle polygon's boundary (inf without obstacles);
+    a point inside a polygon gets 0."""
+    out = np.full(len(points), np.inf)
+    for poly in obstacles:
+        p = np.asarray(poly, float)
+        a, b = p, np.roll(p, -1, axis=0)
+        ab = b - a
+        t = np.clip(((points[:, None] - a[None]) * ab[None]).sum(axis=2) / np.maximum((ab * ab).sum(axis=1), 1e-12),
+                    0.0, 1.0)
+        closest = a[None] + t[..., None] * ab[None]
+        d = np.linalg.norm(points[:, None] - closest, axis=2).min(axis=1)
+        x, y = points[:, 0:1], points[:, 1:2]
+        crosses = ((a[:, 1] > y) != (b[:, 1] > y)) & \
+            (x < a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / np.where(b[:, 1] != a[:, 1], b[:, 1] - a[:, 1], 1e-12))
+        inside = crosses.sum(axis=1) % 2 == 1
+        out = np.minimum(out, np.where(inside, 0.0, d))
+    return out
+
+
+def simulate_yield(starts, goals_assigned, params: ReformParams, obstacles: list | None = None) -> ReformResult:
+    """The thesis's rule, stepped every ``dt_s`` (robot i drives at goal i)."""
+    pos = np.array(starts, float)
+    goal = np.asarray(goals_assigned, float)
+    obs = [np.asarray(o, float) for o in (obstacles or [])]
+    n = len(pos)
+    v, d, dstar = params.speed_mps, params.safety_m, params.goal_tol_m
+    touching = np.zeros((n, n), bool)
+    yielder: dict[tuple[int, int], int] = {}   # pair within d -> the robot that gives way
+    collided_pairs: set[tuple[int, int]] = set()
+    min_sep = _min_pairwise(pos)
+    t, still_for = 0.0, 0.0
+    iu = np.triu_indices(n, 1)
+    while t < params.max_time_s:
+        to_goal = np.linalg.norm(goal - pos, axis=1)
+        active = to_goal > dstar
+        if not active.any():
+            return ReformResult("yield", t, True, len(collided_pairs), False, min_sep, np.arange(n))
+        dij = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        close = {(int(a), int(b)) for a, b in zip(*np.nonzero(np.triu(dij <= d, 1)))}
+        for pair in list(yielder):
+            if pair not in close:
+                del yielder[pair]          # the other has passed: free to go
+        waits = np.zeros(n, bool)
+        for a, b in close:
+            if (a, b) not in yielder:
+                # step 5: the one nearer its own slot stops and lets the other pass
+                yielder[(a, b)] = b if to_goal[a] > to_goal[b] else a
+            waits[yielder[(a, b)]] = True
+        step = np.minimum(v * params.dt_s, to_goal)
+        direction = (goal - pos) / np.maximum(to_goal, 1e-12)[:, None]
+        nxt = pos + direction * step[:, None]
+        if obs:
+            waits |= _obstacle_clearance(nxt, obs) < d
+        moving = active & ~waits
+        pos = np.where(moving[:, None], nxt, pos)
+        t += params.dt_s
+        still_for = 0.0 if moving.any() else still_for + params.dt_s
+        if n > 1:
+            sep = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+            min_sep = min(min_sep, float(sep[iu].min()))
+            now = sep < 2 * params.radius_m
+            for a, b in zip(*np.nonzero(np.triu(now & ~touching, 1))):
+                collided_pairs.add((int(a), int(b)))
+            touching = now
+        if still_for >= params.deadlock_s:
+            return ReformResult("yield", t, False, len(collided_pairs), True, min_sep, np.arange(n))
+    return ReformResult("yield", params.max_time_s, False, len(collided_pairs), False, min_sep, np.arange(n))
+
+
+def plan_reform(positions, slots, params: ReformParams, mode: str = "capt",
+                obstacles: list | None = None) -> ReformResult:
+    """Assign robots to ``slots`` (auction, least Σ squared distance) and re-form in ``mode``:
+    ``capt`` (falls back to ``yield`` where its condition does not hold, or with obstacles,
+    which CAPT does not know) or ``yield``.  The result's ``assignment`` gives each robot's slot."""
+    if mode not in ("capt", "yield"):
+        raise ValueError(f"unknown re-forming mode {mode!r}; known: capt, yield")
+    p, s = np.asarray(positions, float), np.asarray(slots, float)
+    holds, _ = assign_slots(p, s)
+    goals = s[holds]
+    if mode == "capt" and not obstacles and capt_condition(p, goals, params.radius_m):
+        result = simulate_capt(p, goals, params)
+    else:
+        result = simulate_yield(p, goals, params, obstacles)
+    result.assignment = holds
+    return result
