@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from agents.bus import BusConfig
 from agents.config_file import FrozenConfig
@@ -51,7 +51,8 @@ class MapConfig(FrozenConfig):
 
 
 class MissionConfig(FrozenConfig):
-    formation: Literal["wedge"] = "wedge"
+    # The group's shape (fleetd.formation.shapes: wedge, column, line, grid, diamond, circle).
+    formation: str = "wedge"
     spacing_m: float = Field(default=2.0, gt=0)
     leader_speed_mps: float = Field(default=0.6, gt=0)
     follower_speed_mps: float = Field(default=1.0, gt=0)
@@ -68,6 +69,15 @@ class MissionConfig(FrozenConfig):
     leader_reference: Literal["waypoints", "trajectory"] = "waypoints"
     leader_turn_rate_radps: float = Field(default=0.8, gt=0)
     leader_accel_mps2: float = Field(default=0.4, gt=0)
+
+    @field_validator("formation")
+    @classmethod
+    def _known_formation(cls, name: str) -> str:
+        from fleetd.formation.shapes import SHAPES
+
+        if name not in SHAPES:
+            raise ValueError(f"unknown formation {name!r}; known: {', '.join(SHAPES)}")
+        return name
 
 
 class SafetyConfig(FrozenConfig):

@@ -93,7 +93,7 @@ class InProcessRuntime:
                 if st.group is not None:
                     agent.on_group(st.group, now)
             if self.station.coordinator.state is CoordinatorState.KEEP_FORMATION and self._followers:
-                self.formation.add(self.world.truth(), self._leader, self._followers, self.scenario.mission.spacing_m)
+                self.formation.add(self.world.truth(), self._leader, self.station.follower_offsets())
 
     def run(self, time_limit_s: float | None = None) -> MissionMetrics:
         """Run the scenario's mission to completion or the time limit."""

@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 from agents.geometry import Pose
 from agents.wire.messages import SimTruth
-from fleetd.formation.wedge import wedge_offsets
 
 
 @dataclass
@@ -17,11 +16,12 @@ class FormationErrorStats:
     total: float = 0.0
     max: float = 0.0
 
-    def add(self, truth: SimTruth, leader_id: str, follower_ids: list[str], spacing_m: float) -> None:
+    def add(self, truth: SimTruth, leader_id: str, offsets: dict[str, tuple[float, float]]) -> None:
+        """``offsets``: each follower's slot in the leader's frame, as the station holds it."""
         poses = {r.robot_id: r.pose for r in truth.robots}
         lp = poses[leader_id]
         leader = Pose(lp.x_m, lp.y_m, lp.yaw_rad)
-        for rid, (dx, dy) in zip(sorted(follower_ids), wedge_offsets(len(follower_ids), spacing_m)):
+        for rid, (dx, dy) in offsets.items():
             sx, sy = leader.compose(dx, dy)
             e = math.hypot(poses[rid].x_m - sx, poses[rid].y_m - sy)
             self.samples += 1

@@ -13,7 +13,7 @@ from fastapi import APIRouter, FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from fleetd.api import drone_routes, map_routes
+from fleetd.api import drone_routes, formation_routes, map_routes
 from fleetd.api.schemas import ErrorOut, FleetOut, GoalsRequest, MissionOut, PlanOut, RobotOut
 from fleetd.api.views import fleet_view, mission_view, plan_view, robot_view
 from fleetd.mapping.world_map import GoalRejected
@@ -118,5 +118,6 @@ def create_app(rt: StationRuntime) -> FastAPI:
 
     drone_routes.install(app, api, rt)
     map_routes.install(api, rt)
+    formation_routes.install(api, rt)
     app.include_router(api)
     return app

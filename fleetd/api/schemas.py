@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 
@@ -210,3 +210,39 @@ class PlanOut(BaseModel):
     replans: int = Field(default=0, description="of which re-plans because the lidar or the drone map blocked the route")
     replan_ms_max: float | None = None
     error: str | None = Field(default=None, description="why the last plan failed (the group holds)")
+
+
+class FormationShapeOut(BaseModel):
+    name: str
+    description: str
+    slots: list[Point] = Field(description="offsets in the leader's frame (x forward, y left), the leader's first")
+    width_m: float = Field(description="extent across the direction of travel (slot centres)")
+    length_m: float = Field(description="extent along the direction of travel")
+    symmetry_order: int = Field(description="rotations and reflections that map the slots onto themselves")
+    symmetry_order_moving: int = Field(description="of those, the ones that keep the direction of travel")
+    configurations: int = Field(description="distinct robot-to-slot configurations up to the symmetry (Pólya)")
+    configurations_moving: int = Field(description="the same up to the symmetries that keep the direction of travel")
+    configurations_leader_fixed: int = Field(
+        description="placements of the leader among interchangeable followers, up to those symmetries")
+    arrangements: int = Field(description="all robot-to-slot arrangements (n!)")
+
+
+class FormationsOut(BaseModel):
+    current: str
+    state: str = Field(description="the coordinator's state")
+    group_size: int
+    spacing_m: float
+    shapes: list[FormationShapeOut]
+
+
+class FormationChoice(BaseModel):
+    name: str = Field(description="a shape of GET /formations")
+
+    @field_validator("name")
+    @classmethod
+    def _known(cls, name: str) -> str:
+        from fleetd.formation.shapes import SHAPES
+
+        if name not in SHAPES:
+            raise ValueError(f"unknown formation {name!r}; known: {', '.join(SHAPES)}")
+        return name

@@ -49,7 +49,7 @@ def mission_view(rt: StationRuntime) -> MissionOut:
         goals=[Point(x_m=x, y_m=y) for x, y in m.goals],
         current_goal_index=m.index, goals_reached=len(m.reached),
         route=[Point(x_m=x, y_m=y) for x, y in st.route],
-        formation=st.cfg.mission.formation,
+        formation=st.formation,
         planner=st.plan_info.planner, planning_ms=st.plan_info.planning_ms,
         replan_ms=[round(ms, 3) for ms in st.replans[-100:] if not math.isnan(ms)],
         transitions=[TransitionOut(stamp_s=t.stamp_s, source=t.source.value, input=t.input.value,

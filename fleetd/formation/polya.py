@@ -71,6 +71,12 @@ def count_configurations(group: Sequence[Perm], type_counts: Sequence[int]) -> i
     if sum(type_counts) != n or any(m < 0 for m in type_counts):
         raise ValueError(f"type counts {list(type_counts)} must be >= 0 and add up to the {n} slots")
     z = cycle_index(group)
+    if all(m == 1 for m in type_counts):
+        # every robot its own type: only the identity fixes an arrangement (all n! of them)
+        return math.factorial(n) * int(z.get((1,) * n, 0) * len(group)) // len(group)
+    states = math.prod(m + 1 for m in type_counts)
+    if states > 2_000_000:
+        raise ValueError(f"{len(type_counts)} types of robot are too many to count this way ({states} states)")
     total = sum(c * _fixed(t, tuple(type_counts)) for t, c in z.items())
     assert total.denominator == 1, "Pólya's count must be a whole number"
     return int(total)

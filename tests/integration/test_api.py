@@ -179,3 +179,35 @@ def test_plan_endpoint(api):
     client, rt, robots = api
     body = client.get("/api/v1/plan").json()
     assert body["planner"] == "straight_line" and body["plans"] == 0 and body["route"] == []
+
+
+def test_formations_list_the_shapes_with_their_counts_and_a_choice_re_forms_the_group(api):
+    client, rt, robots = api
+    got = []
+    robots.subscribe(KEYS.robot_cmd("r3"), SlotCommand, lambda k, m: got.append(m))
+    bring_online(client, robots, ("r1", "r2", "r3", "r4"))
+    body = client.get("/api/v1/formations").json()
+    assert body["current"] == "wedge" and body["group_size"] == 4 and body["state"] == "initial"
+    by_name = {s["name"]: s for s in body["shapes"]}
+    assert set(by_name) >= {"wedge", "column", "line", "grid", "diamond", "circle"}
+    ring = by_name["circle"]
+    assert ring["symmetry_order"] == 8 and ring["configurations"] == 24 // 8 and ring["arrangements"] == 24
+    assert by_name["column"]["width_m"] == 0.0 and len(by_name["column"]["slots"]) == 4
+    # a bad name is 422 naming the field and the known shapes
+    r = client.post("/api/v1/formation", json={"name": "blob"})
+    assert r.status_code == 422 and r.json()["field"] == "body.name" and "column" in r.json()["message"]
+    # under way: the group re-forms into the column (transformation), slots on the leader's axis
+    assert client.post("/api/v1/mission/goals", json={"goals": [{"x_m": 10, "y_m": 0}]}).status_code == 200
+    assert client.post("/api/v1/mission/start").status_code == 200
+    r = client.post("/api/v1/formation", json={"name": "column"})
+    assert r.status_code == 200 and r.json()["current"] == "column" and r.json()["state"] == "reform"
+    mission = client.get("/api/v1/mission").json()
+    assert mission["formation"] == "column" and mission["transitions"][-1]["input"] == "transformation"
+
+    def on_the_axis():
+        return got and got[-1].mode.value == "transform" and abs(got[-1].target.y_m) < 1e-6 and got[-1].target.x_m < -1
+    wait_for(on_the_axis, 10, "r3's column slot behind the leader")
+    # stopped: refused with the state
+    assert client.post("/api/v1/mission/pause").json()["state"] == "stop"
+    r = client.post("/api/v1/formation", json={"name": "wedge"})
+    assert r.status_code == 409 and r.json()["state"] == "stop"
