@@ -70,6 +70,24 @@ class MissionConfig(FrozenConfig):
     leader_turn_rate_radps: float = Field(default=0.8, gt=0)
     leader_accel_mps2: float = Field(default=0.4, gt=0)
 
+    # Choose the shape from the free width ahead (docs/formation.md): the first of
+    # ``formation_preference`` that fits, narrowing at once, widening with ``hysteresis_m`` to spare.
+    formation_auto: bool = False
+    formation_preference: tuple[str, ...] = ("wedge", "column")
+    formation_lookahead_m: float = Field(default=8.0, gt=0)
+    formation_margin_m: float = Field(default=0.3, ge=0)
+    formation_hysteresis_m: float = Field(default=1.0, ge=0)
+    robot_radius_m: float = Field(default=0.3, gt=0)
+
+    @field_validator("formation_preference")
+    @classmethod
+    def _known_preference(cls, names: tuple[str, ...]) -> tuple[str, ...]:
+        if not names:
+            raise ValueError("needs at least one shape")
+        for name in names:
+            cls._known_formation(name)
+        return names
+
     @field_validator("formation")
     @classmethod
     def _known_formation(cls, name: str) -> str:

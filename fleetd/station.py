@@ -42,8 +42,8 @@ from fleetd.coordinator import (
     CoordinatorState,
     Transition,
 )
-from fleetd.formation.auction import assign_slots
 from fleetd.formation.shapes import shape
+from fleetd.group_formation import GroupFormation
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.mission import Mission, Point
 from fleetd.mapping.local_layer import LocalLayer
@@ -107,8 +107,8 @@ class Station:
         self._traj_tau = 0.0          # trajectory time reached (s), advanced slower when followers lag
         self._traj_at: float | None = None
         self.plan_info = PlanInfo(cfg.planner)
-        self.formation = cfg.mission.formation
-        self._assignment: dict[str, int] = {}   # follower -> slot index among the followers' slots
+        self.group = GroupFormation(cfg.mission, cfg.planning, self.world)
+        self._chosen_at = -math.inf
         self.slot_errors: dict[str, float] = {}
         self.now = 0.0
         self._anchor: Pose | None = None
@@ -232,7 +232,7 @@ class Station:
         if t.target is not CS.REFORM:
             self._anchor = None
         else:
-            self._assignment = {}   # re-assigned against the new anchor
+            self.group.reset_assignment()   # re-assigned against the new anchor
         return t
 
     def _set_estop(self, on: bool) -> None:
@@ -286,43 +286,38 @@ class Station:
         return self._formation_slots(leader, now)
 
     def _follower_offsets(self) -> list[tuple[RobotRecord, tuple[float, float]]]:
-        """Each follower with its slot's offset in the leader's frame: the shape's slots for the
-        group as it is now, filled by the assignment (`_assign`)."""
+        """Each follower with its slot's offset in the leader's frame (the group's shape, filled by
+        the auction around the re-forming anchor or the leader)."""
         followers = self.registry.followers()
-        offsets = shape(self.formation).slots(len(followers) + 1, self.cfg.mission.spacing_m)[1:]
-        ids = {rec.robot_id for rec in followers}
-        if set(self._assignment) != ids:
-            self._assign(followers, offsets)
-        return [(rec, (float(offsets[self._assignment[rec.robot_id]][0]), float(offsets[self._assignment[rec.robot_id]][1])))
-                for rec in followers]
-
-    def _assign(self, followers: list[RobotRecord], offsets) -> None:
-        """Followers to slots by the auction (S10): least sum of squared distances from where they
-        are to the slots around the re-forming anchor (or the leader)."""
         leader = self.registry.leader()
         base = self._anchor or (_pose(leader) if leader is not None else None)
-        if base is None or not followers:
-            self._assignment = {rec.robot_id: k for k, rec in enumerate(followers)}
-            return
-        world = np.array([base.compose(dx, dy) for dx, dy in offsets])
-        here = np.array([(rec.state.pose.x_m, rec.state.pose.y_m) for rec in followers])
-        holds, _ = assign_slots(here, world)
-        self._assignment = {rec.robot_id: int(k) for rec, k in zip(followers, holds)}
+        offs = self.group.offsets([(r.robot_id, (r.state.pose.x_m, r.state.pose.y_m)) for r in followers], base)
+        return [(rec, offs[rec.robot_id]) for rec in followers]
 
     def follower_offsets(self) -> dict[str, tuple[float, float]]:
         """Each follower's slot offset (leader's frame, m) as the station holds it now."""
         return {rec.robot_id: off for rec, off in self._follower_offsets()}
 
-    def set_formation(self, name: str, now: float) -> None:
-        """Change the group's shape (S9).  Under way it re-forms into it where the leader is (the
-        coordinator's ``transformation``); in ``initial`` the shape waits for the next start; a
-        stopped group is refused (resume first)."""
-        shape(name)   # unknown names raise ValueError naming the known ones
+    @property
+    def formation(self) -> str:
+        return self.group.name
+
+    def set_formation(self, name: str, now: float, auto: bool = False) -> None:
+        """Change the group's shape (S9); ``name = "auto"`` lets the station choose from the free
+        width ahead, any other name turns that off.  Under way the group re-forms into the shape
+        where the leader is (the coordinator's ``transformation``); in ``initial`` it waits for
+        the next start; a stopped group is refused (resume first)."""
         state = self.coordinator.state
         if state is CS.STOP:
             raise CommandRefused("formation", state, "the group is stopped; resume it first")
-        self.formation = name
-        self._assignment = {}
+        if name == "auto":
+            self.group.auto = True
+            self._chosen_at = -math.inf
+            return
+        shape(name)   # unknown names raise ValueError naming the known ones
+        self.group.auto = auto
+        if not self.group.set(name, now):
+            return
         if state in (CS.KEEP_FORMATION, CS.REFORM):
             self._anchor = None
             self._fire(CoordinatorInput.TRANSFORMATION, now)
@@ -333,7 +328,7 @@ class Station:
             goal = self.mission.current
             yaw = math.atan2(goal[1] - lp.y, goal[0] - lp.x) if goal and lp.distance_to(*goal) > 0.5 else lp.yaw
             self._anchor = Pose(lp.x, lp.y, yaw)
-            self._assignment = {}   # assign the slots around this anchor
+            self.group.reset_assignment()   # assign the slots around this anchor
         anchor = self._anchor
         fast = self.cfg.mission.follower_speed_mps
         slots = {leader.robot_id: Slot(anchor, speed_limit=self.cfg.mission.leader_speed_mps)}
@@ -366,6 +361,16 @@ class Station:
         if len(self.route) > 1 and lp.distance_to(*waypoint) <= m.goal_tolerance_m:
             self.route.pop(0)
             waypoint = self.route[0]
+        self.group.remember(lp)
+        if self.group.auto and now - self._chosen_at >= CHOOSE_PERIOD_S:
+            self._chosen_at = now
+            layer = self.local_layer
+            seen = [layer.lidar_mask(), layer.drone.astype(bool)] if layer is not None else []
+            pick = self.group.choose(lp, self.route, len(self.registry.active()), seen)
+            if pick != self.formation:
+                log.info("free width %.1f m: re-forming from %s into %s", self.group.free_width_m, self.formation, pick)
+                self.set_formation(pick, now, auto=True)
+                return self._reform_slots(leader, now)
 
         followers = self._follower_offsets()
         slots: dict[str, Slot] = {}
@@ -453,6 +458,7 @@ class Station:
 
 
 PLAN_RETRY_S = 1.0
+CHOOSE_PERIOD_S = 0.5   # how often the automatic formation choice looks at the room ahead
 
 
 @dataclass(frozen=True)

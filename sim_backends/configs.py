@@ -28,8 +28,11 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
             "origin": scenario.world.origin.model_dump(),
             "obstacles": [{"name": o.name, "polygon_m": [list(v) for v in o.polygon.vertices]} for o in prior.obstacles],
         },
-        "mission": {"leader_reference": m.leader_reference, "formation": m.formation, "spacing_m": m.spacing_m, "leader_speed_mps": m.leader_speed_mps,
-                    "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots)},
+        "mission": {"leader_reference": m.leader_reference, "formation": m.formation, "spacing_m": m.spacing_m,
+                    "leader_speed_mps": m.leader_speed_mps,
+                    "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots),
+                    "formation_auto": m.formation_auto, "formation_preference": list(m.formation_preference),
+                    "robot_radius_m": max(r.radius_m for r in scenario.robots)},
     }
     if drone_url and scenario.drone is not None:
         cam = scenario.drone.camera

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from fleetd.coordinator import CoordinatorState
 from fleetd.station import Station
 from sim_backends.configs import agent_config_for, station_config_for
 from sim_backends.inprocess_driver import InProcessDriver
-from sim_backends.metrics import FormationErrorStats
+from sim_backends.metrics import FormationErrorStats, time_in_states
 from sim_backends.scenario import Scenario
 from sim_backends.world import SimWorld
 
@@ -40,6 +40,10 @@ class MissionMetrics:
     formation_error_max_m: float
     final_state: str
     transitions: int
+    min_obstacle_clearance_m: float | None = None   # None: no robot came within 5 m of an obstacle
+    formation_error_rms_m: float = 0.0
+    time_in_state_s: dict = field(default_factory=dict)
+    formations: list = field(default_factory=list)      # the shapes the group took, in order
     planner: str = "straight_line"
     replans: int = 0
     replan_ms_max: float | None = None
@@ -123,6 +127,11 @@ class InProcessRuntime:
             goals_reached=len(mission.reached), goals_total=len(mission.goals), collisions=collisions,
             min_robot_distance_m=self.world.min_robot_distance, min_robot_clearance_m=self.world.min_robot_clearance,
             formation_error_mean_m=self.formation.mean, formation_error_max_m=self.formation.max,
+            formation_error_rms_m=self.formation.rms,
+            min_obstacle_clearance_m=(self.world.min_obstacle_clearance
+                                      if math.isfinite(self.world.min_obstacle_clearance) else None),
+            time_in_state_s=time_in_states(self.station.transitions, self.world.t),
+            formations=[name for _, name in self.station.group.changes],
             final_state=self.station.coordinator.state.value, transitions=len(self.station.transitions),
             planner=self.station.planner.name, replans=len(self.station.replans),
             replan_ms_max=max(self.station.replans) if self.station.replans else None,

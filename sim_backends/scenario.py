@@ -156,6 +156,9 @@ class MissionSpec(FrozenConfig):
     planner_inflate_m: float = Field(default=0.6, ge=0)
     # "trajectory": the leader is sent a moving reference along the planned route (S8).
     leader_reference: Literal["waypoints", "trajectory"] = "waypoints"
+    # The station chooses the shape from the free width ahead, among these (docs/formation.md).
+    formation_auto: bool = False
+    formation_preference: tuple[str, ...] = ("wedge", "column")
 
 
 class Scenario(FrozenConfig):

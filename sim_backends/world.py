@@ -30,6 +30,11 @@ from sim_backends.lidar import cast_rays
 from sim_backends.scenario import RobotSpec, Scenario
 
 
+# Robot-to-obstacle clearance is tracked within this distance (farther is "far", not measured).
+OBSTACLE_WATCH_M = 5.0
+OBSTACLE_WATCH_EVERY = 5   # physics steps between two such measurements (every step once in contact range)
+
+
 @dataclass
 class _Robot:
     spec: RobotSpec
@@ -65,6 +70,8 @@ class SimWorld:
         self.collision_count = 0
         self.min_robot_distance = math.inf       # centre-to-centre, metres
         self.min_robot_clearance = math.inf      # surface-to-surface, metres
+        self.min_obstacle_clearance = math.inf   # robot surface to obstacle, metres (within OBSTACLE_WATCH_M)
+        self._watch_tick = 0
 
     # -- inputs --
     def set_velocity(self, cmd: VelocityCommand) -> bool:
@@ -137,6 +144,8 @@ class SimWorld:
     def _detect_collisions(self) -> list[CollisionEvent]:
         contacts: dict[tuple[str, str], str] = {}
         robots = list(self.robots.values())
+        self._watch_tick = (self._watch_tick + 1) % OBSTACLE_WATCH_EVERY
+        watch = self._watch_tick == 0   # the clearance to obstacles farther than a robot's radius: not every step
         for i, a in enumerate(robots):
             for b in robots[i + 1:]:
                 d = math.hypot(a.state.x - b.state.x, a.state.y - b.state.y)
@@ -147,8 +156,12 @@ class SimWorld:
                     contacts[(a.spec.id, b.spec.id)] = "robot"
             for name, poly in self.active_obstacles():
                 r = a.spec.radius_m
-                if poly.near(a.state.x, a.state.y, r) and poly.distance(a.state.x, a.state.y) < r:
-                    contacts[(a.spec.id, name)] = "obstacle"
+                near = poly.near(a.state.x, a.state.y, r)
+                if near or (watch and poly.near(a.state.x, a.state.y, r + OBSTACLE_WATCH_M)):
+                    gap = poly.distance(a.state.x, a.state.y) - r
+                    self.min_obstacle_clearance = min(self.min_obstacle_clearance, gap)
+                    if near and gap < 0:
+                        contacts[(a.spec.id, name)] = "obstacle"
             x0, y0, x1, y1 = self.scenario.world.bounds_m
             r = a.spec.radius_m
             if not (x0 + r <= a.state.x <= x1 - r and y0 + r <= a.state.y <= y1 - r):

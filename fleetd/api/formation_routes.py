@@ -1,6 +1,6 @@
 """Formation endpoints: ``GET /api/v1/formations`` (the shapes for the group as it is, their
 symmetry and how many distinct configurations each has) and ``POST /api/v1/formation``
-(choose one by name: under way the group re-forms into it; 409 while stopped)."""
+(choose one by name, or ``auto``: under way the group re-forms into it; 409 while stopped)."""
 from __future__ import annotations
 
 import math
@@ -35,7 +35,8 @@ def install(api: APIRouter, rt: StationRuntime) -> None:
         st = rt.station
         n = max(1, len(st.registry.active()))
         spacing = st.cfg.mission.spacing_m
-        return FormationsOut(current=st.formation, group_size=n, spacing_m=spacing,
+        return FormationsOut(current=st.formation, auto=st.group.auto, free_width_m=st.group.free_width_m,
+                             group_size=n, spacing_m=spacing,
                              state=st.coordinator.state.value,
                              shapes=[_shape_out(name, n, spacing) for name in SHAPES])
 

@@ -229,6 +229,8 @@ class FormationShapeOut(BaseModel):
 
 class FormationsOut(BaseModel):
     current: str
+    auto: bool = Field(description="whether the station chooses the shape from the free width ahead")
+    free_width_m: float | None = Field(default=None, description="the narrowest free width it last saw ahead")
     state: str = Field(description="the coordinator's state")
     group_size: int
     spacing_m: float
@@ -236,13 +238,13 @@ class FormationsOut(BaseModel):
 
 
 class FormationChoice(BaseModel):
-    name: str = Field(description="a shape of GET /formations")
+    name: str = Field(description="a shape of GET /formations, or \"auto\" to let the station choose")
 
     @field_validator("name")
     @classmethod
     def _known(cls, name: str) -> str:
         from fleetd.formation.shapes import SHAPES
 
-        if name not in SHAPES:
-            raise ValueError(f"unknown formation {name!r}; known: {', '.join(SHAPES)}")
+        if name != "auto" and name not in SHAPES:
+            raise ValueError(f"unknown formation {name!r}; known: auto, {', '.join(SHAPES)}")
         return name

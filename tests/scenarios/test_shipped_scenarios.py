@@ -44,3 +44,16 @@ def test_waypoints_ae_with_the_incremental_planner():
     inc = sc.model_copy(update={"mission": sc.mission.model_copy(update={"planner": "dstar_lite"})})
     m = InProcessRuntime(inc).run()
     assert m.success and m.collisions == 0 and m.goals_reached == 5 and m.replans >= 1, m.as_dict()
+
+
+@pytest.mark.parametrize("name", ["reform_gap", "reform_gap_8"])
+def test_reform_gap_goes_column_for_the_gap_and_back_to_the_wedge(name):
+    """S16: the wedge is wider than the gap; the group re-forms into a column before it and into
+    the wedge past it, with nobody touching the walls or each other."""
+    m = InProcessRuntime(load_scenario(name)).run()
+    d = m.as_dict()
+    assert m.success and m.collisions == 0, d
+    assert m.formations == ["wedge", "column", "wedge"], d
+    assert m.min_obstacle_clearance_m is not None and m.min_obstacle_clearance_m > 0.2, d
+    assert m.min_robot_clearance_m > 0.2, d
+    assert set(m.time_in_state_s) >= {"reform", "keep_formation"} and m.formation_error_rms_m > 0, d

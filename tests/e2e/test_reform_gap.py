@@ -1,0 +1,57 @@
+"""S16 re-forming with real processes: the wedge meets a gap narrower than itself, fleetd re-forms
+the group into a column before it, and back into the wedge past it, driven through the API."""
+import threading
+
+import pytest
+
+from sim_backends.launch import Stack
+from tests.conftest import free_port, free_port_range, wait_for
+from tests.e2e.conftest import E2E_SPEED, Observer
+
+pytestmark = pytest.mark.e2e
+
+
+def test_reform_gap_through_the_api(tmp_path):
+    base = free_port_range(9)
+    stack = Stack("reform_gap", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
+                  fleet=f"gap{base}", with_drone=False)
+    stack.start()
+    obs = Observer(stack)
+    shapes_seen: list[str] = []
+    stop = threading.Event()
+
+    def watch_formations():
+        while not stop.is_set():
+            try:
+                _, body = stack.request("GET", "/formations")
+                if not shapes_seen or shapes_seen[-1] != body["current"]:
+                    shapes_seen.append(body["current"])
+            except OSError:
+                pass
+            stop.wait(0.25)
+
+    watcher = threading.Thread(target=watch_formations, daemon=True)
+    try:
+        stack.wait_online(timeout_s=60)
+        _, formations = stack.request("GET", "/formations")
+        assert formations["auto"] is True and formations["current"] == "wedge"
+        watcher.start()
+        stack.start_mission()
+        limit = stack.scenario.scenario.time_limit_s / E2E_SPEED + 60
+
+        def done():
+            _, fleet = stack.request("GET", "/fleet")
+            return fleet["mission"]["goals_reached"] == 1 and fleet["coordinator_state"] == "initial" and fleet
+        fleet = wait_for(done, limit, "the goal beyond the gap", poll_s=1.0)
+        stop.set()
+        watcher.join(5)
+        assert shapes_seen == ["wedge", "column", "wedge"], shapes_seen
+        inputs = [t["input"] for t in fleet["mission"]["transitions"]]
+        assert inputs.count("transformation") == 2 and inputs[-1] == "success_m", inputs
+        assert fleet["collisions"] == 0
+        truth = obs.latest_truth()
+        assert truth is not None and truth.collisions == 0
+    finally:
+        stop.set()
+        obs.close()
+        stack.stop()
