@@ -13,7 +13,7 @@ import socket
 import time
 from pathlib import Path
 
-from bench import cpu, latency, mapping, planning, registration, runtime_speed
+from bench import cpu, formation, latency, mapping, planning, registration, runtime_speed
 
 GROUPS = {
     "runtime_speed": runtime_speed.run,
@@ -24,6 +24,7 @@ GROUPS = {
     "registration": registration.run,
     "mapping": mapping.run,
     "planning": planning.run,
+    "formation": formation.run,
 }
 
 

@@ -78,6 +78,11 @@ class MissionConfig(FrozenConfig):
     formation_margin_m: float = Field(default=0.3, ge=0)
     formation_hysteresis_m: float = Field(default=1.0, ge=0)
     robot_radius_m: float = Field(default=0.3, gt=0)
+    # How followers move to new slots while re-forming (S12; docs/formation.md): "direct" (each on
+    # its own), "yield" (the thesis's rule: the one nearer its slot waits within reform_safety_m),
+    # "capt" (synchronised straight lines, falling back to "yield" where its condition fails).
+    reform_mode: Literal["direct", "yield", "capt"] = "direct"
+    reform_safety_m: float = Field(default=1.0, gt=0)
 
     @field_validator("formation_preference")
     @classmethod

@@ -44,6 +44,7 @@ from fleetd.coordinator import (
 )
 from fleetd.formation.shapes import shape
 from fleetd.group_formation import GroupFormation
+from fleetd.reform_motion import ReformMotion
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.mission import Mission, Point
 from fleetd.mapping.local_layer import LocalLayer
@@ -108,6 +109,7 @@ class Station:
         self._traj_at: float | None = None
         self.plan_info = PlanInfo(cfg.planner)
         self.group = GroupFormation(cfg.mission, cfg.planning, self.world)
+        self._reform: ReformMotion | None = None   # how the followers move while re-forming
         self._chosen_at = -math.inf
         self.slot_errors: dict[str, float] = {}
         self.now = 0.0
@@ -229,6 +231,7 @@ class Station:
         t = self.coordinator.fire(inp, now)
         self.transitions.append(t)
         log.info("coordinator %s --%s--> %s (robots: %s)", t.source.value, t.input.value, t.target.value, t.output.value)
+        self._reform = None
         if t.target is not CS.REFORM:
             self._anchor = None
         else:
@@ -330,13 +333,22 @@ class Station:
             self._anchor = Pose(lp.x, lp.y, yaw)
             self.group.reset_assignment()   # assign the slots around this anchor
         anchor = self._anchor
-        fast = self.cfg.mission.follower_speed_mps
-        slots = {leader.robot_id: Slot(anchor, speed_limit=self.cfg.mission.leader_speed_mps)}
-        for rec, (dx, dy) in self._follower_offsets():
-            slots[rec.robot_id] = Slot(Pose(*anchor.compose(dx, dy), anchor.yaw), speed_limit=fast)
+        m = self.cfg.mission
+        slots = {leader.robot_id: Slot(anchor, speed_limit=m.leader_speed_mps)}
+        followers = self._follower_offsets()
+        here = {rec.robot_id: (rec.state.pose.x_m, rec.state.pose.y_m) for rec, _ in followers}
+        goals = {rec.robot_id: anchor.compose(dx, dy) for rec, (dx, dy) in followers}
+        if self._reform is None or set(self._reform.ids) != set(goals):
+            self._reform = ReformMotion(m.reform_mode, here, goals, now, m.follower_speed_mps * REFORM_SPEED_SHARE,
+                                        m.reform_safety_m, m.robot_radius_m)
+        for rid, t in self._reform.targets(now, here).items():
+            rec = self.registry.robots[rid]
+            yaw = rec.state.pose.yaw_rad if t.hold else anchor.yaw if t.yaw is None else t.yaw
+            slots[rid] = Slot(Pose(t.x, t.y, yaw), t.v_ref, 0.0, m.follower_speed_mps)
         self._record_errors(slots)
         robots = self.registry.active()
-        if all(r.state.automaton is RobotAutomatonState.REFORMING and r.state.at_slot for r in robots):
+        if self._reform.finished(now) and \
+                all(r.state.automaton is RobotAutomatonState.REFORMING and r.state.at_slot for r in robots):
             self._fire(CoordinatorInput.SUCCESS_P, now)
         return slots
 
@@ -459,6 +471,7 @@ class Station:
 
 PLAN_RETRY_S = 1.0
 CHOOSE_PERIOD_S = 0.5   # how often the automatic formation choice looks at the room ahead
+REFORM_SPEED_SHARE = 0.6   # CAPT's lines are timed for this share of the followers' top speed (they must also turn)
 
 
 @dataclass(frozen=True)

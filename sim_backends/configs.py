@@ -32,6 +32,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
                     "leader_speed_mps": m.leader_speed_mps,
                     "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots),
                     "formation_auto": m.formation_auto, "formation_preference": list(m.formation_preference),
+                    "reform_mode": m.reform_mode,
                     "robot_radius_m": max(r.radius_m for r in scenario.robots)},
     }
     if drone_url and scenario.drone is not None:

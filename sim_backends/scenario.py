@@ -159,6 +159,8 @@ class MissionSpec(FrozenConfig):
     # The station chooses the shape from the free width ahead, among these (docs/formation.md).
     formation_auto: bool = False
     formation_preference: tuple[str, ...] = ("wedge", "column")
+    # How followers move while re-forming (S12): direct, yield (the thesis's rule) or capt.
+    reform_mode: Literal["direct", "yield", "capt"] = "direct"
 
 
 class Scenario(FrozenConfig):

@@ -115,6 +115,25 @@ def _obstacle_clearance(points: np.ndarray, obstacles: list[np.ndarray]) -> np.n
     return out
 
 
+def yield_waits(positions, goals, safety_m: float, yielder: dict[tuple[int, int], int]) -> np.ndarray:
+    """The thesis's step ⑤ for one instant: which robots wait.  For each pair within ``safety_m``
+    the one nearer its own goal waits until the two are farther apart again; ``yielder`` holds
+    those decisions between calls (pair -> the robot that gives way) and is updated in place."""
+    pos, goal = np.asarray(positions, float), np.asarray(goals, float)
+    to_goal = np.linalg.norm(goal - pos, axis=1)
+    dij = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+    close = {(int(a), int(b)) for a, b in zip(*np.nonzero(np.triu(dij <= safety_m, 1)))}
+    for pair in list(yielder):
+        if pair not in close:
+            del yielder[pair]          # the other has passed: free to go
+    waits = np.zeros(len(pos), bool)
+    for a, b in close:
+        if (a, b) not in yielder:
+            yielder[(a, b)] = b if to_goal[a] > to_goal[b] else a
+        waits[yielder[(a, b)]] = True
+    return waits
+
+
 def simulate_yield(starts, goals_assigned, params: ReformParams, obstacles: list | None = None) -> ReformResult:
     """The thesis's rule, stepped every ``dt_s`` (robot i drives at goal i)."""
     pos = np.array(starts, float)
@@ -133,17 +152,7 @@ def simulate_yield(starts, goals_assigned, params: ReformParams, obstacles: list
         active = to_goal > dstar
         if not active.any():
             return ReformResult("yield", t, True, len(collided_pairs), False, min_sep, np.arange(n))
-        dij = np.linalg.norm(pos[:, None] - pos[None], axis=2)
-        close = {(int(a), int(b)) for a, b in zip(*np.nonzero(np.triu(dij <= d, 1)))}
-        for pair in list(yielder):
-            if pair not in close:
-                del yielder[pair]          # the other has passed: free to go
-        waits = np.zeros(n, bool)
-        for a, b in close:
-            if (a, b) not in yielder:
-                # step 5: the one nearer its own slot stops and lets the other pass
-                yielder[(a, b)] = b if to_goal[a] > to_goal[b] else a
-            waits[yielder[(a, b)]] = True
+        waits = yield_waits(pos, goal, d, yielder)
         step = np.minimum(v * params.dt_s, to_goal)
         direction = (goal - pos) / np.maximum(to_goal, 1e-12)[:, None]
         nxt = pos + direction * step[:, None]

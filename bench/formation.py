@@ -1,0 +1,87 @@
+"""Group control (S10, S13): the auction against scipy's ``linear_sum_assignment`` for n = 10,
+50, 200 (squared distances between random positions and slots; median of repeats, same run),
+and the station's step (coordinator + formation slots + assignment) per tick for 4, 12 and 50
+robots keeping formation, against the step for 4."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
+from fleetd.config import StationConfig
+from fleetd.formation.auction import auction
+from fleetd.station import Station
+
+
+def _median_ms(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1000.0 * float(np.median(times))
+
+
+def _auction_rows() -> list[dict]:
+    from scipy.optimize import linear_sum_assignment
+
+    rng = np.random.default_rng(3)
+    auction(np.zeros((2, 2)))   # compile outside the timings
+    rows = []
+    for n in (10, 50, 200):
+        p, s = rng.uniform(-50, 50, (n, 2)), rng.uniform(-50, 50, (n, 2))
+        cost = ((p[:, None] - s[None]) ** 2).sum(axis=2)
+        reps = 50 if n < 200 else 10
+        ours = _median_ms(lambda: auction(cost), reps)
+        ref = _median_ms(lambda: linear_sum_assignment(cost), reps)
+        rows.append({"figure": f"auction, {n} robots to {n} slots (squared distances)", "value": round(ours, 3),
+                     "unit": "ms", "target": "", "reference": "scipy linear_sum_assignment",
+                     "reference_value": round(ref, 3), "ratio": round(ours / ref, 2)})
+    return rows
+
+
+def _station_with(n: int) -> tuple[Station, float]:
+    cfg = StationConfig.model_validate({"map": {"bounds_m": [-200, -200, 400, 200]},
+                                        "mission": {"formation": "wedge"}})
+    st = Station(cfg)
+    offs = [(0.0, 0.0)] + [(-1.4 * ((k + 1) // 2), 1.4 * ((k + 1) // 2) * (1 if k % 2 else -1)) for k in range(1, n)]
+
+    def report(t: float, automaton: RobotAutomatonState, at_slot: bool) -> None:
+        for k, (x, y) in enumerate(offs):
+            rid = f"r{k + 1:02d}"
+            st.on_robot_state(RobotState(
+                stamp_s=t, robot_id=rid, role=RobotRole.LEADER if k == 0 else RobotRole.FOLLOWER,
+                pose=Pose2D(x_m=x, y_m=y, yaw_rad=0.0), v_mps=0.0, omega_radps=0.0, var_x_m2=0.01, var_y_m2=0.01,
+                var_yaw_rad2=0.001, automaton=automaton, at_slot=at_slot), t)
+
+    for k in range(n):
+        st.on_presence(f"r{k + 1:02d}", True, 0.0)
+    report(0.0, RobotAutomatonState.STATIONARY, False)
+    st.set_goals([(150.0, 0.0)])
+    st.start(0.0)
+    st.step(0.05)
+    report(0.1, RobotAutomatonState.REFORMING, True)
+    st.step(0.1)
+    report(0.15, RobotAutomatonState.FORMATION, True)
+    return st, 0.2
+
+
+def _station_rows() -> list[dict]:
+    per_tick = {}
+    for n in (4, 12, 50):
+        st, t0 = _station_with(n)
+        ticks = [t0 + 0.05 * k for k in range(400)]
+        t = time.perf_counter()
+        for now in ticks:
+            st.step(now)
+        per_tick[n] = 1000.0 * (time.perf_counter() - t) / len(ticks)
+        assert st.coordinator.state.value == "keep_formation"
+    return [{"figure": f"station step (coordinator + formation slots) per tick, {n} robots keeping formation",
+             "value": round(per_tick[n], 4), "unit": "ms", "target": "", "reference": "the same with 4 robots",
+             "reference_value": round(per_tick[4], 4), "ratio": round(per_tick[n] / per_tick[4], 2)}
+            for n in (4, 12, 50)]
+
+
+def run() -> list[dict]:
+    return _auction_rows() + _station_rows()

@@ -1,0 +1,82 @@
+"""How the followers move to their new slots while the group re-forms (S12), as the station
+commands it.
+
+- ``direct``: each follower is sent its final slot and gets there with its own slot law.
+- ``yield``: the same, with the thesis's rule applied by the station each tick: of two
+  followers within ``safety_m``, the one nearer its slot is told to hold where it is until
+  the other has passed (`fleetd.formation.reforming.yield_waits`).
+- ``capt``: synchronised straight lines (CAPT): each follower is sent a slot moving from
+  where it was when the re-form began to its new slot, all arriving together after
+  T = (longest distance) / ``speed_mps``.  With the auction's assignment no two come closer
+  than 2R if starts and goals are 2√2·R apart (`capt_condition`); where they are not, the
+  re-form runs as ``yield``.
+
+Pure: times and positions come in (world frame, m, s).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fleetd.formation.reforming import capt_condition, yield_waits
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Target:
+    x: float
+    y: float
+    yaw: float | None      # None: the slot's own heading
+    v_ref: float           # how fast the target itself moves (m/s)
+    hold: bool             # told to wait where it is
+
+
+class ReformMotion:
+    def __init__(self, mode: str, starts: dict[str, Point], goals: dict[str, Point], t0_s: float, speed_mps: float,
+                 safety_m: float, radius_m: float):
+        self.ids = sorted(goals)
+        self.s = np.array([starts[i] for i in self.ids], float).reshape(-1, 2)
+        self.g = np.array([goals[i] for i in self.ids], float).reshape(-1, 2)
+        self.t0, self.safety_m = t0_s, safety_m
+        if mode == "capt" and not capt_condition(self.s, self.g, radius_m):
+            mode = "yield"
+        self.mode = mode
+        longest = float(np.linalg.norm(self.g - self.s, axis=1).max()) if self.ids else 0.0
+        self.duration_s = longest / speed_mps if mode == "capt" else 0.0
+        self._yielder: dict[tuple[int, int], int] = {}
+
+    def progress(self, now_s: float) -> float:
+        """How far along the synchronised lines (1 when not ``capt``)."""
+        if self.duration_s <= 0:
+            return 1.0
+        return min(1.0, max(0.0, (now_s - self.t0) / self.duration_s))
+
+    def finished(self, now_s: float) -> bool:
+        return self.progress(now_s) >= 1.0
+
+    def targets(self, now_s: float, positions: dict[str, Point]) -> dict[str, Target]:
+        out: dict[str, Target] = {}
+        if self.mode == "capt":
+            tau = self.progress(now_s)
+            for k, rid in enumerate(self.ids):
+                d = self.g[k] - self.s[k]
+                length = float(np.hypot(*d))
+                p = self.s[k] + tau * d
+                moving = tau < 1.0 and length > 1e-6
+                out[rid] = Target(float(p[0]), float(p[1]), math.atan2(d[1], d[0]) if moving else None,
+                                  length / self.duration_s if moving else 0.0, False)
+            return out
+        waits = np.zeros(len(self.ids), bool)
+        if self.mode == "yield" and self.ids:
+            here = np.array([positions.get(rid, tuple(self.s[k])) for k, rid in enumerate(self.ids)], float)
+            waits = yield_waits(here, self.g, self.safety_m, self._yielder)
+        for k, rid in enumerate(self.ids):
+            if waits[k]:
+                x, y = positions[rid]
+                out[rid] = Target(x, y, None, 0.0, True)
+            else:
+                out[rid] = Target(float(self.g[k, 0]), float(self.g[k, 1]), None, 0.0, False)
+        return out
