@@ -50,16 +50,18 @@ class DroneSupervisor:
             raise LinkDown(f"{what}: the drone link is {'connecting' if t is None else t.link.value}")
         return t
 
-    def _airborne_or_takeoff(self, what: str, arm_and_takeoff: bool) -> None:
+    def _airborne_or_takeoff(self, what: str, arm_and_takeoff: bool) -> bool:
+        """Whether the vehicle was already flying; if not, arm and take off in GUIDED (when allowed)."""
         t = self._require_link(what)
         if not t.landed and t.armed:
-            return
+            return True
         if not arm_and_takeoff:
             raise CommandDenied(what, "REFUSED", "the vehicle is on the ground; pass arm_and_takeoff to let fleetd "
                                                  "arm it and take off")
         self.link.set_mode("GUIDED")
         self.link.arm()
         self.link.takeoff(self.takeoff_alt_m)
+        return False
 
     def start_survey(self, area: list[tuple[float, float]], alt_m: float, side_overlap: float, front_overlap: float,
                      arm_and_takeoff: bool = False) -> Survey:
@@ -81,10 +83,12 @@ class DroneSupervisor:
         return survey
 
     def start_escort(self, arm_and_takeoff: bool = False) -> None:
-        self._airborne_or_takeoff("escort", arm_and_takeoff)
-        t = self.link.telemetry()
-        if t is not None and t.mode != "GUIDED":
-            self.link.set_mode("GUIDED")
+        if self._airborne_or_takeoff("escort", arm_and_takeoff):
+            # already flying: escort setpoints need GUIDED.  (Right after our own takeoff the
+            # telemetry may still show the old mode; asking again then must not be needed.)
+            t = self.link.telemetry()
+            if t is not None and t.mode != "GUIDED":
+                self.link.set_mode("GUIDED")
         with self._lock:
             self.behaviour = "escort"
             self.escort_alt_m = None

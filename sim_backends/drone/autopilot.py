@@ -130,6 +130,8 @@ class Autopilot:
                                 f"(known: {', '.join(f'{x.value} {x.name}' for x in Mode)})") from None
         if m is Mode.AUTO and not any(i.kind is not ItemKind.CHANGE_SPEED for i in self.mission):
             raise CommandDenied("Mode change to AUTO failed: no mission")
+        if m is self.mode:
+            return   # as ArduCopter: asking for the mode it is in changes nothing (a takeoff under way goes on)
         self._enter(m)
 
     def _enter(self, m: Mode) -> None:

@@ -115,3 +115,15 @@ def test_battery_drains_with_current():
     b2 = drain(b, 18.0, 3600.0 / 18.0)   # 1000 mAh
     assert b2.consumed_mah == pytest.approx(1000.0) and b2.remaining == pytest.approx(0.8)
     assert b2.voltage_v < b.voltage_v
+
+
+def test_asking_for_the_current_mode_does_not_cancel_a_takeoff():
+    """A GCS that re-sends GUIDED right after TAKEOFF (its telemetry still showing the old mode)
+    must not leave the vehicle armed on the ground until it auto-disarms."""
+    ap = Autopilot(DroneSpec())
+    ap.set_mode(Mode.GUIDED)
+    ap.arm(0.0)
+    ap.takeoff(10.0)
+    ap.set_mode(Mode.GUIDED)
+    fly(ap, 15.0)
+    assert ap.armed and ap.state.z > 9.0
