@@ -7,12 +7,16 @@ heartbeat and, when it changes, the group command (e-stop).
 What the group does in each coordinator state:
 
 * initial / stop: every robot is told ``pause`` and to hold where it is.
-* reform: the formation is anchored at the leader's pose, facing the current goal; every
-  robot is told ``transform`` towards its slot; when all report ``at_slot`` -> success_p.
+* reform: the formation is anchored at the leader's pose, facing the current goal; the
+  followers are assigned to its slots by the auction and told ``transform`` towards them, moving
+  as ``mission.reform_mode`` says (`fleetd.reform_motion`); when all report ``at_slot`` (and
+  CAPT's lines are done) -> success_p.
 * keep_formation: the leader is sent along the planned route to the current goal at a
   speed that drops while followers lag; followers are told ``movement`` towards their
-  slots around the leader's reported pose.  At the last goal, once every robot holds its
-  slot -> success_m, the mission is done.
+  slots around the leader's reported pose.  With ``mission.formation_auto`` the shape is
+  chosen from the free width ahead (`fleetd.group_formation`); a change fires
+  ``transformation`` (back to reform).  At the last goal, once every robot holds its slot ->
+  success_m, the mission is done.
 """
 from __future__ import annotations
 
