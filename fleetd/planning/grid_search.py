@@ -80,6 +80,17 @@ class PlanningGrid:
             cache[k] = landmarks(self.padded, k)
         return cache[k]
 
+    def blocking(self, extra: np.ndarray) -> "PlanningGrid":
+        """This grid with the cells of ``extra`` (same shape, non-zero = blocked) blocked too, e.g. the
+        lidar's and the drone's overlay.  It keeps this grid's costs and shares its search buffers
+        (same cells; one search at a time), and is uniform when this one is."""
+        out = PlanningGrid(np.ascontiguousarray(self.blocked | (extra != 0), dtype=np.uint8), self.cost,
+                           self.res_m, self.x0_m, self.y0_m)
+        out.__dict__["buffers"] = self.buffers
+        if "uniform" in self.__dict__ and self.uniform:
+            out.__dict__["uniform"] = True   # blocking cells cannot make the free cells' costs differ
+        return out
+
     @classmethod
     def from_blocked(cls, blocked: np.ndarray, res_m: float = 1.0, x0_m: float = 0.0, y0_m: float = 0.0):
         b = np.ascontiguousarray(blocked, dtype=np.uint8)

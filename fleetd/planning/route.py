@@ -67,7 +67,7 @@ class GridRoutePlanner:
     def with_overlay(grid: PlanningGrid, overlay: np.ndarray | None) -> PlanningGrid:
         if overlay is None or not overlay.any():
             return grid
-        return PlanningGrid.from_blocked(grid.blocked | overlay, grid.res_m, grid.x0_m, grid.y0_m)
+        return grid.blocking(overlay)
 
     def route_blocked(self, world: WorldMap, start: Point, route: list[Point], overlay: np.ndarray | None) -> bool:
         """Whether any leg of the remaining route crosses a blocked cell (the start's own cell excepted)."""

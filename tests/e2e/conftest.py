@@ -45,14 +45,21 @@ class Observer:
         self.bus.close()
 
 
+def start_stack(scenario: str, tmp_path, with_drone: bool = False) -> Stack:
+    """A scenario's processes on fresh loopback ports and a fleet name of their own, started
+    (at `E2E_SPEED`); the caller stops them."""
+    base = free_port_range(9)
+    s = Stack(scenario, tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
+              fleet=f"e2e{base}", with_drone=with_drone)
+    s.start()
+    return s
+
+
 @pytest.fixture
 def stack(request, tmp_path):
     """The default scenario's processes, started; stopped afterwards.  Without the drone unless the
     test is marked ``with_drone`` (its MAVLink traffic and camera load the two cores)."""
-    base = free_port_range(9)
-    s = Stack("default", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
-              fleet=f"e2e{base}", with_drone=request.node.get_closest_marker("with_drone") is not None)
-    s.start()
+    s = start_stack("default", tmp_path, with_drone=request.node.get_closest_marker("with_drone") is not None)
     yield s
     s.stop()
 

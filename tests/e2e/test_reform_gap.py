@@ -4,18 +4,14 @@ import threading
 
 import pytest
 
-from sim_backends.launch import Stack
-from tests.conftest import free_port, free_port_range, wait_for
-from tests.e2e.conftest import E2E_SPEED, Observer
+from tests.conftest import wait_for
+from tests.e2e.conftest import E2E_SPEED, Observer, start_stack
 
 pytestmark = pytest.mark.e2e
 
 
 def test_reform_gap_through_the_api(tmp_path):
-    base = free_port_range(9)
-    stack = Stack("reform_gap", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
-                  fleet=f"gap{base}", with_drone=False)
-    stack.start()
+    stack = start_stack("reform_gap", tmp_path)
     obs = Observer(stack)
     shapes_seen: list[str] = []
     stop = threading.Event()

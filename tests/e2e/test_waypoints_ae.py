@@ -5,18 +5,14 @@ forwards its scans, fleetd's station puts them in its lidar layer and re-plans, 
 leader tracks the new trajectory with its DWA on."""
 import pytest
 
-from sim_backends.launch import Stack
-from tests.conftest import free_port, free_port_range, wait_for
-from tests.e2e.conftest import E2E_SPEED, Observer
+from tests.conftest import wait_for
+from tests.e2e.conftest import E2E_SPEED, Observer, start_stack
 
 pytestmark = pytest.mark.e2e
 
 
 def test_waypoints_a_to_e_with_a_re_plan(tmp_path):
-    base = free_port_range(9)
-    stack = Stack("waypoints_ae", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
-                  fleet=f"wae{base}", with_drone=False)
-    stack.start()
+    stack = start_stack("waypoints_ae", tmp_path)
     obs = Observer(stack)
     try:
         stack.wait_online(timeout_s=60)

@@ -172,3 +172,16 @@ def test_the_movingai_command(shared_data, tmp_path):
                           "--planner", "astar"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 1
     assert "optimal 99.000000" in out.stdout and out.stdout.strip().splitlines()[-1] == "2 passed, 1 failed"
+
+
+def test_an_overlay_grid_shares_the_search_buffers_and_keeps_the_costs():
+    base = PlanningGrid.from_blocked(np.zeros((20, 20), np.uint8))
+    extra = np.zeros((20, 20), np.uint8)
+    extra[5:15, 10] = 1
+    assert base.uniform
+    over = base.blocking(extra)
+    assert over.buffers is base.buffers and over.cost is base.cost and over.uniform
+    assert over.blocked[7, 10] == 1 and base.blocked[7, 10] == 0
+    a = JumpPoint().search(over, (10, 0), (10, 19))
+    b = AStar().search(PlanningGrid.from_blocked(base.blocked | extra), (10, 0), (10, 19))
+    assert a.length == pytest.approx(b.length) and JumpPoint().search(base, (10, 0), (10, 19)).length == 19
