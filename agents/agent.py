@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from agents.automaton import ControlLaw, RobotAutomaton
 from agents.config import AgentConfig
-from agents.control import MotionLimits, SlotReference, make_controller
+from agents.control import MotionLimits, SlotReference, make_controller, uses_neighbours
 from agents.control.dwa import choose as dwa_choose
 from agents.control.dwa import scan_points
 from agents.control.tracking import tracking_errors
@@ -62,6 +62,10 @@ class Agent:
         self._omega = 0.0
         self._scan: LidarScan | None = None
         self.dwa_blocked = 0     # ticks on which the local planner found nothing safe
+        # The other robots' last reported positions (world m) and when they arrived (agent clock),
+        # kept only when a law reads its neighbours (S14's formation keeping).
+        self.listens_to_peers = uses_neighbours(self._track) or uses_neighbours(self._reform)
+        self._peers: dict[str, tuple[float, float, float]] = {}
 
     # -- inbox: called by the runtime when a message arrives (in the agent's clock) --
     def on_command(self, cmd: SlotCommand, now: float) -> bool:
@@ -74,6 +78,18 @@ class Agent:
             return False
         self._command, self._command_at = cmd, now
         return True
+
+    def on_peer_state(self, state: RobotState, now: float) -> None:
+        """Another robot's report: where it is, for the laws that keep clear of neighbours."""
+        if self.listens_to_peers and state.robot_id != self.cfg.robot_id:
+            self._peers[state.robot_id] = (state.pose.x_m, state.pose.y_m, now)
+
+    def neighbours(self, pose: Pose, now: float) -> tuple[tuple[float, float], ...]:
+        """Peers reported within ``neighbour_timeout_s`` and within ``neighbour_range_m`` of ``pose``."""
+        ctl = self.cfg.control
+        for rid in [r for r, (_, _, at) in self._peers.items() if now - at > ctl.neighbour_timeout_s]:
+            del self._peers[rid]
+        return tuple((x, y) for x, y, _ in self._peers.values() if pose.distance_to(x, y) <= ctl.neighbour_range_m)
 
     def on_heartbeat(self, hb: StationHeartbeat, now: float) -> None:
         self._heartbeat_at = now
@@ -124,9 +140,13 @@ class Agent:
         if cmd is not None:
             at_slot = self._at_slot(pose, cmd)
         law = self.automaton.law
+        near = self.neighbours(pose, now) if self.listens_to_peers else ()
         if halt is HaltReason.NONE and cmd is not None and law is not ControlLaw.HOLD:
-            ref = SlotReference(Pose(cmd.target.x_m, cmd.target.y_m, cmd.target.yaw_rad),
-                                cmd.v_ref_mps, cmd.omega_ref_radps)
+            yaw = cmd.target.yaw_rad
+            # The group's velocity (S14's V) at this slot: the slot's own, along its heading.
+            group_velocity = (cmd.v_ref_mps * math.cos(yaw), cmd.v_ref_mps * math.sin(yaw))
+            ref = SlotReference(Pose(cmd.target.x_m, cmd.target.y_m, yaw), cmd.v_ref_mps, cmd.omega_ref_radps,
+                                group_velocity, near)
             limits = MotionLimits(min(self._limits.v_max_mps, cmd.speed_limit_mps), self._limits.omega_max_radps)
             controller = self._track if law is ControlLaw.TRACK else self._reform
             v, omega = controller.compute(pose, ref, limits)
@@ -145,7 +165,7 @@ class Agent:
             last_cmd_seq=cmd.seq if cmd else -1,
             dropped_messages=dropped + self.rejected_commands,
             marker_id=self.cfg.marker_id, camera_fixes=self.fusion.camera_fixes,
-            camera_fixes_refused=self.fusion.camera_refused,
+            camera_fixes_refused=self.fusion.camera_refused, neighbours=len(near),
         )
         return AgentOutput(velocity, state, readings.scan)
 

@@ -36,6 +36,10 @@ class ControlConfig(FrozenConfig):
     # Gains of each law by name, e.g. track_gains = {k1 = 3.0, k2 = 3.0} for "s8_lyapunov".
     track_gains: dict[str, float] = {}
     reform_gains: dict[str, float] = {}
+    # A law that reads the neighbours (tactical_keep) gets the other robots' reported positions
+    # within this range, when reported within the last neighbour_timeout_s.
+    neighbour_range_m: float = Field(default=3.0, gt=0)
+    neighbour_timeout_s: float = Field(default=0.5, gt=0)
     # "dwa": a robot with a lidar bends its tracking command round what the lidar sees (S7).
     local_planner: Literal["none", "dwa"] = "none"
     dwa: DwaConfig = DwaConfig()

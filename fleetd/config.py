@@ -54,6 +54,9 @@ class MissionConfig(FrozenConfig):
     # The group's shape (fleetd.formation.shapes: wedge, column, line, grid, diamond, circle).
     formation: str = "wedge"
     spacing_m: float = Field(default=2.0, gt=0)
+    # Where a slot behind the leader is (docs/formation.md): "trail", that far back along the path
+    # the leader drove (a column drives where the leader drove), or "leader", rigid in its frame.
+    formation_frame: Literal["trail", "leader"] = "leader"
     leader_speed_mps: float = Field(default=0.6, gt=0)
     follower_speed_mps: float = Field(default=1.0, gt=0)
     # The leader has reached a goal within this distance.

@@ -5,26 +5,27 @@ Pure (no clock, no I/O): the station passes in times, poses and the obstacle lay
 are offsets in the leader's frame (x forward, y left, m) from `fleetd.formation.shapes`; the
 followers are assigned to them by the auction (`fleetd.formation.auction`) around a base pose
 (the re-forming anchor, or the leader), and the assignment is kept until it is reset (a new
-re-form) or the set of followers changes.  With ``auto`` on, `choose` measures the free width
-along the route ahead and the leader's trail behind and asks `FormationChooser`.
+re-form) or the set of followers changes.  With ``auto`` on, `choose` measures the room on
+each side of the route ahead and of the leader's trail behind and asks `FormationChooser`.  `place` puts
+the slots in the world in the configured frame (``mission.formation_frame``: along the
+leader's trail, `fleetd.formation.trail`, or rigid in the leader's frame).
 """
 from __future__ import annotations
-
-import math
-from collections import deque
 
 import numpy as np
 
 from agents.geometry import Pose
 from fleetd.config import MissionConfig, PlanningConfig
 from fleetd.formation.auction import assign_slots
-from fleetd.formation.choice import FormationChooser, free_width_along
+from fleetd.formation.choice import FormationChooser, free_sides_along
 from fleetd.formation.shapes import shape
+from fleetd.formation.trail import Trail
+from fleetd.mapping.occupancy import clearance_lookup
 from fleetd.mapping.world_map import WorldMap
 from fleetd.planning.route import world_grid
 
 Point = tuple[float, float]
-TRAIL_POINTS = 160      # the leader's trail kept for the width behind it (0.25 m apart: 40 m)
+TRAIL_M = 60.0      # the leader's trail kept (for slots along it and the width behind the group)
 
 
 class GroupFormation:
@@ -36,9 +37,10 @@ class GroupFormation:
         self.chooser = FormationChooser(mission.formation_preference, mission.robot_radius_m, mission.formation_margin_m,
                                         mission.formation_hysteresis_m,
                                         current=self.name if self.name in mission.formation_preference else "")
-        self.free_width_m: float | None = None   # the last free width the choice saw
+        self.free_sides_m: tuple[float, float] | None = None   # the last room left / right the choice saw
         self._assignment: dict[str, int] = {}     # follower id -> index among the followers' slots
-        self._trail: deque[Point] = deque()
+        self.trail = Trail(length_m=TRAIL_M)
+        self.formed_at: Pose | None = None        # where the group last finished forming (the trail restarts there)
         self._width_grid: np.ndarray | None = None
 
     def reset_assignment(self) -> None:
@@ -70,26 +72,55 @@ class GroupFormation:
 
     def remember(self, leader: Pose) -> None:
         """Note where the leader is (its trail is where the group still is)."""
-        if not self._trail or math.dist(self._trail[-1], (leader.x, leader.y)) >= 0.25:
-            self._trail.append((leader.x, leader.y))
-            while len(self._trail) > TRAIL_POINTS:
-                self._trail.popleft()
+        self.trail.add(leader.x, leader.y)
 
-    def choose(self, leader: Pose, route: list[Point], n: int, extra_blocked: list[np.ndarray] = ()) -> str:
-        """The chooser's pick for the narrowest free width on the route ahead (``formation_lookahead_m``)
-        and along the leader's trail for the longest preferred shape's length; ``extra_blocked``:
-        obstacle masks on the same grid (the lidar's, the drone map's)."""
-        m, pc = self.mission, self.planning
+    def formed(self, anchor: Pose, n: int) -> None:
+        """The group of ``n`` stands formed around ``anchor``: the trail restarts as the straight line
+        it stands on (as long as the shape, so the width behind it is measured where it stands)."""
+        self.formed_at = anchor
+        self.trail.reset_straight(anchor, shape(self.name).length_m(n, self.mission.spacing_m))
+
+    def place(self, leader: Pose, v_mps: float, omega_radps: float,
+              offsets: dict[str, Point]) -> dict[str, tuple[Pose, float, float]]:
+        """Each follower's slot in the world and how it moves (pose, v_ref m/s, omega_ref rad/s), from
+        its offset (leader frame) in ``mission.formation_frame``, for a leader moving at (v, omega)."""
+        if self.mission.formation_frame == "trail":
+            return {rid: (Pose(p.x, p.y, p.yaw), v_mps, v_mps * p.curvature)
+                    for rid, p in self.trail.place(leader, offsets).items()}
+        return {rid: (Pose(*leader.compose(dx, dy), leader.yaw), v_mps, omega_radps)
+                for rid, (dx, dy) in offsets.items()}
+
+    def obstacles(self, extra_blocked: list[np.ndarray] = ()) -> np.ndarray:
+        """The map's obstacle cells (not inflated) on the planning grid, with ``extra_blocked`` masks
+        of the same grid (the lidar's, the drone map's) added."""
         if self._width_grid is None:
-            self._width_grid = world_grid(self.world, pc.res_m, 0.0).blocked
+            self._width_grid = world_grid(self.world, self.planning.res_m, 0.0).blocked
         blocked = self._width_grid
         for mask in extra_blocked:
             if mask.shape == blocked.shape:
                 blocked = blocked | mask
+        return blocked
+
+    def clearance(self, extra_blocked: list[np.ndarray] = ()):
+        """World points (n x 2) -> distance (m) to the nearest obstacle of `obstacles`."""
+        return clearance_lookup(self.obstacles(extra_blocked), self.planning.res_m, self.world.x_min, self.world.y_min)
+
+    def choose(self, leader: Pose, route: list[Point], n: int, extra_blocked: list[np.ndarray] = ()) -> str:
+        """The chooser's pick for the least room on each side of the route ahead (``formation_lookahead_m``)
+        and of the leader's trail for the longest preferred shape's length; ``extra_blocked``:
+        obstacle masks on the same grid (the lidar's, the drone map's)."""
+        m, pc = self.mission, self.planning
+        blocked = self.obstacles(extra_blocked)
         x0, y0 = self.world.x_min, self.world.y_min
         here = [(leader.x, leader.y)]
-        ahead = free_width_along(blocked, pc.res_m, x0, y0, here + list(route), m.formation_lookahead_m)
+        ahead_l, ahead_r = free_sides_along(blocked, pc.res_m, x0, y0, here + list(route), m.formation_lookahead_m)
         behind_m = max(shape(s).length_m(n, m.spacing_m) for s in self.chooser.preference) + m.spacing_m
-        behind = free_width_along(blocked, pc.res_m, x0, y0, here + list(reversed(self._trail)), behind_m)
-        self.free_width_m = min(ahead, behind)
-        return self.chooser.choose(self.free_width_m, n, m.spacing_m)
+        # Walked backwards, the trail's left is the group's right.
+        behind_r, behind_l = free_sides_along(blocked, pc.res_m, x0, y0, self.trail.behind(leader, behind_m), behind_m)
+        self.free_sides_m = (min(ahead_l, behind_l), min(ahead_r, behind_r))
+        return self.chooser.choose(*self.free_sides_m, n, m.spacing_m)
+
+    @property
+    def free_width_m(self) -> float | None:
+        """The narrowest free width the choice last saw (left + right of the route)."""
+        return sum(self.free_sides_m) if self.free_sides_m is not None else None

@@ -8,8 +8,14 @@ commands it.
 - ``capt``: synchronised straight lines (CAPT): each follower is sent a slot moving from
   where it was when the re-form began to its new slot, all arriving together after
   T = (longest distance) / ``speed_mps``.  With the auction's assignment no two come closer
-  than 2R if starts and goals are 2√2·R apart (`capt_condition`); where they are not, the
-  re-form runs as ``yield``.
+  than 2R if starts and goals are 2√2·R apart (`capt_condition`); where they are not, or a
+  line passes within ``obstacle_m`` of an obstacle (CAPT knows none), the re-form runs as ``yield``.
+
+With ``clearance`` (world points -> distance to the nearest obstacle, m), ``yield`` also holds
+a follower whose next step would bring it nearer an obstacle within ``obstacle_m`` (the thesis's
+rule for static obstacles, `fleetd.formation.reforming.obstacle_waits`).  The station passes a
+robot's radius plus ``mission.formation_margin_m``: the room the shape choice keeps for each
+robot, so that slots the choice found room for can be reached.
 
 Pure: times and positions come in (world frame, m, s).
 """
@@ -17,10 +23,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from fleetd.formation.reforming import capt_condition, yield_waits
+from fleetd.formation.reforming import capt_condition, obstacle_waits, yield_waits
 
 Point = tuple[float, float]
 
@@ -36,17 +43,27 @@ class Target:
 
 class ReformMotion:
     def __init__(self, mode: str, starts: dict[str, Point], goals: dict[str, Point], t0_s: float, speed_mps: float,
-                 safety_m: float, radius_m: float):
+                 safety_m: float, radius_m: float, clearance: Callable[[np.ndarray], np.ndarray] | None = None,
+                 obstacle_m: float = 0.0):
         self.ids = sorted(goals)
         self.s = np.array([starts[i] for i in self.ids], float).reshape(-1, 2)
         self.g = np.array([goals[i] for i in self.ids], float).reshape(-1, 2)
-        self.t0, self.safety_m = t0_s, safety_m
-        if mode == "capt" and not capt_condition(self.s, self.g, radius_m):
+        self.t0, self.safety_m, self.clearance, self.obstacle_m = t0_s, safety_m, clearance, obstacle_m
+        if mode == "capt" and not (capt_condition(self.s, self.g, radius_m) and self._lines_clear()):
             mode = "yield"
         self.mode = mode
         longest = float(np.linalg.norm(self.g - self.s, axis=1).max()) if self.ids else 0.0
         self.duration_s = longest / speed_mps if mode == "capt" else 0.0
         self._yielder: dict[tuple[int, int], int] = {}
+
+    def _lines_clear(self) -> bool:
+        """Every straight line from start to slot keeps ``obstacle_m`` from the obstacles (sampled every 0.1 m)."""
+        if self.clearance is None or not self.ids:
+            return True
+        longest = float(np.linalg.norm(self.g - self.s, axis=1).max())
+        tau = np.linspace(0.0, 1.0, max(2, int(longest / 0.1) + 1))[:, None, None]
+        points = (self.s[None] + tau * (self.g - self.s)[None]).reshape(-1, 2)
+        return bool((self.clearance(points) >= self.obstacle_m).all())
 
     def progress(self, now_s: float) -> float:
         """How far along the synchronised lines (1 when not ``capt``)."""
@@ -73,6 +90,8 @@ class ReformMotion:
         if self.mode == "yield" and self.ids:
             here = np.array([positions.get(rid, tuple(self.s[k])) for k, rid in enumerate(self.ids)], float)
             waits = yield_waits(here, self.g, self.safety_m, self._yielder)
+            if self.clearance is not None:
+                waits |= obstacle_waits(here, self.g, self.clearance, self.obstacle_m)
         for k, rid in enumerate(self.ids):
             if waits[k]:
                 x, y = positions[rid]

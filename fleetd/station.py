@@ -13,8 +13,9 @@ What the group does in each coordinator state:
   CAPT's lines are done) -> success_p.
 * keep_formation: the leader is sent along the planned route to the current goal at a
   speed that drops while followers lag; followers are told ``movement`` towards their
-  slots around the leader's reported pose.  With ``mission.formation_auto`` the shape is
-  chosen from the free width ahead (`fleetd.group_formation`); a change fires
+  slots behind the leader's reported pose, along its trail (``mission.formation_frame``).
+  With ``mission.formation_auto`` the shape is chosen from the room ahead
+  (`fleetd.group_formation`); a change fires
   ``transformation`` (back to reform).  At the last goal, once every robot holds its slot ->
   success_m, the mission is done.
 """
@@ -48,11 +49,12 @@ from fleetd.coordinator import (
 )
 from fleetd.formation.shapes import shape
 from fleetd.group_formation import GroupFormation
-from fleetd.reform_motion import ReformMotion
+from fleetd.mapping.local_layer import LocalLayer
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.mission import Mission, Point
-from fleetd.mapping.local_layer import LocalLayer
+from fleetd.reform_motion import ReformMotion
 from fleetd.planning import PlanningError, make_planner
+from fleetd.planning.planner import PlanInfo
 from fleetd.planning.smoothing import in_sight
 from fleetd.planning.trajectory import Trajectory, TrajectoryLimits, plan_trajectory
 from fleetd.registry import FleetRegistry, RobotRecord
@@ -142,11 +144,11 @@ class Station:
         self.route = []
 
     def on_scan(self, scan: LidarScan, now: float) -> None:
-        """The leader's lidar: returns that are not the group go into the local layer (S7)."""
-        if self.local_layer is None:
-            return
+        """The leader's lidar: returns that are not the group go into the local layer (S7).  Dropped
+        while a robot online has not reported where it is (its returns would become an obstacle)."""
         leader = self.registry.leader()
-        if leader is None or leader.state is None or scan.robot_id != leader.robot_id:
+        if self.local_layer is None or leader is None or leader.state is None or scan.robot_id != leader.robot_id \
+                or any(r.online and r.state is None for r in self.registry.robots.values()):
             return
         p = leader.state.pose
         robots = [(r.state.pose.x_m, r.state.pose.y_m) for r in self.registry.robots.values()
@@ -178,6 +180,11 @@ class Station:
         if 0 <= r < layer.shape[0] and 0 <= c < layer.shape[1] and layer.overlay()[r, c]:
             raise GoalRejected(index, goal, f"is within {layer.inflate_m:g} m of an obstacle seen by "
                                             f"{' and '.join(layer.sources_near(r, c))}")
+
+    def _seen(self) -> list[np.ndarray]:
+        """The obstacle cells the lidar and the drone map added (not inflated)."""
+        layer = self.local_layer
+        return [layer.lidar_mask(), layer.drone.astype(bool)] if layer is not None else []
 
     def _overlay(self):
         """The cells the lidar and the drone map blocked, over the planning grid (None without a grid)."""
@@ -236,6 +243,8 @@ class Station:
         self.transitions.append(t)
         log.info("coordinator %s --%s--> %s (robots: %s)", t.source.value, t.input.value, t.target.value, t.output.value)
         self._reform = None
+        if t.source is CS.REFORM and t.target is CS.KEEP_FORMATION and self._anchor is not None:
+            self.group.formed(self._anchor, len(self.registry.active()))
         if t.target is not CS.REFORM:
             self._anchor = None
         else:
@@ -344,7 +353,8 @@ class Station:
         goals = {rec.robot_id: anchor.compose(dx, dy) for rec, (dx, dy) in followers}
         if self._reform is None or set(self._reform.ids) != set(goals):
             self._reform = ReformMotion(m.reform_mode, here, goals, now, m.follower_speed_mps * REFORM_SPEED_SHARE,
-                                        m.reform_safety_m, m.robot_radius_m)
+                                        m.reform_safety_m, m.robot_radius_m, self.group.clearance(self._seen()),
+                                        m.robot_radius_m + m.formation_margin_m)
         for rid, t in self._reform.targets(now, here).items():
             rec = self.registry.robots[rid]
             yaw = rec.state.pose.yaw_rad if t.hold else anchor.yaw if t.yaw is None else t.yaw
@@ -380,19 +390,16 @@ class Station:
         self.group.remember(lp)
         if self.group.auto and now - self._chosen_at >= CHOOSE_PERIOD_S:
             self._chosen_at = now
-            layer = self.local_layer
-            seen = [layer.lidar_mask(), layer.drone.astype(bool)] if layer is not None else []
-            pick = self.group.choose(lp, self.route, len(self.registry.active()), seen)
+            pick = self.group.choose(lp, self.route, len(self.registry.active()), self._seen())
             if pick != self.formation:
                 log.info("free width %.1f m: re-forming from %s into %s", self.group.free_width_m, self.formation, pick)
                 self.set_formation(pick, now, auto=True)
                 return self._reform_slots(leader, now)
 
         followers = self._follower_offsets()
-        slots: dict[str, Slot] = {}
-        for rec, (dx, dy) in followers:
-            slots[rec.robot_id] = Slot(Pose(*lp.compose(dx, dy), lp.yaw), leader.state.v_mps,
-                                       leader.state.omega_radps, m.follower_speed_mps)
+        placed = self.group.place(lp, leader.state.v_mps, leader.state.omega_radps,
+                                  {rec.robot_id: off for rec, off in followers})
+        slots = {rid: Slot(pose, v, w, m.follower_speed_mps) for rid, (pose, v, w) in placed.items()}
         self._record_errors(slots)
         lag = max(self.slot_errors.values(), default=0.0)
         factor = min(1.0, max(0.0, (m.lag_stop_m - lag) / (m.lag_stop_m - m.lag_slowdown_m))) \
@@ -476,19 +483,6 @@ class Station:
 PLAN_RETRY_S = 1.0
 CHOOSE_PERIOD_S = 0.5   # how often the automatic formation choice looks at the room ahead
 REFORM_SPEED_SHARE = 0.6   # CAPT's lines are timed for this share of the followers' top speed (they must also turn)
-
-
-@dataclass(frozen=True)
-class PlanInfo:
-    """The last global plan: when, to where, and how it went (the route itself is `Station.route`)."""
-
-    planner: str
-    stamp_s: float = 0.0
-    goal: Point | None = None
-    error: str | None = None
-    planning_ms: float | None = None
-    count: int = 0
-    expansions: int | None = None
 
 
 def _pose(rec: RobotRecord) -> Pose:

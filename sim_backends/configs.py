@@ -32,7 +32,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
                     "leader_speed_mps": m.leader_speed_mps,
                     "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots),
                     "formation_auto": m.formation_auto, "formation_preference": list(m.formation_preference),
-                    "reform_mode": m.reform_mode,
+                    "reform_mode": m.reform_mode, "formation_frame": m.formation_frame,
                     "robot_radius_m": max(r.radius_m for r in scenario.robots)},
     }
     if drone_url and scenario.drone is not None:
@@ -57,5 +57,6 @@ def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None
         initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
         limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps),
         marker_id=scenario.marker_ids()[robot.id],
-        control=ControlConfig(local_planner=robot.local_planner, track=robot.track_law, track_gains=robot.track_gains),
+        control=ControlConfig(local_planner=robot.local_planner, track=robot.track_law, track_gains=robot.track_gains,
+                              reform=robot.reform_law, reform_gains=robot.reform_gains),
     )

@@ -15,6 +15,7 @@ import numpy as np
 from agents.agent import Agent
 from agents.wire.messages import RobotRole
 from fleetd.coordinator import CoordinatorState
+from fleetd.formation.shapes import shape
 from fleetd.station import Station
 from sim_backends.configs import agent_config_for, station_config_for
 from sim_backends.inprocess_driver import InProcessDriver
@@ -69,7 +70,8 @@ class InProcessRuntime:
         self._agent_every = max(1, round(hz / agent_hz))
         self._station_every = max(1, round(hz / station_hz))
         self._tick = 0
-        self.formation = FormationErrorStats()
+        self.formation = FormationErrorStats(frame=self.station.cfg.mission.formation_frame)
+        self._formed_at = None   # the station's last formed-at anchor the metric has restarted its trail at
         self._leader = scenario.leader.id
         self._followers = [r.id for r in scenario.robots if r.role is RobotRole.FOLLOWER]
 
@@ -81,12 +83,18 @@ class InProcessRuntime:
         for rid, sensor, msg in out.sensors:
             self.drivers[rid].deliver(sensor, msg)
         if self._tick % self._agent_every == 0:
+            states = []
             for rid, agent in self.agents.items():
                 result = agent.step(now, self.drivers[rid].read())
                 self.drivers[rid].set_velocity(result.velocity)
                 self.station.on_robot_state(result.state, now)
+                states.append(result.state)
                 if result.scan_to_forward is not None:
                     self.station.on_scan(result.scan_to_forward, now)
+            for agent in self.agents.values():
+                if agent.listens_to_peers:
+                    for state in states:
+                        agent.on_peer_state(state, now)
         if self._tick % self._station_every == 0:
             st = self.station.step(now)
             for cmd in st.commands:
@@ -97,7 +105,13 @@ class InProcessRuntime:
                 if st.group is not None:
                     agent.on_group(st.group, now)
             if self.station.coordinator.state is CoordinatorState.KEEP_FORMATION and self._followers:
-                self.formation.add(self.world.truth(), self._leader, self.station.follower_offsets())
+                truth = self.world.truth()
+                if self.station.group.formed_at is not self._formed_at:
+                    self._formed_at = self.station.group.formed_at
+                    spacing = self.station.cfg.mission.spacing_m
+                    length = shape(self.station.formation).length_m(len(self.agents), spacing)
+                    self.formation.formed(truth, self._leader, self._formed_at.yaw, length)
+                self.formation.add(truth, self._leader, self.station.follower_offsets())
 
     def run(self, time_limit_s: float | None = None) -> MissionMetrics:
         """Run the scenario's mission to completion or the time limit."""

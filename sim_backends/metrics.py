@@ -2,28 +2,43 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from agents.geometry import Pose
 from agents.wire.messages import SimTruth
+from fleetd.formation.trail import Trail
 
 
 @dataclass
 class FormationErrorStats:
-    """Distances (m) of each follower's true position from its slot around the leader's true pose."""
+    """Distances (m) of each follower's true position from its slot around the leader's true pose:
+    in ``frame`` "trail", along the leader's true trail since the group last formed (as the
+    station places slots, `fleetd.formation.trail`), in "leader" rigid in the leader's frame."""
 
+    frame: str = "trail"
     samples: int = 0
     total: float = 0.0
     squares: float = 0.0
     max: float = 0.0
+    trail: Trail = field(default_factory=lambda: Trail(length_m=60.0))
+
+    def formed(self, truth: SimTruth, leader_id: str, yaw_rad: float, length_m: float) -> None:
+        """The group finished forming, facing ``yaw_rad``, ``length_m`` long: the trail restarts as
+        that straight line behind the true leader (as the station's does behind its estimate)."""
+        lp = next(r.pose for r in truth.robots if r.robot_id == leader_id)
+        self.trail.reset_straight(Pose(lp.x_m, lp.y_m, yaw_rad), length_m)
 
     def add(self, truth: SimTruth, leader_id: str, offsets: dict[str, tuple[float, float]]) -> None:
         """``offsets``: each follower's slot in the leader's frame, as the station holds it."""
         poses = {r.robot_id: r.pose for r in truth.robots}
         lp = poses[leader_id]
         leader = Pose(lp.x_m, lp.y_m, lp.yaw_rad)
-        for rid, (dx, dy) in offsets.items():
-            sx, sy = leader.compose(dx, dy)
+        self.trail.add(leader.x, leader.y)
+        if self.frame == "trail":
+            slots = {rid: (p.x, p.y) for rid, p in self.trail.place(leader, offsets).items()}
+        else:
+            slots = {rid: leader.compose(dx, dy) for rid, (dx, dy) in offsets.items()}
+        for rid, (sx, sy) in slots.items():
             e = math.hypot(poses[rid].x_m - sx, poses[rid].y_m - sy)
             self.samples += 1
             self.total += e

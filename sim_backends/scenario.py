@@ -97,6 +97,9 @@ class RobotSpec(FrozenConfig):
     # The law that tracks the robot's slot or reference (agents.control.REGISTRY), and its gains.
     track_law: str = "slot_pursuit"
     track_gains: dict[str, float] = {}
+    # The law that takes the robot to a new slot while the group re-forms, and its gains.
+    reform_law: str = "slot_pursuit"
+    reform_gains: dict[str, float] = {}
     # The ArUco marker (DICT_4X4_50) on the robot's top; default: its position in the list, from 1.
     marker_id: int | None = Field(default=None, ge=0, le=49)
 
@@ -149,6 +152,8 @@ class MissionSpec(FrozenConfig):
     goals_m: Annotated[list[Point], Field(min_length=1)]
     formation: str = "wedge"
     spacing_m: float = Field(default=2.0, gt=0)
+    # Slots behind the leader along its trail, or rigid in its frame (docs/formation.md).
+    formation_frame: Literal["trail", "leader"] = "leader"
     leader_speed_mps: float = Field(default=0.6, gt=0)
     # The station's global planner (fleetd.planning.PLANNERS): straight_line, astar, jump_point, dstar_lite.
     planner: str = "straight_line"

@@ -12,6 +12,7 @@ from agents.control.law import (
     MotionLimits,
     SlotReference,
     make_controller,
+    uses_neighbours,
 )
 
-__all__ = ["REGISTRY", "Controller", "MotionLimits", "SlotReference", "make_controller"]
+__all__ = ["REGISTRY", "Controller", "MotionLimits", "SlotReference", "make_controller", "uses_neighbours"]

@@ -28,6 +28,9 @@ class MotionLimits:
 
 
 class Controller(Protocol):
+    """A law may set the class attribute ``uses_neighbours = True``: the agent then listens to the
+    other robots' states and passes the near ones in `SlotReference.neighbours`."""
+
     def compute(self, pose: Pose, ref: SlotReference, limits: MotionLimits) -> tuple[float, float]:
         """Body-frame command (v in m/s, omega in rad/s) within ``limits``."""
         ...
@@ -49,6 +52,11 @@ def make_controller(name: str, **gains: float) -> Controller:
     except KeyError:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(sorted(REGISTRY))}") from None
     return factory(**gains)
+
+
+def uses_neighbours(controller: Controller) -> bool:
+    """Whether ``controller`` reads `SlotReference.neighbours` (so the agent must hear its peers)."""
+    return bool(getattr(controller, "uses_neighbours", False))
 
 
 def clamp(x: float, lo: float, hi: float) -> float:

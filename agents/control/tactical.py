@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from agents.control.law import MotionLimits, SlotReference, clamp, register
 from agents.geometry import Pose, wrap_angle
@@ -37,6 +38,13 @@ class TacticalReform:
     k_v: float = 0.5
     k_omega: float = 1.5
     arrive_m: float = 0.05
+    # 0: as printed; 1: v is scaled by max(0, cos(alpha - theta)), so a robot facing away from
+    # its slot turns before it drives (as printed, v = k_v*l at any heading swings it wide).
+    face_first: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.face_first not in (0.0, 1.0):
+            raise ValueError(f"face_first must be 0 or 1, not {self.face_first}")
 
     def compute(self, pose: Pose, ref: SlotReference, limits: MotionLimits) -> tuple[float, float]:
         dx, dy = ref.pose.x - pose.x, ref.pose.y - pose.y
@@ -45,8 +53,11 @@ class TacticalReform:
             omega = self.k_omega * wrap_angle(ref.pose.yaw - pose.yaw)
             return 0.0, clamp(omega, -limits.omega_max_radps, limits.omega_max_radps)
         alpha = math.atan2(dy, dx)
+        heading_error = wrap_angle(alpha - pose.yaw)
         v = self.k_v * dist
-        omega = self.k_omega * wrap_angle(alpha - pose.yaw)
+        if self.face_first:
+            v *= max(0.0, math.cos(heading_error))
+        omega = self.k_omega * heading_error
         return (clamp(v, limits.v_min_mps, limits.v_max_mps),
                 clamp(omega, -limits.omega_max_radps, limits.omega_max_radps))
 
@@ -54,6 +65,7 @@ class TacticalReform:
 @register("tactical_keep")
 @dataclass(frozen=True)
 class TacticalKeep:
+    uses_neighbours: ClassVar[bool] = True
     k_v: float = 1.0
     k_c: float = 1.0
     k_eps: float = 0.6

@@ -3,7 +3,7 @@
 =========================================  ==================  ==========================
 key expression                             message             publisher -> subscriber
 =========================================  ==================  ==========================
-fleet/<f>/robot/<id>/state                 RobotState          agent -> station
+fleet/<f>/robot/<id>/state                 RobotState          agent -> station, agents (*)
 fleet/<f>/robot/<id>/cmd                   SlotCommand         station -> agent
 fleet/<f>/robot/<id>/scan                  LidarScan (binary)  agent (leader) -> station
 fleet/<f>/robot/<id>/camera_fix            CameraFix           station (map service) -> agent
@@ -18,6 +18,8 @@ fleet/<f>/sim/robot/<id>/gps               GpsFix              simulated robot -
 fleet/<f>/sim/robot/<id>/scan              LidarScan (binary)  simulated robot -> its driver
 fleet/<f>/sim/robot/<id>/cmd_vel           VelocityCommand     driver -> simulated robot
 =========================================  ==================  ==========================
+
+(*) only agents whose control law reads its neighbours (``tactical_keep``).
 
 Presence is by liveliness tokens: ``fleet/<f>/alive/station``, ``fleet/<f>/alive/agent/<id>``
 and ``fleet/<f>/alive/sim``; a token disappears when its process dies or loses the bus.

@@ -111,6 +111,8 @@ class RobotState(WireModel):
     # Camera fixes (robot seen from above) fused, and refused by the innovation gate, so far.
     camera_fixes: int = 0
     camera_fixes_refused: int = 0
+    # Other robots heard within the control law's neighbour range (only a law that reads them, S14).
+    neighbours: int = Field(default=0, ge=0)
 
 
 class SlotCommand(WireModel):

@@ -23,6 +23,7 @@ def _shape_out(name: str, n: int, spacing_m: float) -> FormationShapeOut:
     return FormationShapeOut(
         name=name, description=s.description, slots=[Point(x_m=float(x), y_m=float(y)) for x, y in slots],
         width_m=round(s.width_m(n, spacing_m), 3), length_m=round(s.length_m(n, spacing_m), 3),
+        left_m=round(s.extent_m(n, spacing_m)[0], 3), right_m=round(s.extent_m(n, spacing_m)[1], 3),
         symmetry_order=len(full), symmetry_order_moving=len(moving),
         configurations=count_configurations(full, [1] * n),
         configurations_moving=count_configurations(moving, [1] * n),
@@ -35,7 +36,9 @@ def install(api: APIRouter, rt: StationRuntime) -> None:
         st = rt.station
         n = max(1, len(st.registry.active()))
         spacing = st.cfg.mission.spacing_m
+        sides = st.group.free_sides_m or (None, None)
         return FormationsOut(current=st.formation, auto=st.group.auto, free_width_m=st.group.free_width_m,
+                             free_left_m=sides[0], free_right_m=sides[1],
                              group_size=n, spacing_m=spacing,
                              state=st.coordinator.state.value,
                              shapes=[_shape_out(name, n, spacing) for name in SHAPES])

@@ -61,6 +61,7 @@ class RobotOut(BaseModel):
     camera: CameraSightingOut | None = None
     camera_fixes_fused: int | None = Field(default=None, description="camera fixes the agent fused so far")
     camera_fixes_refused: int | None = Field(default=None, description="... and refused by its innovation gate")
+    neighbours: int | None = Field(default=None, description="other robots its control law hears within range (S14)")
 
 
 class TransitionOut(BaseModel):
@@ -217,6 +218,8 @@ class FormationShapeOut(BaseModel):
     description: str
     slots: list[Point] = Field(description="offsets in the leader's frame (x forward, y left), the leader's first")
     width_m: float = Field(description="extent across the direction of travel (slot centres)")
+    left_m: float = Field(description="how far the slot centres reach left of the leader's line")
+    right_m: float = Field(description="how far the slot centres reach right of the leader's line")
     length_m: float = Field(description="extent along the direction of travel")
     symmetry_order: int = Field(description="rotations and reflections that map the slots onto themselves")
     symmetry_order_moving: int = Field(description="of those, the ones that keep the direction of travel")
@@ -231,6 +234,8 @@ class FormationsOut(BaseModel):
     current: str
     auto: bool = Field(description="whether the station chooses the shape from the free width ahead")
     free_width_m: float | None = Field(default=None, description="the narrowest free width it last saw ahead")
+    free_left_m: float | None = Field(default=None, description="the least room it last saw left of the route")
+    free_right_m: float | None = Field(default=None, description="the least room it last saw right of the route")
     state: str = Field(description="the coordinator's state")
     group_size: int
     spacing_m: float

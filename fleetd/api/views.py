@@ -30,7 +30,8 @@ def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:
         var_yaw_rad2=s.var_yaw_rad2, automaton=s.automaton.value, at_slot=s.at_slot, halt=s.halt.value,
         slot_error_m=rt.station.slot_errors.get(rec.robot_id), stamp_s=s.stamp_s, dropped_messages=s.dropped_messages,
         marker_id=s.marker_id, camera=camera_view(rt.camera_fixes.get(rec.robot_id)),
-        camera_fixes_fused=s.camera_fixes, camera_fixes_refused=s.camera_fixes_refused)
+        camera_fixes_fused=s.camera_fixes, camera_fixes_refused=s.camera_fixes_refused,
+        neighbours=s.neighbours)
 
 
 def camera_view(fix: CameraFix | None) -> CameraSightingOut | None:

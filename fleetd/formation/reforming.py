@@ -7,8 +7,8 @@ robots come within the safety distance ``safety_m`` (d), the one nearer its own 
 and lets the other pass (step ⑤: if d_ig > d_jg, R_j waits, else R_i).  "Lets pass" is
 kept until the two are more than d apart again: re-deciding at every instant makes the two
 take turns, each step bringing the mover nearer its slot than the one waiting, and walks
-both into the crossing point.  A static obstacle within d of a robot's next position makes
-it wait the same way (an obstacle never gives way).  Nothing in the rule keeps a moving
+both into the crossing point.  A robot whose next step brings it nearer a static obstacle
+within d waits the same way (an obstacle never gives way; `obstacle_waits`).  Nothing in the rule keeps a moving
 robot off one that has already arrived (it is nearest its slot, so it is the one that
 "waits"), and robots can hold each other up in a cycle: `simulate_yield` counts both
 (collisions, deadlocks) rather than hide them.
@@ -134,6 +134,18 @@ def yield_waits(positions, goals, safety_m: float, yielder: dict[tuple[int, int]
     return waits
 
 
+def obstacle_waits(positions, goals, clearance, safety_m: float, step_m: float = 0.1) -> np.ndarray:
+    """The thesis's rule for static obstacles: a robot whose next ``step_m`` toward its goal brings
+    it nearer an obstacle that is within ``safety_m`` waits (an obstacle never gives way).  Moving
+    away from or along an obstacle is allowed, so a robot that starts near a wall is not stuck.
+    ``clearance``: world points (n x 2) -> distance (m) to the nearest obstacle."""
+    pos, goal = np.asarray(positions, float).reshape(-1, 2), np.asarray(goals, float).reshape(-1, 2)
+    to_goal = np.linalg.norm(goal - pos, axis=1)
+    step = np.minimum(step_m, to_goal)[:, None] * (goal - pos) / np.maximum(to_goal, 1e-12)[:, None]
+    here, ahead = clearance(pos), clearance(pos + step)
+    return (to_goal > 1e-9) & (ahead < safety_m) & (ahead < here - 1e-9)
+
+
 def simulate_yield(starts, goals_assigned, params: ReformParams, obstacles: list | None = None) -> ReformResult:
     """The thesis's rule, stepped every ``dt_s`` (robot i drives at goal i)."""
     pos = np.array(starts, float)
@@ -157,7 +169,7 @@ def simulate_yield(starts, goals_assigned, params: ReformParams, obstacles: list
         direction = (goal - pos) / np.maximum(to_goal, 1e-12)[:, None]
         nxt = pos + direction * step[:, None]
         if obs:
-            waits |= _obstacle_clearance(nxt, obs) < d
+            waits |= obstacle_waits(pos, goal, lambda p: _obstacle_clearance(p, obs), d, max(float(step.max()), 1e-6))
         moving = active & ~waits
         pos = np.where(moving[:, None], nxt, pos)
         t += params.dt_s

@@ -95,6 +95,11 @@ class Shape:
         y = self.slots(n, spacing_m)[:, 1]
         return float(y.max() - y.min())
 
+    def extent_m(self, n: int, spacing_m: float) -> tuple[float, float]:
+        """How far the slot centres reach to the left and to the right of the leader's line (m, >= 0)."""
+        y = self.slots(n, spacing_m)[:, 1]
+        return max(0.0, float(y.max())), max(0.0, float(-y.min()))
+
     def length_m(self, n: int, spacing_m: float) -> float:
         """Extent along the direction of travel (slot centres), metres."""
         x = self.slots(n, spacing_m)[:, 0]

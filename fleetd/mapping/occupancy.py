@@ -71,6 +71,23 @@ def inflation_disk(inflate_m: float, res_m: float) -> np.ndarray:
     return ((xx * xx + yy * yy) <= r * r + 1e-9).astype(np.uint8)
 
 
+def clearance_lookup(blocked: np.ndarray, res_m: float, x0_m: float, y0_m: float):
+    """A function from world points (n x 2, m) to their distance (m) from the nearest blocked cell
+    of ``blocked`` (row 0 at ``y0_m``), by a Euclidean distance transform; 0 outside the grid."""
+    dist = cv2.distanceTransform((blocked == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * res_m
+
+    def clearance(points: np.ndarray) -> np.ndarray:
+        p = np.asarray(points, float).reshape(-1, 2)
+        rows = np.floor((p[:, 1] - y0_m) / res_m).astype(int)
+        cols = np.floor((p[:, 0] - x0_m) / res_m).astype(int)
+        inside = (rows >= 0) & (rows < dist.shape[0]) & (cols >= 0) & (cols < dist.shape[1])
+        out = np.zeros(len(p))
+        out[inside] = dist[rows[inside], cols[inside]]
+        return out
+
+    return clearance
+
+
 def build_occupancy(bounds_m: tuple[float, float, float, float], res_m: float, polygons_m: list[np.ndarray],
                     seen: np.ndarray, inflate_m: float) -> OccupancyGrid:
     """Rasterise obstacle polygons (world metres) over ``bounds_m`` (x0, y0, x1, y1).

@@ -7,6 +7,7 @@ return the shortened route (`fleetd.planning.route`).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable, Protocol
 
 from fleetd.mapping.world_map import WorldMap
@@ -22,6 +23,20 @@ class GlobalPlanner(Protocol):
         """Waypoints after ``start``, ending at ``goal``; raises a `PlanningError` (e.g. `NoPath`).
         ``overlay`` (grid planners) blocks further cells of the planning grid (the lidar's layer)."""
         ...
+
+
+@dataclass(frozen=True)
+class PlanInfo:
+    """The station's last global plan: when (s), to where, and how it went (the route itself is
+    `fleetd.station.Station.route`)."""
+
+    planner: str
+    stamp_s: float = 0.0
+    goal: Point | None = None
+    error: str | None = None
+    planning_ms: float | None = None
+    count: int = 0
+    expansions: int | None = None
 
 
 class StraightLinePlanner:

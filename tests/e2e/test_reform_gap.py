@@ -47,6 +47,10 @@ def test_reform_gap_through_the_api(tmp_path):
         assert fleet["collisions"] == 0
         truth = obs.latest_truth()
         assert truth is not None and truth.collisions == 0
+        # the followers' formation-keeping law (S14) heard its neighbours over the bus
+        with obs.lock:
+            heard = {rid: max(s.neighbours for s in states) for rid, states in obs.states.items()}
+        assert all(heard.get(rid, 0) >= 1 for rid in ("r2", "r3", "r4")) and heard.get("r1") == 0, heard
     finally:
         stop.set()
         obs.close()

@@ -109,3 +109,50 @@ def test_a_restarted_station_can_release_the_estop():
     assert a.step(5.0, odo(5.0)).state.halt is HaltReason.ESTOP
     a.on_group(GroupCommand(stamp_s=9.0, seq=0, estop=False), 9.0)   # new station, seq from 0
     assert a.step(9.0, odo(9.0)).state.halt is not HaltReason.ESTOP
+
+
+def _state(rid, t, x, y):
+    from agents.wire.messages import RobotRole, RobotState
+    return RobotState(stamp_s=t, robot_id=rid, role=RobotRole.FOLLOWER, pose=Pose2D(x_m=x, y_m=y, yaw_rad=0.0),
+                      v_mps=0.0, omega_radps=0.0, var_x_m2=0.01, var_y_m2=0.01, var_yaw_rad2=0.01,
+                      automaton=RobotAutomatonState.FORMATION)
+
+
+def test_a_keep_law_hears_near_fresh_peers_and_is_pushed_away_from_them():
+    from agents.config import ControlConfig
+
+    cfg = AgentConfig(robot_id="r2", control=ControlConfig(track="tactical_keep", neighbour_range_m=3.0,
+                                                           neighbour_timeout_s=0.5))
+    assert Agent(cfg).listens_to_peers and not Agent(CFG).listens_to_peers
+
+    def forward_speed(peers):
+        a = Agent(cfg)
+        a.on_heartbeat(hb(0.0), 0.0)
+        a.on_command(slot(0.0, 1, x=1.0, mode=AutomatonInput.MOVEMENT), 0.0)   # its slot 1 m ahead
+        for rid, x in peers:
+            a.on_peer_state(_state(rid, 0.0, x, 0.0), 0.0)
+        out = a.step(0.04, odo(0.04))
+        return out.velocity.v_mps, out.state.neighbours
+
+    alone, heard = forward_speed([])
+    assert heard == 0 and alone == pytest.approx(0.6)        # k_eps * 1 m
+    # a neighbour 0.5 m ahead (inside d = 1 m) holds it back; one 10 m away and its own report do not count
+    pushed, heard = forward_speed([("r3", 0.5), ("r4", 10.0), ("r2", 0.1)])
+    assert heard == 1 and pushed == pytest.approx(0.6 - 1.0 * (1.0 - 0.5) / 0.5 * 0.5)
+
+
+def test_a_peer_that_went_quiet_is_forgotten():
+    from agents.config import ControlConfig
+
+    a = Agent(AgentConfig(robot_id="r2", control=ControlConfig(track="tactical_keep", neighbour_timeout_s=0.5)))
+    a.on_peer_state(_state("r3", 0.0, 0.5, 0.0), 0.0)
+    assert len(a.neighbours(a.fusion.estimate.pose, 0.4)) == 1
+    assert a.neighbours(a.fusion.estimate.pose, 0.6) == ()
+
+
+def test_a_law_without_neighbours_ignores_peer_reports():
+    a = Agent(CFG)
+    a.on_peer_state(_state("r3", 0.0, 0.5, 0.0), 0.0)
+    a.on_heartbeat(hb(0.0), 0.0)
+    a.on_command(slot(0.0, 1), 0.0)
+    assert a.step(0.04, odo(0.04)).state.neighbours == 0

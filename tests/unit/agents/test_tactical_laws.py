@@ -58,3 +58,24 @@ def test_keep_law_pushes_away_a_neighbour_closer_than_the_separation():
     assert v < 0.5                                   # it holds back
     far = SlotReference(Pose(0, 0, 0), group_velocity=(0.5, 0.0), neighbours=((1.5, 0.0),))
     assert law.compute(Pose(0, 0, 0), far, LIM)[0] == pytest.approx(0.5)
+
+
+def test_reform_law_as_printed_drives_while_facing_away_and_face_first_turns_before():
+    slot = SlotReference(Pose(-2.0, 0.0, 0.0))           # behind the robot
+    printed = make_controller("tactical_reform", k_v=0.5)
+    v, _ = printed.compute(Pose(0, 0, 0), slot, LIM)
+    assert v == pytest.approx(0.8)                        # k_v * l = 1.0, clamped: it swings wide
+    facing = make_controller("tactical_reform", k_v=0.5, face_first=1)
+    v, w = facing.compute(Pose(0, 0, 0), slot, LIM)
+    assert v == 0.0 and abs(w) > 0                        # cos(pi) < 0: turn on the spot first
+    v, _ = facing.compute(Pose(0, 0, 0), SlotReference(Pose(1.0, 1.0, 0.0)), LIM)
+    assert v == pytest.approx(0.5 * math.sqrt(2) * math.cos(math.pi / 4))
+    with pytest.raises(ValueError, match="face_first must be 0 or 1"):
+        make_controller("tactical_reform", face_first=0.5)
+
+
+def test_only_the_keep_law_reads_neighbours():
+    from agents.control import uses_neighbours
+
+    assert uses_neighbours(make_controller("tactical_keep"))
+    assert not any(uses_neighbours(make_controller(n)) for n in ("tactical_reform", "slot_pursuit", "kanayama"))

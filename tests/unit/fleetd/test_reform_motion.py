@@ -35,3 +35,47 @@ def test_yield_holds_the_one_nearer_its_slot_until_the_other_has_passed():
     assert still["b"].hold and not still["a"].hold
     gone = rm.targets(3.0, {"a": (3.0, 0.0), "b": (1.5, 0.6)})
     assert not gone["b"].hold and math.isclose(gone["b"].x, 0.0)
+
+
+def _wall_clearance(x_wall: float):
+    """Distance to a wall filling x >= x_wall (analytic)."""
+    import numpy as np
+    return lambda p: np.maximum(0.0, x_wall - np.asarray(p, float).reshape(-1, 2)[:, 0])
+
+
+def test_yield_holds_a_follower_whose_next_step_nears_an_obstacle_within_the_distance():
+    goals = {"a": (9.7, 0.0), "b": (0.0, 5.0)}             # a's slot is too near the wall to reach
+    rm = ReformMotion("yield", {"a": (0.0, 0.0), "b": (0.0, 0.0)}, goals, 0.0, 0.5, 1.0, 0.3,
+                      clearance=_wall_clearance(10.0), obstacle_m=0.6)
+    assert not rm.targets(0.0, {"a": (5.0, 0.0), "b": (0.0, 2.0)})["a"].hold        # 5 m from the wall
+    assert not rm.targets(1.0, {"a": (9.25, 0.0), "b": (0.0, 2.0)})["a"].hold    # next step still 0.65 m off
+    held = rm.targets(2.0, {"a": (9.35, 0.0), "b": (0.0, 2.0)})["a"]             # its next step is 0.55 m off
+    assert held.hold and (held.x, held.y) == (9.35, 0.0)
+    # moving away from (or along) the wall is never held: a follower that starts near one can leave
+    rm = ReformMotion("yield", {"a": (9.8, 0.0)}, {"a": (5.0, 0.0)}, 0.0, 0.5, 1.0, 0.3,
+                      clearance=_wall_clearance(10.0), obstacle_m=0.6)
+    assert not rm.targets(0.0, {"a": (9.8, 0.0)})["a"].hold
+
+
+def test_capt_runs_as_yield_when_a_line_passes_near_an_obstacle():
+    starts, goals = {"a": (0.0, 0.0), "b": (0.0, 3.0)}, {"a": (4.0, 0.0), "b": (2.0, 3.0)}
+    clear = ReformMotion("capt", starts, goals, 0.0, 0.5, 1.0, 0.3, clearance=_wall_clearance(10.0), obstacle_m=0.6)
+    near = ReformMotion("capt", starts, goals, 0.0, 0.5, 1.0, 0.3, clearance=_wall_clearance(4.3), obstacle_m=0.6)
+    assert clear.mode == "capt" and near.mode == "yield"
+
+
+def test_clearance_lookup_is_the_distance_to_the_nearest_blocked_cell():
+    import numpy as np
+
+    from fleetd.mapping.occupancy import clearance_lookup
+
+    res = 0.1
+    blocked = np.zeros((100, 200), np.uint8)      # 20 m x 10 m from (0, 0)
+    blocked[:, 150:] = 1                          # a wall from x = 15 m
+    blocked[40:60, 20:40] = 1                     # a box x 2..4, y 4..6
+    look = clearance_lookup(blocked, res, 0.0, 0.0)
+    d = look(np.array([[10.05, 5.05], [14.55, 1.05], [3.05, 8.05], [-1.0, 0.0]]))
+    assert d[0] == pytest.approx(min(15.0 - 10.05, 10.05 - 4.0), abs=res)
+    assert d[1] == pytest.approx(0.45, abs=res)
+    assert d[2] == pytest.approx(2.05, abs=res)
+    assert d[3] == 0.0                            # off the grid

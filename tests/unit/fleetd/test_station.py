@@ -182,3 +182,30 @@ def test_no_sequence_of_inputs_moves_a_robot_in_stop_or_initial(seed):
         if st.coordinator.state in (CS.STOP, CS.INITIAL):
             assert all(c.mode is AutomatonInput.PAUSE and c.v_ref_mps == 0.0 and c.speed_limit_mps == 0.0
                        for c in out.commands)
+
+
+def test_a_scan_is_dropped_while_a_robot_online_has_not_said_where_it_is():
+    """Its returns would be taken for an obstacle: the group's own robots are told apart by their reports."""
+    from agents.wire.messages import LidarScan
+
+    cfg = CFG.model_copy(update={"planner": "astar"})
+    st = Station(cfg)
+    st.on_presence("r1", True, 0.0)
+    st.on_robot_state(state("r1", 0, 0, role=RobotRole.LEADER), 0.0)
+    st.on_presence("r2", True, 0.0)            # online, no state yet; it stands 3 m ahead of the leader
+    # two beams: 3 m ahead (r2) and 4 m to the left (a real obstacle), each seen twice (lidar_min_hits)
+    ranges = [math.inf] * 360
+    ranges[0], ranges[90] = 2.75, 4.0
+    scan = LidarScan(stamp_s=0.1, robot_id="r1", angle_min_rad=0.0, angle_increment_rad=math.radians(1),
+                     range_max_m=12.0, ranges_m=tuple(ranges))
+    for _ in range(2):
+        st.on_scan(scan, 0.1)
+    assert st.local_layer.obstacle_cells == 0
+    st.on_robot_state(state("r2", 3.0, 0.0), 0.2)
+    for _ in range(2):
+        st.on_scan(scan, 0.2)
+    mask = st.local_layer.lidar_mask()
+    rows, cols = np.nonzero(mask)
+    g = st.local_layer
+    xs, ys = g.x0_m + (cols + 0.5) * g.res_m, g.y0_m + (rows + 0.5) * g.res_m
+    assert len(xs) == 1 and (xs[0], ys[0]) == pytest.approx((0.0, 4.0), abs=g.res_m)   # only the obstacle
