@@ -1,7 +1,8 @@
 """Group control (S10, S13): the auction against scipy's ``linear_sum_assignment`` for n = 10,
 50, 200 (squared distances between random positions and slots; median of repeats, same run),
 and the station's step (coordinator + formation slots + assignment) per tick for 4, 12 and 50
-robots keeping formation, against the step for 4."""
+robots keeping formation, against the step for 4; and with slots along the leader's trail,
+against the rigid leader frame."""
 from __future__ import annotations
 
 import time
@@ -41,9 +42,9 @@ def _auction_rows() -> list[dict]:
     return rows
 
 
-def _station_with(n: int) -> tuple[Station, float]:
+def _station_with(n: int, frame: str = "leader") -> tuple[Station, float]:
     cfg = StationConfig.model_validate({"map": {"bounds_m": [-200, -200, 400, 200]},
-                                        "mission": {"formation": "wedge"}})
+                                        "mission": {"formation": "wedge", "formation_frame": frame}})
     st = Station(cfg)
     offs = [(0.0, 0.0)] + [(-1.4 * ((k + 1) // 2), 1.4 * ((k + 1) // 2) * (1 if k % 2 else -1)) for k in range(1, n)]
 
@@ -67,20 +68,38 @@ def _station_with(n: int) -> tuple[Station, float]:
     return st, 0.2
 
 
+def _leader_at(st: Station, t: float, x: float) -> None:
+    st.on_robot_state(RobotState(
+        stamp_s=t, robot_id="r01", role=RobotRole.LEADER, pose=Pose2D(x_m=x, y_m=0.0, yaw_rad=0.0), v_mps=0.6,
+        omega_radps=0.0, var_x_m2=0.01, var_y_m2=0.01, var_yaw_rad2=0.001,
+        automaton=RobotAutomatonState.FORMATION, at_slot=True), t)
+
+
+def _per_tick_ms(n: int, frame: str) -> float:
+    """The station's step with the leader driving on at 0.6 m/s (its report is part of the tick)."""
+    st, t0 = _station_with(n, frame)
+    ticks = [t0 + 0.05 * k for k in range(400)]
+    t = time.perf_counter()
+    for k, now in enumerate(ticks):
+        _leader_at(st, now, 0.03 * k)
+        st.step(now)
+    ms = 1000.0 * (time.perf_counter() - t) / len(ticks)
+    assert st.coordinator.state.value == "keep_formation"
+    return ms
+
+
 def _station_rows() -> list[dict]:
-    per_tick = {}
-    for n in (4, 12, 50):
-        st, t0 = _station_with(n)
-        ticks = [t0 + 0.05 * k for k in range(400)]
-        t = time.perf_counter()
-        for now in ticks:
-            st.step(now)
-        per_tick[n] = 1000.0 * (time.perf_counter() - t) / len(ticks)
-        assert st.coordinator.state.value == "keep_formation"
-    return [{"figure": f"station step (coordinator + formation slots) per tick, {n} robots keeping formation",
+    per_tick = {n: _per_tick_ms(n, "leader") for n in (4, 12, 50)}
+    trail = {n: _per_tick_ms(n, "trail") for n in (12, 50)}
+    rows = [{"figure": f"station step (coordinator + formation slots) per tick, {n} robots keeping formation",
              "value": round(per_tick[n], 4), "unit": "ms", "target": "", "reference": "the same with 4 robots",
              "reference_value": round(per_tick[4], 4), "ratio": round(per_tick[n] / per_tick[4], 2)}
             for n in (4, 12, 50)]
+    rows += [{"figure": f"the same, {n} robots, slots along the leader's trail (formation_frame = trail)",
+              "value": round(trail[n], 4), "unit": "ms", "target": "", "reference": f"rigid leader frame, {n} robots",
+              "reference_value": round(per_tick[n], 4), "ratio": round(trail[n] / per_tick[n], 2)}
+             for n in (12, 50)]
+    return rows
 
 
 def run() -> list[dict]:

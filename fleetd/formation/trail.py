@@ -8,8 +8,9 @@ is the point ``-dx`` metres back along the path the leader drove, moved ``dy`` a
 point's left normal; so a column drives exactly where the leader drove, and a wedge's wings
 keep their distance from that path through a bend.  Where a bend is so sharp for a slot's
 lateral offset dy that the offset path would fold back on itself (|curvature x dy| near 1,
-e.g. a turn on the spot at a waypoint), the slot blends to the rigid one.  Slots ahead of the leader (dx > 0) and
-any part of the offset beyond the recorded trail extend it straight.
+e.g. a turn on the spot at a waypoint), the slot blends to the rigid one.  Slots level with
+or ahead of the leader (dx >= 0) are rigid, and an offset beyond the recorded trail extends
+it straight.
 
 The tangent at a trail point is the chord over ``tangent_m`` either side of it, so that the
 noise of the leader's position estimate (a few cm over points ``step_m`` apart) does not
@@ -74,7 +75,10 @@ class Trail:
         # Points closer than half a step to the leader would give the first segment a direction
         # from the estimate's noise.
         here = (leader.x, leader.y)
-        pts = [here] + [p for p in reversed(self.points) if math.dist(p, here) > self.step_m / 2]
+        newest_first = list(reversed(self.points))
+        while newest_first and math.dist(newest_first[0], here) <= self.step_m / 2:
+            newest_first.pop(0)
+        pts = [here] + newest_first
         if len(pts) < 2:
             pts.append(leader.compose(-1.0, 0.0))
         arr = np.asarray(pts, float)
@@ -82,48 +86,49 @@ class Trail:
         return arr, s
 
     @staticmethod
-    def _at(arr: np.ndarray, s: np.ndarray, back_m: float) -> np.ndarray:
-        """The point ``back_m`` from the leader along the polyline, extended straight past its end."""
-        if back_m <= s[-1]:
-            return np.array([np.interp(back_m, s, arr[:, 0]), np.interp(back_m, s, arr[:, 1])])
-        end, before = arr[-1], arr[-2]
-        d = end - before
-        return end + d / max(float(np.hypot(*d)), 1e-9) * (back_m - s[-1])
+    def _at(arr: np.ndarray, s: np.ndarray, back_m: np.ndarray) -> np.ndarray:
+        """The points ``back_m`` (array, m) from the leader along the polyline (k x 2), extended
+        straight past its end."""
+        out = np.stack([np.interp(back_m, s, arr[:, 0]), np.interp(back_m, s, arr[:, 1])], axis=1)
+        past = back_m > s[-1]
+        if past.any():
+            d = arr[-1] - arr[-2]
+            d = d / max(float(np.hypot(*d)), 1e-9)
+            out[past] = arr[-1] + (back_m[past] - s[-1])[:, None] * d
+        return out
 
     def place(self, leader: Pose, offsets: dict[str, tuple[float, float]]) -> dict[str, TrailSlot]:
         """Each offset (leader frame, m) as a slot in the trail frame."""
+        keys = list(offsets)
+        if not keys:
+            return {}
+        off = np.array([offsets[k] for k in keys], float).reshape(-1, 2)
+        dx, dy = off[:, 0], off[:, 1]
         arr, s = self._polyline(leader)
-        out: dict[str, TrailSlot] = {}
-        for key, (dx, dy) in offsets.items():
-            if dx >= 0:
-                x, y = leader.compose(dx, dy)
-                out[key] = TrailSlot(x, y, leader.yaw, 0.0)
-                continue
-            back = -dx
-            w = self.tangent_m
-            ahead_pt = self._at(arr, s, max(0.0, back - w))
-            behind_pt = self._at(arr, s, back + w)
-            centre = self._at(arr, s, back)
-            t = ahead_pt - behind_pt
-            yaw = math.atan2(t[1], t[0]) if np.hypot(*t) > 1e-9 else leader.yaw
-            nx, ny = -math.sin(yaw), math.cos(yaw)
-            kappa = self._curvature(arr, s, back, w)
-            x, y = float(centre[0] + dy * nx), float(centre[1] + dy * ny)
-            # Offset this far from a bend this sharp, the slot would fold onto its neighbours (the
-            # offset curve's cusp): blend to the rigid slot as |kappa * dy| goes from FOLD_FROM to FOLD_TO.
-            rigid = min(1.0, max(0.0, (abs(kappa * dy) - FOLD_FROM) / (FOLD_TO - FOLD_FROM)))
-            if rigid > 0.0:
-                rx, ry = leader.compose(dx, dy)
-                x, y = x + rigid * (rx - x), y + rigid * (ry - y)
-                yaw = yaw + rigid * math.remainder(leader.yaw - yaw, math.tau)
-                kappa *= 1.0 - rigid
-            out[key] = TrailSlot(x, y, yaw, kappa)
-        return out
+        back, w = np.maximum(-dx, 0.0), self.tangent_m
+        ahead_pt, centre, behind_pt = (self._at(arr, s, np.maximum(0.0, back - w)), self._at(arr, s, back),
+                                       self._at(arr, s, back + w))
+        t = ahead_pt - behind_pt
+        yaw = np.where(np.hypot(t[:, 0], t[:, 1]) > 1e-9, np.arctan2(t[:, 1], t[:, 0]), leader.yaw)
+        x, y = centre[:, 0] - dy * np.sin(yaw), centre[:, 1] + dy * np.cos(yaw)
+        kappa = _curvature(ahead_pt, centre, behind_pt)
+        # Offset this far from a bend this sharp, a slot would fold onto its neighbours (the offset
+        # curve's cusp): blend to the rigid slot as |kappa * dy| goes from FOLD_FROM to FOLD_TO.
+        # Slots level with or ahead of the leader are rigid.
+        rigid = np.clip((np.abs(kappa * dy) - FOLD_FROM) / (FOLD_TO - FOLD_FROM), 0.0, 1.0)
+        rigid[dx >= 0] = 1.0
+        c, sn = math.cos(leader.yaw), math.sin(leader.yaw)
+        rx, ry = leader.x + c * dx - sn * dy, leader.y + sn * dx + c * dy
+        x, y = x + rigid * (rx - x), y + rigid * (ry - y)
+        yaw = yaw + rigid * np.remainder(leader.yaw - yaw + math.pi, math.tau) - rigid * math.pi
+        kappa = kappa * (1.0 - rigid)
+        return {k: TrailSlot(float(x[i]), float(y[i]), float(yaw[i]), float(kappa[i])) for i, k in enumerate(keys)}
 
-    def _curvature(self, arr: np.ndarray, s: np.ndarray, back: float, w: float) -> float:
-        """Heading change per metre over the two chords either side of the point."""
-        a, b, c = self._at(arr, s, max(0.0, back - w)), self._at(arr, s, back), self._at(arr, s, back + w)
-        h1 = math.atan2(*(a - b)[::-1])
-        h2 = math.atan2(*(b - c)[::-1])
-        span = float(np.hypot(*(a - b)) + np.hypot(*(b - c))) / 2
-        return math.remainder(h1 - h2, math.tau) / span if span > 1e-9 else 0.0
+
+def _curvature(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Heading change per metre over the chords a <- b <- c (a nearest the leader), per row."""
+    h1 = np.arctan2(a[:, 1] - b[:, 1], a[:, 0] - b[:, 0])
+    h2 = np.arctan2(b[:, 1] - c[:, 1], b[:, 0] - c[:, 0])
+    span = (np.hypot(*(a - b).T) + np.hypot(*(b - c).T)) / 2
+    turn = np.remainder(h1 - h2 + math.pi, math.tau) - math.pi
+    return np.where(span > 1e-9, turn / np.maximum(span, 1e-9), 0.0)
