@@ -95,8 +95,18 @@ class Stack:
         proc.send_signal(sig)
         proc.wait(timeout=10)
 
-    def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
-        """SIGTERM every child, then SIGKILL what is left after ``timeout_s``; returns exit codes."""
+    def stop(self, timeout_s: float = 10.0, grace_s: float = 0.0) -> dict[str, int]:
+        """SIGTERM every child, then SIGKILL what is left after ``timeout_s``; returns exit codes.
+
+        ``grace_s``: first let children that were signalled already (a Ctrl-C reaches the whole
+        process group) exit on their own: a SIGTERM that lands while one is already shutting
+        down, after the interpreter has restored the default handlers, kills it (-15)."""
+        grace_end = time.monotonic() + grace_s
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=max(0.0, grace_end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
         for proc in self.procs.values():
             if proc.poll() is None:
                 proc.send_signal(signal.SIGTERM)
@@ -166,10 +176,11 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
     """Start the whole stack, start the scenario's mission, run until Ctrl-C / SIGTERM."""
     stack = Stack(scenario_path, run_dir, base_port=bus_port, api_port=api_port, speed_factor=speed,
                   with_drone=with_drone)
-    stop = {"now": False}
+    stop = {"now": False, "sigint": False}
 
-    def on_signal(*_):
+    def on_signal(signum, _frame):
         stop["now"] = True
+        stop["sigint"] = stop["sigint"] or signum == signal.SIGINT
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
@@ -199,6 +210,6 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
                 pass
             time.sleep(0.5)
     finally:
-        codes = stack.stop()
+        codes = stack.stop(grace_s=5.0 if stop["sigint"] else 0.0)
         print("stopped: " + ", ".join(f"{n}={c}" for n, c in codes.items()), flush=True)
     return 0

@@ -67,13 +67,16 @@ def test_a_taken_bus_endpoint_is_named_without_a_traceback(tmp_path, argv):
     assert "cannot open the bus" in out.stderr and listen in out.stderr and "Traceback" not in out.stderr
 
 
-def test_demo_runs_the_mission_and_shuts_every_child_down_on_sigterm(tmp_path):
+@pytest.mark.parametrize("how", ["sigterm", "ctrl_c"])
+def test_demo_runs_the_mission_and_shuts_every_child_down(tmp_path, how):
+    """SIGTERM to the launcher, or Ctrl-C as a terminal sends it: SIGINT to the whole process group,
+    children included (they must not then be killed by the launcher's SIGTERM mid-shutdown)."""
     port = free_port()
     proc = subprocess.Popen([PY, "-m", "sim_backends.main", "run", "--scenario", "default", "--speed", "4",
                              "--port", str(port), "--run-dir", str(tmp_path / "demo"),
                              "--bus-port", str(free_port_range(8))],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"}, start_new_session=True)
     try:
         def started():
             try:
@@ -84,7 +87,10 @@ def test_demo_runs_the_mission_and_shuts_every_child_down_on_sigterm(tmp_path):
         wait_for(started, 90, "the demo's mission to start", poll_s=0.3)
         children = psutil.Process(proc.pid).children(recursive=True)
         assert len(children) >= 6   # simulator, fleetd, four agents
-        proc.send_signal(signal.SIGTERM)
+        if how == "sigterm":
+            proc.send_signal(signal.SIGTERM)
+        else:
+            os.killpg(proc.pid, signal.SIGINT)
         output, _ = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
