@@ -6,9 +6,9 @@ are offsets in the leader's frame (x forward, y left, m) from `fleetd.formation.
 followers are assigned to them by the auction (`fleetd.formation.auction`) around a base pose
 (the re-forming anchor, or the leader), and the assignment is kept until it is reset (a new
 re-form) or the set of followers changes.  With ``auto`` on, `choose` measures the room on
-each side of the route ahead and of the leader's trail behind and asks `FormationChooser`.  `place` puts
-the slots in the world in the configured frame (``mission.formation_frame``: along the
-leader's trail, `fleetd.formation.trail`, or rigid in the leader's frame).
+each side of the route ahead and of the leader's trail behind and asks `FormationChooser`.
+`place` puts the slots in the world in the configured frame (``mission.formation_frame``:
+along the leader's trail, `fleetd.formation.trail`, or rigid in the leader's frame).
 """
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ class GroupFormation:
         self._assignment: dict[str, int] = {}     # follower id -> index among the followers' slots
         self.trail = Trail(length_m=TRAIL_M)
         self.formed_at: Pose | None = None        # where the group last finished forming (the trail restarts there)
-        self._width_grid: np.ndarray | None = None
+        self._obstacle_grid: np.ndarray | None = None
 
     def reset_assignment(self) -> None:
         self._assignment = {}
@@ -93,9 +93,9 @@ class GroupFormation:
     def obstacles(self, extra_blocked: list[np.ndarray] = ()) -> np.ndarray:
         """The map's obstacle cells (not inflated) on the planning grid, with ``extra_blocked`` masks
         of the same grid (the lidar's, the drone map's) added."""
-        if self._width_grid is None:
-            self._width_grid = world_grid(self.world, self.planning.res_m, 0.0).blocked
-        blocked = self._width_grid
+        if self._obstacle_grid is None:
+            self._obstacle_grid = world_grid(self.world, self.planning.res_m, 0.0).blocked
+        blocked = self._obstacle_grid
         for mask in extra_blocked:
             if mask.shape == blocked.shape:
                 blocked = blocked | mask

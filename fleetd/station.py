@@ -13,11 +13,10 @@ What the group does in each coordinator state:
   CAPT's lines are done) -> success_p.
 * keep_formation: the leader is sent along the planned route to the current goal at a
   speed that drops while followers lag; followers are told ``movement`` towards their
-  slots behind the leader's reported pose, along its trail (``mission.formation_frame``).
-  With ``mission.formation_auto`` the shape is chosen from the room ahead
-  (`fleetd.group_formation`); a change fires
-  ``transformation`` (back to reform).  At the last goal, once every robot holds its slot ->
-  success_m, the mission is done.
+  slots around the leader's reported pose (rigid, or along its trail:
+  ``mission.formation_frame``).  With ``mission.formation_auto`` the shape is chosen from
+  the room ahead (`fleetd.group_formation`); a change fires ``transformation`` (back to
+  reform).  At the last goal, once every robot holds its slot -> success_m, the mission is done.
 """
 from __future__ import annotations
 
