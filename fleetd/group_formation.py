@@ -40,7 +40,8 @@ class GroupFormation:
         self.free_sides_m: tuple[float, float] | None = None   # the last room left / right the choice saw
         self._assignment: dict[str, int] = {}     # follower id -> index among the followers' slots
         self.trail = Trail(length_m=TRAIL_M)
-        self.formed_at: Pose | None = None        # where the group last finished forming (the trail restarts there)
+        # Where the group last finished forming and the shape's length then (the trail restarts there).
+        self.formed_at: tuple[Pose, float] | None = None
         self._obstacle_grid: np.ndarray | None = None
 
     def reset_assignment(self) -> None:
@@ -77,8 +78,8 @@ class GroupFormation:
     def formed(self, anchor: Pose, n: int) -> None:
         """The group of ``n`` stands formed around ``anchor``: the trail restarts as the straight line
         it stands on (as long as the shape, so the width behind it is measured where it stands)."""
-        self.formed_at = anchor
-        self.trail.reset_straight(anchor, shape(self.name).length_m(n, self.mission.spacing_m))
+        self.formed_at = (anchor, shape(self.name).length_m(n, self.mission.spacing_m))
+        self.trail.reset_straight(*self.formed_at)
 
     def place(self, leader: Pose, v_mps: float, omega_radps: float,
               offsets: dict[str, Point]) -> dict[str, tuple[Pose, float, float]]:

@@ -15,7 +15,6 @@ import numpy as np
 from agents.agent import Agent
 from agents.wire.messages import RobotRole
 from fleetd.coordinator import CoordinatorState
-from fleetd.formation.shapes import shape
 from fleetd.station import Station
 from sim_backends.configs import agent_config_for, station_config_for
 from sim_backends.inprocess_driver import InProcessDriver
@@ -71,7 +70,7 @@ class InProcessRuntime:
         self._station_every = max(1, round(hz / station_hz))
         self._tick = 0
         self.formation = FormationErrorStats(frame=self.station.cfg.mission.formation_frame)
-        self._formed_at = None   # the station's last formed-at anchor the metric has restarted its trail at
+        self._formed_at = None   # the station's last (anchor, length) the metric has restarted its trail at
         self._leader = scenario.leader.id
         self._followers = [r.id for r in scenario.robots if r.role is RobotRole.FOLLOWER]
 
@@ -108,9 +107,8 @@ class InProcessRuntime:
                 truth = self.world.truth()
                 if self.station.group.formed_at is not self._formed_at:
                     self._formed_at = self.station.group.formed_at
-                    spacing = self.station.cfg.mission.spacing_m
-                    length = shape(self.station.formation).length_m(len(self.agents), spacing)
-                    self.formation.formed(truth, self._leader, self._formed_at.yaw, length)
+                    anchor, length = self._formed_at
+                    self.formation.formed(truth, self._leader, anchor.yaw, length)
                 self.formation.add(truth, self._leader, self.station.follower_offsets())
 
     def run(self, time_limit_s: float | None = None) -> MissionMetrics:
