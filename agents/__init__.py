@@ -2,6 +2,6 @@
 
 `agents` is the only package a robot board installs (``pip install fleetd[agent]``:
 zenoh, numpy, pydantic).  The station (`fleetd`) and the simulator (`sim_backends`)
-import its wire contract (`agents.wire`), bus (`agents.bus`) and config loading
-(`agents.config_file`); it never imports them.
+import its wire contract (`agents.wire`), bus (`agents.transport.bus`) and config loading
+(`agents.config.loading`); it never imports them.
 """

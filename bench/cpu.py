@@ -10,10 +10,12 @@ from pathlib import Path
 
 import psutil
 
-from agents.bus import Bus, BusConfig
+from agents.config.bus import BusConfig
+
+from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
-from sim_backends.launch import Stack
+from sim_backends.runtime.launch import Stack
 
 
 def _port() -> int:
@@ -77,7 +79,7 @@ def _fleetd_cpu(n_robots: int, seconds: float) -> float:
         cfg = Path(tmp) / "fleetd.toml"
         cfg.write_text(f'[bus]\nfleet = "{fleet}"\nlisten = ["{st_ep}"]\n[api]\nport = {api_port}\n'
                        f'[map]\nbounds_m = [-200.0, -200.0, 200.0, 200.0]\n')
-        proc = subprocess.Popen([sys.executable, "-m", "fleetd.main", "--config", str(cfg), "--log-level", "WARNING"])
+        proc = subprocess.Popen([sys.executable, "-m", "fleetd.cli.main", "--config", str(cfg), "--log-level", "WARNING"])
         gen = Bus(BusConfig(fleet=fleet, listen=(f"tcp/127.0.0.1:{_port()}",), connect=(st_ep,)))
         keys = FleetKeys(fleet)
         ids = [f"r{i + 1}" for i in range(n_robots)]

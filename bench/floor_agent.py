@@ -13,7 +13,9 @@ import threading
 
 import zenoh
 
-from agents.bus import Bus, BusConfig
+from agents.config.bus import BusConfig
+
+from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
 
 

@@ -7,7 +7,9 @@ import time
 
 import numpy as np
 
-from agents.bus import Bus, BusConfig
+from agents.config.bus import BusConfig
+
+from agents.transport.bus import Bus
 from agents.wire import SlotCommand, encode
 from agents.wire.messages import AutomatonInput, Pose2D
 
@@ -102,7 +104,7 @@ def stream_rate(seconds: float = 5.0) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = Path(tmp) / "fleetd.toml"
         cfg.write_text(f'[bus]\nfleet = "benchws"\nlisten = ["tcp/127.0.0.1:{_port()}"]\n[api]\nport = {api_port}\n')
-        proc = subprocess.Popen([sys.executable, "-m", "fleetd.main", "--config", str(cfg), "--log-level", "WARNING"])
+        proc = subprocess.Popen([sys.executable, "-m", "fleetd.cli.main", "--config", str(cfg), "--log-level", "WARNING"])
         try:
             deadline = time.monotonic() + 30
             while True:

@@ -13,11 +13,11 @@ import cv2
 import numpy as np
 
 from fleetd.config import MappingConfig
-from fleetd.frames import Frame
-from fleetd.mapping.map_builder import MapBuilder
+from fleetd.mapping.frame import Frame
+from fleetd.station.map_builder import MapBuilder
 from fleetd.mapping.registration import register
-from sim_backends.drone.survey_frames import PoseNoise, survey_frames
-from sim_backends.scenario import load_scenario
+from sim_backends.cli.survey_frames import PoseNoise, survey_frames
+from sim_backends.config.scenario import load_scenario
 
 
 def run() -> list[dict]:

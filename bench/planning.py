@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from fleetd.planning.grid_search import AStar, JumpPoint, PlanningGrid
-from fleetd.planning.movingai import load
+from fleetd.datasets.movingai import load
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/movingai"
 MAPS = ("den312d", "Boston_0_256", "random512-40-5")

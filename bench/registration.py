@@ -23,9 +23,9 @@ def _source() -> tuple[np.ndarray, str]:
     img = cv2.imread(str(ORTHO), cv2.IMREAD_GRAYSCALE) if ORTHO.exists() else None
     if img is not None:
         return img, "orthophoto"
-    from sim_backends.drone.camera import GroundTexture
+    from sim_backends.models.nadir_camera import GroundTexture
 
-    tex = GroundTexture((0.0, 0.0, 120.0, 120.0), 0.1, seed=3).image
+    tex = GroundTexture((0.0, 0.0, 120.0, 120.0), 0.1, np.random.default_rng(3)).image
     return cv2.cvtColor(tex, cv2.COLOR_BGR2GRAY), "simulator ground texture"
 
 

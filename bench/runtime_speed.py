@@ -5,8 +5,8 @@ import time
 
 import numpy as np
 
-from sim_backends.inprocess import InProcessRuntime
-from sim_backends.scenario import load_scenario
+from sim_backends.runtime.inprocess import InProcessRuntime
+from sim_backends.config.scenario import load_scenario
 from sim_backends.world import SimWorld
 
 

@@ -68,7 +68,7 @@ class BusMesh:
 
     def config(self, fleet: str = "test"):
         """A config for a session made elsewhere (e.g. by a runtime under test), joined to the mesh."""
-        from agents.bus import BusConfig
+        from agents.config.bus import BusConfig
 
         ep = f"tcp/127.0.0.1:{free_port()}"
         cfg = BusConfig(fleet=fleet, listen=(ep,), connect=tuple(self.endpoints))
@@ -76,7 +76,7 @@ class BusMesh:
         return cfg
 
     def __call__(self, fleet: str = "test"):
-        from agents.bus import Bus
+        from agents.transport.bus import Bus
 
         bus = Bus(self.config(fleet))
         self.buses.append(bus)

@@ -15,4 +15,6 @@ from agents.control.law import (
     uses_neighbours,
 )
 
+LAYER = "algorithm"
+
 __all__ = ["REGISTRY", "Controller", "MotionLimits", "SlotReference", "make_controller", "uses_neighbours"]

@@ -24,10 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.config_file import FrozenConfig
 
+@dataclass(frozen=True)
+class DwaParams:
+    """The dynamic window's robot, limits, sampling and objective weights (m, s, rad); config: ``control.dwa``."""
 
-class DwaConfig(FrozenConfig):
     robot_radius_m: float = 0.3
     margin_m: float = 0.15
     a_max_mps2: float = 1.0
@@ -62,7 +63,7 @@ def arc_points(v: float, omega: float, horizon_s: float, n: int) -> np.ndarray:
 
 
 def choose(desired: tuple[float, float], current: tuple[float, float], target_xy: tuple[float, float],
-           returns_xy: np.ndarray, v_limits: tuple[float, float], omega_max: float, cfg: DwaConfig) -> DwaChoice:
+           returns_xy: np.ndarray, v_limits: tuple[float, float], omega_max: float, cfg: DwaParams) -> DwaChoice:
     """The (v, omega) to command; ``target_xy`` is the reference point in the robot's frame."""
     v_d, w_d = desired
     v0, w0 = current

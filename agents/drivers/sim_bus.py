@@ -5,8 +5,9 @@ velocity commands with a deadline out.
 """
 from __future__ import annotations
 
-from agents.bus import Bus
-from agents.driver import SensorReadings, register_driver
+from agents.transport.bus import Bus
+from agents.agent.readings import SensorReadings
+from agents.drivers.driver import register_driver
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import GpsFix, LidarScan, Odometry, VelocityCommand
 

@@ -22,13 +22,13 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from agents.config_file import FrozenConfig
 from agents.geometry import Pose, wrap_angle
 from agents.localisation.inverse_variance import fuse
 
 
-class FusionConfig(FrozenConfig):
-    """Noise model of the odometry as random walks: the 1-sigma error grows with the square
+@dataclass(frozen=True)
+class FusionParams:
+    """Config: ``fusion``.  Noise model of the odometry as random walks: the 1-sigma error grows with the square
     root of the distance (m per sqrt(m)) and of the turn (rad per sqrt(rad)) travelled."""
 
     odom_dist_std_sqrt_m: float = 0.02
@@ -54,8 +54,8 @@ class PoseEstimate:
 class PoseFusion:
     """Stateful estimator; feed it odometry and fixes in time order."""
 
-    def __init__(self, initial: Pose, cfg: FusionConfig | None = None):
-        self.cfg = cfg = cfg or FusionConfig()
+    def __init__(self, initial: Pose, cfg: FusionParams | None = None):
+        self.cfg = cfg = cfg or FusionParams()
         self._pose = initial
         self._var_xy_at_fix = cfg.initial_std_m ** 2
         self._dist_since_fix = 0.0

@@ -1,14 +1,12 @@
-"""Encode and decode wire messages; count what is dropped.
+"""Encode and decode wire messages.
 
 `encode` turns any message into bytes.  `decode` turns bytes into the expected message
-type or raises `WireError`; `DropCounter.decode` is what bus callbacks use: it never
-raises, returns ``None`` for a bad payload and counts it by key expression and reason,
-so a malformed or wrong-version message can never break a loop.
+type or raises `WireError`; the bus decodes through `agents.transport.drops.DropCounter`,
+which never raises, returns ``None`` for a bad payload and counts it by key expression and
+reason, so a malformed or wrong-version message can never break a loop.
 """
 from __future__ import annotations
 
-import threading
-from collections import Counter
 from typing import TypeVar
 
 from pydantic import ValidationError
@@ -63,37 +61,3 @@ def _first_error(exc: ValidationError) -> str:
     e = exc.errors()[0]
     where = ".".join(str(p) for p in e["loc"]) or "payload"
     return f"{where}: {e['msg']}"
-
-
-class DropCounter:
-    """Thread-safe counts of dropped payloads by ``(key_expr, reason)``."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._counts: Counter[tuple[str, str]] = Counter()
-        self.last_error: str = ""
-
-    def decode(self, key_expr: str, payload: bytes, expected: type[M]) -> M | None:
-        try:
-            return decode(payload, expected)
-        except WireError as exc:
-            self.count(key_expr, exc.reason, str(exc))
-            return None
-
-    def count(self, key_expr: str, reason: str, detail: str = "") -> None:
-        """Count a message dropped for a reason found after decoding (e.g. an id that does not match its key)."""
-        with self._lock:
-            self._counts[(key_expr, reason)] += 1
-            self.last_error = f"{key_expr}: {detail or reason}"
-
-    @property
-    def total(self) -> int:
-        with self._lock:
-            return sum(self._counts.values())
-
-    def by_reason(self) -> dict[str, int]:
-        with self._lock:
-            out: Counter[str] = Counter()
-            for (_, reason), n in self._counts.items():
-                out[reason] += n
-            return dict(out)

@@ -17,7 +17,7 @@ from fleetd.api import drone_routes, formation_routes, map_routes
 from fleetd.api.schemas import ErrorOut, FleetOut, GoalsRequest, MissionOut, PlanOut, RobotOut
 from fleetd.api.views import fleet_view, mission_view, plan_view, robot_view
 from fleetd.mapping.world_map import GoalRejected
-from fleetd.runtime import StationRuntime
+from fleetd.runtime.station_runtime import StationRuntime
 from fleetd.station import CommandRefused
 
 log = logging.getLogger(__name__)

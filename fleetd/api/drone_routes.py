@@ -18,7 +18,7 @@ from fleetd.api.schemas import (
 )
 from fleetd.api.views import drone_view
 from fleetd.drone import CommandDenied, CommandTimeout, LinkDown
-from fleetd.runtime import StationRuntime
+from fleetd.runtime.station_runtime import StationRuntime
 
 ERRORS = {404: {"model": ErrorOut}, 409: {"model": ErrorOut}, 422: {"model": ErrorOut}, 503: {"model": ErrorOut}}
 

@@ -11,7 +11,7 @@ from fleetd.api.schemas import ErrorOut, FormationChoice, FormationShapeOut, For
 from fleetd.formation.polya import count_configurations
 from fleetd.formation.shapes import SHAPES
 from fleetd.formation.symmetry import symmetry_group
-from fleetd.runtime import StationRuntime
+from fleetd.runtime.station_runtime import StationRuntime
 
 ERRORS = {409: {"model": ErrorOut}, 422: {"model": ErrorOut}}
 

@@ -17,8 +17,8 @@ from fleetd.api.schemas import (
     ObstaclesOut,
     OccupancyOut,
 )
-from fleetd.map_service import MapService
-from fleetd.runtime import StationRuntime
+from fleetd.runtime.map_service import MapService
+from fleetd.runtime.station_runtime import StationRuntime
 
 ERRORS = {404: {"model": ErrorOut}}
 

@@ -15,8 +15,8 @@ from fleetd.api.schemas import (
     RobotOut,
     TransitionOut,
 )
-from fleetd.registry import RobotRecord
-from fleetd.runtime import StationRuntime
+from fleetd.station.registry import RobotRecord
+from fleetd.runtime.station_runtime import StationRuntime
 
 
 def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:

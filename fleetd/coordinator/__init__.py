@@ -8,5 +8,7 @@ from fleetd.coordinator.automaton import (
     TransitionRefused,
 )
 
+LAYER = "algorithm"
+
 __all__ = ["TRANSITIONS", "CoordinatorAutomaton", "CoordinatorInput", "CoordinatorState", "Transition",
            "TransitionRefused"]

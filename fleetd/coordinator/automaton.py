@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from agents.wire.messages import AutomatonInput as U
+from agents.logic.automaton import RobotInput as U
 
 
 class CoordinatorState(str, Enum):

@@ -13,6 +13,8 @@ import enum
 from dataclasses import dataclass
 from typing import Protocol
 
+LAYER = "adapter"
+
 
 class LinkState(str, enum.Enum):
     CONNECTING = "connecting"     # never heard the vehicle yet

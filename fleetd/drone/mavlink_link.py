@@ -21,7 +21,7 @@ import threading
 import time
 from pathlib import Path
 
-from agents.geodesy import LocalFrame, enu_yaw_to_heading, heading_to_enu_yaw
+from agents.geometry.geodesy import LocalFrame, enu_yaw_to_heading, heading_to_enu_yaw
 from fleetd.drone import (
     CommandDenied,
     CommandTimeout,

@@ -11,38 +11,13 @@ Implementations, chosen by name (`make_frame_source`):
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Callable, Protocol
 
-import numpy as np
+from fleetd.mapping.frame import Frame
 
-from fleetd.drone.camera_model import CameraModel
+LAYER = "adapter"
 
-
-@dataclass(frozen=True)
-class Frame:
-    """An image (H x W x 3, uint8, BGR) with its capture time and the camera pose at capture.
-
-    Pose fields are world ENU metres / radians; NaN where the source does not know them.
-    ``camera`` is the intrinsics when the source knows them (the bus frames carry them).
-    """
-
-    stamp_s: float
-    image: np.ndarray
-    x_m: float = math.nan
-    y_m: float = math.nan
-    alt_m: float = math.nan
-    yaw_rad: float = math.nan
-    roll_rad: float = 0.0
-    pitch_rad: float = 0.0
-    seq: int = 0
-    camera: CameraModel | None = None
-    source: str = ""          # who took it (the drone's id), when known
-
-    @property
-    def has_pose(self) -> bool:
-        return all(math.isfinite(v) for v in (self.x_m, self.y_m, self.alt_m, self.yaw_rad))
+__all__ = ["Frame", "FrameSource", "make_frame_source"]
 
 
 class FrameSource(Protocol):

@@ -9,11 +9,11 @@ import cv2
 import numpy as np
 import zenoh
 
-from agents.bus import Bus
+from agents.transport.bus import Bus
 from agents.wire.codec import WireError
 from agents.wire.frame import unpack_frame
 from agents.wire.keys import FleetKeys
-from fleetd.drone.camera_model import CameraModel
+from fleetd.perception.camera_model import CameraModel
 from fleetd.frames import Frame
 
 

@@ -12,7 +12,7 @@ import dataclasses
 import math
 
 from fleetd.drone import DroneLink
-from fleetd.drone.camera_model import CameraModel
+from fleetd.perception.camera_model import CameraModel
 from fleetd.frames import Frame, FrameSource
 
 

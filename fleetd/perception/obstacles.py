@@ -14,32 +14,36 @@ typically one box for vegetation (H 30–90, S > 60) and one for bare soil or sa
 from __future__ import annotations
 
 
+from dataclasses import dataclass, field
+
 import cv2
 import numpy as np
-from pydantic import Field, model_validator
-
-from agents.config_file import FrozenConfig
 
 
-class HsvBox(FrozenConfig):
+@dataclass(frozen=True)
+class HsvBox:
+    """An HSV range of traversable ground (OpenCV ranges: H 0–179, S and V 0–255), [low, high] each."""
+
     h: tuple[int, int] = (25, 70)
     s: tuple[int, int] = (70, 255)
     v: tuple[int, int] = (30, 255)
 
-    @model_validator(mode="after")
-    def _ordered(self) -> "HsvBox":
+    def __post_init__(self) -> None:
         for name, (lo, hi), top in (("h", self.h, 179), ("s", self.s, 255), ("v", self.v, 255)):
             if not 0 <= lo <= hi <= top:
                 raise ValueError(f"{name} must be [low, high] with 0 <= low <= high <= {top}")
-        return self
 
 
-class ObstacleModel(FrozenConfig):
-    traversable_hsv: list[HsvBox] = Field(default_factory=lambda: [HsvBox()], min_length=1)
-    texture_max: float | None = Field(default=None, gt=0)
-    texture_window_m: float = Field(default=0.5, gt=0)
-    smooth_m: float = Field(default=0.15, ge=0)
-    min_area_m2: float = Field(default=0.5, ge=0)
+@dataclass(frozen=True)
+class ObstacleModel:
+    """What ground is traversable (config: ``mapping.obstacles``): colour boxes, texture limit (grey-level
+    standard deviation over ``texture_window_m``), the cleaning radius and the smallest region kept."""
+
+    traversable_hsv: tuple[HsvBox, ...] = field(default=(HsvBox(),), metadata={"min_length": 1})
+    texture_max: float | None = field(default=None, metadata={"gt": 0})
+    texture_window_m: float = field(default=0.5, metadata={"gt": 0})
+    smooth_m: float = field(default=0.15, metadata={"ge": 0})
+    min_area_m2: float = field(default=0.5, metadata={"ge": 0})
 
 
 def obstacle_mask(image: np.ndarray, seen: np.ndarray, res_m: float, model: ObstacleModel) -> np.ndarray:

@@ -4,11 +4,12 @@ A map is ``type octile``, ``height H``, ``width W``, ``map``, then H rows of W c
 ``.`` ``G`` ``S`` are passable, ``@`` ``O`` ``T`` ``W`` are not.  A scenario file is
 ``version 1`` then one problem per line: bucket, map, width, height, start x, start y,
 goal x, goal y, optimal length (x is the column, y the row from the top).
+
+Parsers of the files' text only; `fleetd.datasets.movingai.load` reads the files.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -58,8 +59,3 @@ def parse_scen(text: str, source: str = "scen") -> list[Problem]:
             raise ValueError(f"{source}:{n}: fields 1 and 5-8 must be integers, field 9 a number") from None
         out.append(Problem(b, (sy, sx), (gy, gx), opt))
     return out
-
-
-def load(map_path: str | Path, scen_path: str | Path) -> tuple[np.ndarray, list[Problem]]:
-    return (parse_map(Path(map_path).read_text(), str(map_path)),
-            parse_scen(Path(scen_path).read_text(), str(scen_path)))

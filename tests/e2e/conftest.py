@@ -5,10 +5,12 @@ import threading
 
 import pytest
 
-from agents.bus import Bus, BusConfig
+from agents.config.bus import BusConfig
+
+from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import CollisionEvent, RobotState, SimTruth
-from sim_backends.launch import Stack
+from sim_backends.runtime.launch import Stack
 from tests.conftest import free_port, free_port_range
 
 E2E_SPEED = 4.0

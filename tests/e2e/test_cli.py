@@ -18,7 +18,7 @@ REQUIRED = {"success", "sim_time_s", "wall_time_s", "goals_reached", "collisions
 
 
 def test_headless_run_prints_metrics_json_last():
-    out = subprocess.run([PY, "-m", "sim_backends.main", "run", "--scenario", "default", "--headless"],
+    out = subprocess.run([PY, "-m", "sim_backends.cli.main", "run", "--scenario", "default", "--headless"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     metrics = json.loads(out.stdout.strip().splitlines()[-1])
@@ -27,16 +27,16 @@ def test_headless_run_prints_metrics_json_last():
 
 
 def test_failed_mission_exits_nonzero():
-    out = subprocess.run([PY, "-m", "sim_backends.main", "run", "--headless", "--time-limit", "5"],
+    out = subprocess.run([PY, "-m", "sim_backends.cli.main", "run", "--headless", "--time-limit", "5"],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 1
     assert json.loads(out.stdout.strip().splitlines()[-1])["success"] is False
 
 
 @pytest.mark.parametrize("argv,needle", [
-    (["fleetd.main", "--config", "{bad}"], "key 'mission.speed' is not known"),
-    (["agents.main", "--robot-id", "r1", "--config", "{bad}"], "key 'mission' is not known"),
-    (["sim_backends.main", "run", "--headless", "--scenario", "{bad}"], "key 'mission.speed' is not known"),
+    (["fleetd.cli.main", "--config", "{bad}"], "key 'mission.speed' is not known"),
+    (["agents.cli.main", "--robot-id", "r1", "--config", "{bad}"], "key 'mission' is not known"),
+    (["sim_backends.cli.main", "run", "--headless", "--scenario", "{bad}"], "key 'mission.speed' is not known"),
 ])
 def test_bad_config_names_file_and_key(tmp_path, argv, needle):
     bad = tmp_path / "bad.toml"
@@ -48,9 +48,9 @@ def test_bad_config_names_file_and_key(tmp_path, argv, needle):
 
 
 @pytest.mark.parametrize("argv", [
-    ["fleetd.main", "--config", "{cfg}", "--port", "{port}"],
-    ["agents.main", "--robot-id", "r1", "--config", "{cfg}"],
-    ["sim_backends.main", "serve", "--scenario", "default", "--listen", "{listen}"],
+    ["fleetd.cli.main", "--config", "{cfg}", "--port", "{port}"],
+    ["agents.cli.main", "--robot-id", "r1", "--config", "{cfg}"],
+    ["sim_backends.cli.main", "serve", "--scenario", "default", "--listen", "{listen}"],
 ])
 def test_a_taken_bus_endpoint_is_named_without_a_traceback(tmp_path, argv):
     import socket
@@ -72,7 +72,7 @@ def test_demo_runs_the_mission_and_shuts_every_child_down(tmp_path, how):
     """SIGTERM to the launcher, or Ctrl-C as a terminal sends it: SIGINT to the whole process group,
     children included (they must not then be killed by the launcher's SIGTERM mid-shutdown)."""
     port = free_port()
-    proc = subprocess.Popen([PY, "-m", "sim_backends.main", "run", "--scenario", "default", "--speed", "4",
+    proc = subprocess.Popen([PY, "-m", "sim_backends.cli.main", "run", "--scenario", "default", "--speed", "4",
                              "--port", str(port), "--run-dir", str(tmp_path / "demo"),
                              "--bus-port", str(free_port_range(8))],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,

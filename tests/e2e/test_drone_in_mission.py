@@ -7,9 +7,9 @@ import cv2
 import numpy as np
 import pytest
 
-from fleetd.drone.camera_model import CameraModel
+from fleetd.perception.camera_model import CameraModel
 from fleetd.frames.bus import BusFrameSource
-from sim_backends.drone.camera import ARUCO_DICT, CameraPose, ground_homography, project
+from sim_backends.models.nadir_camera import ARUCO_DICT, CameraPose, ground_homography, project
 from tests.conftest import wait_for
 
 pytestmark = [pytest.mark.e2e, pytest.mark.with_drone]

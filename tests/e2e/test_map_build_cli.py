@@ -18,7 +18,7 @@ PY = sys.executable
 @pytest.fixture(scope="module")
 def survey(tmp_path_factory):
     frames = tmp_path_factory.mktemp("survey")
-    out = subprocess.run([PY, "-m", "sim_backends.main", "survey-frames", "--out", str(frames), "--alt", "30",
+    out = subprocess.run([PY, "-m", "sim_backends.cli.main", "survey-frames", "--out", str(frames), "--alt", "30",
                           "--pose-noise-m", "0.3", "--yaw-noise-deg", "0.5"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     return frames
@@ -26,7 +26,7 @@ def survey(tmp_path_factory):
 
 def test_map_build_writes_the_map_and_a_report(survey, tmp_path):
     out_dir = tmp_path / "map"
-    out = subprocess.run([PY, "-m", "fleetd.main", "map", "build", str(survey), "--out", str(out_dir), "--fx-px", "1000",
+    out = subprocess.run([PY, "-m", "fleetd.cli.main", "map", "build", str(survey), "--out", str(out_dir), "--fx-px", "1000",
                           "--pose-std-m", "0.3", "--yaw-std-deg", "0.5"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
@@ -52,7 +52,7 @@ def test_map_build_writes_the_map_and_a_report(survey, tmp_path):
 
 
 def test_map_build_refuses_bad_input_with_a_clear_message(tmp_path, survey):
-    out = subprocess.run([PY, "-m", "fleetd.main", "map", "build", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")],
+    out = subprocess.run([PY, "-m", "fleetd.cli.main", "map", "build", str(tmp_path / "nowhere"), "--out", str(tmp_path / "o")],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "not a directory" in out.stderr
     bad = tmp_path / "bad"
@@ -61,7 +61,7 @@ def test_map_build_refuses_bad_input_with_a_clear_message(tmp_path, survey):
     rows[3][2] = "north"
     with (bad / "poses.csv").open("w", newline="") as f:
         csv.writer(f).writerows(rows)
-    out = subprocess.run([PY, "-m", "fleetd.main", "map", "build", str(bad), "--out", str(tmp_path / "o")],
+    out = subprocess.run([PY, "-m", "fleetd.cli.main", "map", "build", str(bad), "--out", str(tmp_path / "o")],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "poses.csv:4" in out.stderr and "must be a number" in out.stderr
 
@@ -71,7 +71,7 @@ def test_map_build_chains_real_frames_without_poses(shared_data, tmp_path):
     frames.mkdir()
     for name in ("DJI_0025_1000px.jpg", "DJI_0026_1000px.jpg"):
         shutil.copy(shared_data / "aerial" / name, frames / name)
-    out = subprocess.run([PY, "-m", "fleetd.main", "map", "build", str(frames), "--out", str(tmp_path / "o"),
+    out = subprocess.run([PY, "-m", "fleetd.cli.main", "map", "build", str(frames), "--out", str(tmp_path / "o"),
                           "--res-m", "1.0", "--no-progress"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     report = json.loads((tmp_path / "o/report.json").read_text())

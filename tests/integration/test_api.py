@@ -18,7 +18,7 @@ from agents.wire.messages import (
 )
 from fleetd.api.app import create_app
 from fleetd.config import StationConfig
-from fleetd.runtime import StationRuntime
+from fleetd.runtime.station_runtime import StationRuntime
 from tests.conftest import wait_for
 
 KEYS = FleetKeys("test")

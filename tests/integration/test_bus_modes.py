@@ -1,5 +1,6 @@
 """The deployment shape: a router (the station) and clients (the boards), on loopback."""
-from agents.bus import Bus, BusConfig
+from agents.config.bus import BusConfig
+from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import StationHeartbeat
 from tests.conftest import free_port, wait_for

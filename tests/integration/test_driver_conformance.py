@@ -8,9 +8,9 @@ import pytest
 from agents.drivers.sim_bus import SimBusDriver
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import SimClock, VelocityCommand
-from sim_backends.inprocess_driver import InProcessDriver
-from sim_backends.scenario import load_scenario
-from sim_backends.server import SimServer
+from sim_backends.adapters.inprocess_driver import InProcessDriver
+from sim_backends.config.scenario import load_scenario
+from sim_backends.runtime.server import SimServer
 from sim_backends.world import SimWorld
 from tests.conftest import wait_for
 

@@ -1,8 +1,8 @@
 """Every shipped scenario's mission succeeds in the in-process runtime, with no collision."""
 import pytest
 
-from sim_backends.inprocess import InProcessRuntime
-from sim_backends.scenario import load_scenario, shipped_scenarios
+from sim_backends.runtime.inprocess import InProcessRuntime
+from sim_backends.config.scenario import load_scenario, shipped_scenarios
 
 
 @pytest.mark.parametrize("path", shipped_scenarios(), ids=lambda p: p.stem)

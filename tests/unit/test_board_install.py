@@ -8,8 +8,8 @@ BLOCK = ("import sys\n"
 
 
 def test_agent_imports_without_station_dependencies():
-    code = BLOCK + ("import agents.main, agents.runtime, agents.drivers\n"
-                    "from agents.driver import driver_factory\n"
+    code = BLOCK + ("import agents.cli.main, agents.runtime.agent_runtime, agents.drivers\n"
+                    "from agents.drivers.driver import driver_factory\n"
                     "driver_factory('sim')\n"
                     "print('ok')\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -18,6 +18,6 @@ def test_agent_imports_without_station_dependencies():
 
 
 def test_agent_cli_help_runs_without_station_dependencies():
-    code = BLOCK + "import sys; sys.argv = ['fleet-agent', '--help']\nfrom agents.main import main\nmain()\n"
+    code = BLOCK + "import sys; sys.argv = ['fleet-agent', '--help']\nfrom agents.cli.main import main\nmain()\n"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "--robot-id" in out.stdout

@@ -7,15 +7,15 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 ALGORITHM_DIRS = ["agents/control", "agents/localisation", "fleetd/coordinator", "fleetd/formation",
                   "fleetd/planning", "fleetd/mapping", "fleetd/perception"]
-ALGORITHM_FILES = ["agents/automaton.py", "agents/watchdog.py", "agents/geometry.py", "agents/geodesy.py",
-                   "sim_backends/kinematics.py", "sim_backends/lidar.py", "fleetd/drone/survey.py",
-                   "fleetd/drone/escort.py", "fleetd/drone/camera_model.py", "sim_backends/drone/dynamics.py",
-                   "sim_backends/drone/battery.py", "sim_backends/drone/params.py"]
+ALGORITHM_FILES = ["agents/logic/automaton.py", "agents/logic/watchdog.py", "agents/geometry/pose.py", "agents/geometry/geodesy.py",
+                   "sim_backends/models/kinematics.py", "sim_backends/models/lidar.py", "fleetd/drone_guidance/survey.py",
+                   "fleetd/drone_guidance/escort.py", "fleetd/perception/camera_model.py", "sim_backends/models/drone_dynamics.py",
+                   "sim_backends/models/battery.py", "sim_backends/models/autopilot_params.py"]
 # Components: stateful, stepped with `now`, still no I/O.
-COMPONENT_FILES = ["agents/agent.py", "fleetd/station.py", "fleetd/mission.py", "fleetd/registry.py",
-                   "sim_backends/world.py", "sim_backends/drone/autopilot.py"]
+COMPONENT_FILES = ["agents/agent/agent.py", "fleetd/station/station.py", "fleetd/station/mission.py", "fleetd/station/registry.py",
+                   "sim_backends/world/world.py", "sim_backends/world/autopilot.py"]
 FORBIDDEN = {"zenoh", "fastapi", "uvicorn", "pymavlink", "mavsdk", "asyncio", "socket", "threading", "time",
-             "subprocess", "random", "datetime", "agents.bus", "agents.runtime", "fleetd.runtime"}
+             "subprocess", "random", "datetime", "agents.transport.bus", "agents.runtime.agent_runtime", "fleetd.runtime.station_runtime"}
 
 
 def _files():

@@ -7,8 +7,8 @@ import pytest
 
 from fleetd.config import OriginConfig
 from fleetd.drone.mavlink_io import mav, mavutil
-from sim_backends.drone.runner import SimDrone
-from sim_backends.scenario import DroneSpec
+from sim_backends.runtime.drone_runner import SimDrone
+from sim_backends.config.scenario import DroneSpec
 from tests.conftest import free_port
 
 SPEED = 8.0

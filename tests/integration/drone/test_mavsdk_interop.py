@@ -6,8 +6,8 @@ import math
 import pytest
 
 from fleetd.config import OriginConfig
-from sim_backends.drone.runner import SimDrone
-from sim_backends.scenario import DroneSpec
+from sim_backends.runtime.drone_runner import SimDrone
+from sim_backends.config.scenario import DroneSpec
 from tests.conftest import free_port
 
 mavsdk_asyncio = pytest.importorskip("mavsdk.asyncio", reason="the mavsdk package (dev extra) is not installed")

@@ -3,7 +3,7 @@ import math
 import socket
 
 from fleetd.drone.mavlink_io import mav
-from sim_backends.drone.autopilot import Mode
+from sim_backends.world.autopilot import Mode
 
 GUIDED, LOITER, RTL = int(Mode.GUIDED), int(Mode.LOITER), int(Mode.RTL)
 CUSTOM = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED

@@ -9,9 +9,9 @@ from agents.wire.keys import FleetKeys
 from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
 from fleetd.api.app import create_app
 from fleetd.config import OriginConfig, StationConfig
-from fleetd.runtime import StationRuntime
-from sim_backends.drone.runner import SimDrone
-from sim_backends.scenario import DroneSpec
+from fleetd.runtime.station_runtime import StationRuntime
+from sim_backends.runtime.drone_runner import SimDrone
+from sim_backends.config.scenario import DroneSpec
 from tests.conftest import free_port, wait_for
 
 SPEED = 8.0

@@ -7,12 +7,12 @@ import sys
 
 import pytest
 
-from agents.geodesy import LocalFrame
+from agents.geometry.geodesy import LocalFrame
 from fleetd.config import OriginConfig
 from fleetd.drone import CommandDenied, LinkDown, LinkState
 from fleetd.drone.mavlink_link import MavlinkDroneLink, load_signing_key
-from sim_backends.drone.runner import SimDrone
-from sim_backends.scenario import DroneSpec
+from sim_backends.runtime.drone_runner import SimDrone
+from sim_backends.config.scenario import DroneSpec
 from tests.conftest import free_port, wait_for
 
 SPEED = 8.0
@@ -88,7 +88,7 @@ def test_land_command(linked):
 
 
 def drone_process(port):
-    return subprocess.Popen([sys.executable, "-m", "sim_backends.main", "drone", "--mavlink",
+    return subprocess.Popen([sys.executable, "-m", "sim_backends.cli.main", "drone", "--mavlink",
                              f"udpout:127.0.0.1:{port}", "--speed", str(SPEED)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
@@ -188,7 +188,7 @@ def test_video_frames_are_posed_by_the_links_telemetry(linked, tmp_path):
     import cv2
     import numpy as np
 
-    from fleetd.drone.camera_model import CameraModel
+    from fleetd.perception.camera_model import CameraModel
     from fleetd.frames.posed import TelemetryPosedSource
     from fleetd.frames.video import VideoFrameSource
 

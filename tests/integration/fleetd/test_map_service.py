@@ -20,9 +20,9 @@ from agents.wire.messages import (
 )
 from fleetd.api.app import create_app
 from fleetd.config import StationConfig
-from fleetd.runtime import StationRuntime
-from sim_backends.drone.survey_frames import PoseNoise, survey_frames
-from sim_backends.scenario import load_scenario
+from fleetd.runtime.station_runtime import StationRuntime
+from sim_backends.cli.survey_frames import PoseNoise, survey_frames
+from sim_backends.config.scenario import load_scenario
 from tests.conftest import wait_for
 
 KEYS = FleetKeys("test")

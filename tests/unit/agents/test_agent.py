@@ -2,7 +2,7 @@ import pytest
 
 from agents.agent import Agent
 from agents.config import AgentConfig
-from agents.driver import SensorReadings
+from agents.agent.readings import SensorReadings
 from agents.wire.messages import (
     AutomatonInput,
     GroupCommand,

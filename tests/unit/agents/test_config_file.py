@@ -2,7 +2,7 @@ import pytest
 from pydantic import ValidationError
 
 from agents.config import AgentConfig
-from agents.config_file import ConfigError, load_config
+from agents.config.loading import ConfigError, load_config
 
 
 def test_defaults_load(tmp_path):

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 from agents.control import MotionLimits, SlotReference, make_controller
-from agents.control.dwa import DwaConfig, arc_points, choose, scan_points
+from agents.control.dwa import DwaParams, arc_points, choose, scan_points
 from agents.geometry import Pose
-from sim_backends.lidar import cast_rays
+from sim_backends.models.lidar import cast_rays
 
-CFG = DwaConfig()
+CFG = DwaParams()
 
 
 def test_arcs_start_at_the_robot_and_curve_the_right_way():

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from agents.geodesy import (
+from agents.geometry.geodesy import (
     LocalFrame,
     ecef_to_geodetic,
     enu_yaw_to_heading,

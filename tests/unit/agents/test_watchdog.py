@@ -1,5 +1,5 @@
-from agents.watchdog import LinkTimes, halt_reason
-from agents.wire.messages import HaltReason as H
+from agents.logic.watchdog import LinkTimes, halt_reason
+from agents.logic.watchdog import HaltReason as H
 
 OK = LinkTimes(heartbeat_at=9.9, command_at=9.95, command_deadline=10.4, odometry_at=9.99)
 

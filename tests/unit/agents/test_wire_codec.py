@@ -3,8 +3,8 @@ import math
 
 import pytest
 
+from agents.transport.drops import DropCounter
 from agents.wire import (
-    DropCounter,
     GroupCommand,
     LidarScan,
     RobotState,

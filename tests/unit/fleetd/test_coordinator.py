@@ -2,7 +2,7 @@ import itertools
 
 import pytest
 
-from agents.wire.messages import AutomatonInput as U
+from agents.logic.automaton import RobotInput as U
 from fleetd.coordinator import TRANSITIONS, CoordinatorAutomaton, TransitionRefused
 from fleetd.coordinator import CoordinatorInput as Z
 from fleetd.coordinator import CoordinatorState as X

@@ -80,7 +80,7 @@ def test_nothing_fits_gives_the_narrowest_and_unknown_shapes_are_refused():
 
 def _group_beside(rock):
     from fleetd.config import MissionConfig, PlanningConfig
-    from fleetd.group_formation import GroupFormation
+    from fleetd.station.group_formation import GroupFormation
     from fleetd.mapping.world_map import Obstacle, Polygon, WorldMap
 
     world = WorldMap(-10, -20, 50, 20, (Obstacle("rock", Polygon(tuple(rock))),))

@@ -17,7 +17,8 @@ from fleetd.planning.grid_search import (
     PlanningGrid,
 )
 from fleetd.planning.dstar_lite import IncrementalSearch
-from fleetd.planning.movingai import load, parse_map, parse_scen
+from fleetd.datasets.movingai import load
+from fleetd.planning.movingai import parse_map, parse_scen
 
 
 
@@ -159,7 +160,7 @@ def test_formats_name_the_bad_line():
 
 def test_the_movingai_command(shared_data, tmp_path):
     m, s = shared_data / "movingai/den312d.map", shared_data / "movingai/den312d.map.scen"
-    out = subprocess.run([sys.executable, "-m", "fleetd.main", "plan", "movingai", str(m), str(s), "--limit", "30"],
+    out = subprocess.run([sys.executable, "-m", "fleetd.cli.main", "plan", "movingai", str(m), str(s), "--limit", "30"],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.strip().splitlines()
@@ -168,7 +169,7 @@ def test_the_movingai_command(shared_data, tmp_path):
     rows = s.read_text().splitlines()[:4]
     rows[2] = "\t".join(rows[2].split("\t")[:8] + ["99.0"])   # a wrong optimal length
     bad.write_text("\n".join(rows) + "\n")
-    out = subprocess.run([sys.executable, "-m", "fleetd.main", "plan", "movingai", str(m), str(bad),
+    out = subprocess.run([sys.executable, "-m", "fleetd.cli.main", "plan", "movingai", str(m), str(bad),
                           "--planner", "astar"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 1
     assert "optimal 99.000000" in out.stdout and out.stdout.strip().splitlines()[-1] == "2 passed, 1 failed"

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from fleetd.config import MappingConfig
-from fleetd.drone.camera_model import ground_homography
-from fleetd.frames import Frame
-from fleetd.mapping.map_builder import MapBuilder
+from fleetd.perception.camera_model import ground_homography
+from fleetd.mapping.frame import Frame
+from fleetd.station.map_builder import MapBuilder
 from fleetd.mapping.occupancy import FREE, OCCUPIED, UNKNOWN
-from sim_backends.drone.survey_frames import PoseNoise, robot_marks, survey_frames
-from sim_backends.scenario import load_scenario
+from sim_backends.cli.survey_frames import PoseNoise, robot_marks, survey_frames
+from sim_backends.config.scenario import load_scenario
 from tests.conftest import raster_polygons
 
 SCENARIO = load_scenario("default")

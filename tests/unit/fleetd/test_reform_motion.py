@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from fleetd.reform_motion import ReformMotion
+from fleetd.station.reform_motion import ReformMotion
 
 
 def test_capt_targets_move_together_and_arrive_together():

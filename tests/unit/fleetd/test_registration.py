@@ -86,17 +86,17 @@ def test_the_register_command(shared_data, tmp_path):
     import sys
 
     d = shared_data / "registration"
-    out = subprocess.run([sys.executable, "-m", "fleetd.main", "map", "register", str(d / "sample3.png"),
+    out = subprocess.run([sys.executable, "-m", "fleetd.cli.main", "map", "register", str(d / "sample3.png"),
                           str(d / "sample1.png")], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     r = json.loads(out.stdout)
     assert set(r) == {"rotation_deg", "scale", "dx_px", "dy_px", "confidence"}
     assert abs(r["rotation_deg"] + 30) < 0.2 and abs(r["scale"] / 1.25 - 1) < 0.003
-    out = subprocess.run([sys.executable, "-m", "fleetd.main", "map", "register", str(tmp_path / "none.jpg"),
+    out = subprocess.run([sys.executable, "-m", "fleetd.cli.main", "map", "register", str(tmp_path / "none.jpg"),
                           str(d / "sample1.png")], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "cannot read image" in out.stderr
     noise = tmp_path / "noise.png"
     cv2.imwrite(str(noise), np.random.default_rng(0).integers(0, 255, (300, 400, 3), dtype=np.uint8))
-    out = subprocess.run([sys.executable, "-m", "fleetd.main", "map", "register", str(d / "sample1.png"), str(noise)],
+    out = subprocess.run([sys.executable, "-m", "fleetd.cli.main", "map", "register", str(d / "sample1.png"), str(noise)],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 1 and "no trustworthy transform" in out.stderr

@@ -2,9 +2,9 @@ import math
 
 import pytest
 
-from fleetd.drone.camera_model import CameraModel
-from fleetd.drone.escort import EscortParams, escort_target, hold_altitude
-from fleetd.drone.survey import lawnmower
+from fleetd.perception.camera_model import CameraModel
+from fleetd.drone_guidance.escort import EscortParams, escort_target, hold_altitude
+from fleetd.drone_guidance.survey import lawnmower
 
 CAM = CameraModel(width_px=1000, height_px=750, fx_px=1000.0, fy_px=1000.0)
 

@@ -5,7 +5,7 @@ import pytest
 
 from fleetd.formation.wedge import wedge_offsets
 from fleetd.mapping.world_map import WorldMap
-from fleetd.mission import Mission
+from fleetd.station.mission import Mission
 from fleetd.planning import make_planner
 
 

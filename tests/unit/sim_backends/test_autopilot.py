@@ -2,16 +2,16 @@ import math
 
 import pytest
 
-from sim_backends.drone.autopilot import (
+from sim_backends.world.autopilot import (
     Autopilot,
     CommandDenied,
     ItemKind,
     MissionItem,
     Mode,
 )
-from sim_backends.drone.battery import BatteryState, drain
-from sim_backends.drone.dynamics import DroneLimits, DroneState, step
-from sim_backends.scenario import BatterySpec, DroneSpec
+from sim_backends.models.battery import BatteryState, drain
+from sim_backends.models.drone_dynamics import DroneLimits, DroneState, step
+from sim_backends.config.scenario import BatterySpec, DroneSpec
 
 
 def fly(ap: Autopilot, seconds: float, t0: float = 0.0, dt: float = 0.02, gcs: bool = True) -> float:

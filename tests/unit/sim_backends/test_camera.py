@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from fleetd.drone.camera_model import CameraModel
-from sim_backends.drone.camera import (
+from fleetd.perception.camera_model import CameraModel
+from sim_backends.models.nadir_camera import (
     ARUCO_DICT,
     CameraPose,
     GroundTexture,
@@ -17,7 +17,7 @@ from sim_backends.drone.camera import (
 )
 
 CAM = CameraModel(width_px=960, height_px=720, fx_px=1100.0, fy_px=1100.0)
-TEXTURE = GroundTexture((-20.0, -20.0, 20.0, 20.0), 0.05, seed=1)
+TEXTURE = GroundTexture((-20.0, -20.0, 20.0, 20.0), 0.05, np.random.default_rng(1))
 
 
 def detect(frame):

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from sim_backends.kinematics import UnicycleLimits, UnicycleState, unicycle_step
+from sim_backends.models.kinematics import UnicycleLimits, UnicycleState, unicycle_step
 
 LIM = UnicycleLimits(v_max=1.0, omega_max=1.0, accel=0.5, alpha=2.0)
 

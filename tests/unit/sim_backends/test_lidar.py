@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from sim_backends.lidar import cast_rays
+from sim_backends.models.lidar import cast_rays
 
 
 def test_wall_in_front_gives_the_analytic_ranges():

@@ -1,7 +1,7 @@
 import pytest
 
-from agents.config_file import ConfigError, parse_config
-from sim_backends.scenario import Scenario, load_scenario, shipped_scenarios
+from agents.config.loading import ConfigError, parse_config
+from sim_backends.config.scenario import Scenario, load_scenario, shipped_scenarios
 from tests.unit.sim_backends.test_world import BASE
 
 

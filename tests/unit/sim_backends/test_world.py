@@ -3,9 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from agents.config_file import parse_config
+from agents.config.loading import parse_config
 from agents.wire.messages import GpsFix, LidarScan, Odometry, VelocityCommand
-from sim_backends.scenario import Scenario
+from sim_backends.config.scenario import Scenario
 from sim_backends.world import SimWorld
 
 BASE = {

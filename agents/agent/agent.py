@@ -1,0 +1,194 @@
+"""`Agent`: the component that runs on each robot board.  No I/O: runtimes feed it.
+
+Each `step(now, readings)` fuses the sensors (S11), checks the watchdog, applies the
+latest station command to the robot automaton (S13), runs the control law the automaton
+selects and returns the velocity for the driver and the state to publish.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from agents.logic.automaton import ControlLaw, RobotAutomaton, RobotInput
+from agents.config import AgentConfig
+from agents.control import MotionLimits, SlotReference, make_controller, uses_neighbours
+from agents.control.dwa import choose as dwa_choose
+from agents.control.dwa import scan_points
+from agents.control.tracking import tracking_errors
+from agents.agent.readings import SensorReadings
+from agents.geometry import Pose, wrap_angle
+from agents.localisation.fusion import PoseFusion
+from agents.logic.watchdog import HaltReason as Halt
+from agents.logic.watchdog import LinkTimes, halt_reason
+from agents.wire.messages import (
+    CameraFix,
+    GroupCommand,
+    HaltReason,
+    RobotAutomatonState,
+    LidarScan,
+    Pose2D,
+    RobotState,
+    SlotCommand,
+    StationHeartbeat,
+    VelocityCommand,
+)
+
+
+SCAN_STALE_S = 0.5   # an older scan is not used by the local planner
+
+
+@dataclass(frozen=True)
+class AgentOutput:
+    velocity: VelocityCommand
+    state: RobotState
+    scan_to_forward: LidarScan | None = None
+
+
+class Agent:
+    def __init__(self, cfg: AgentConfig):
+        self.cfg = cfg
+        p = cfg.initial_pose
+        self.fusion = PoseFusion(Pose(p.x_m, p.y_m, p.yaw_rad), cfg.fusion.params())
+        self._dwa = cfg.control.dwa.params()
+        self.automaton = RobotAutomaton()
+        self._track = make_controller(cfg.control.track, **cfg.control.track_gains)
+        self._reform = make_controller(cfg.control.reform, **cfg.control.reform_gains)
+        self._limits = MotionLimits(cfg.limits.v_max_mps, cfg.limits.omega_max_radps)
+        self._command: SlotCommand | None = None
+        self._command_at: float | None = None
+        self._heartbeat_at: float | None = None
+        self._odometry_at: float | None = None
+        self._estop = False
+        self._group_stamp = -math.inf
+        self.rejected_commands = 0
+        self._v = 0.0
+        self._omega = 0.0
+        self._scan: LidarScan | None = None
+        self.dwa_blocked = 0     # ticks on which the local planner found nothing safe
+        # The other robots' last reported positions (world m) and when they arrived (agent clock),
+        # kept only when a law reads its neighbours (S14's formation keeping).
+        self.listens_to_peers = uses_neighbours(self._track) or uses_neighbours(self._reform)
+        self._peers: dict[str, tuple[float, float, float]] = {}
+
+    # -- inbox: called by the runtime when a message arrives (in the agent's clock) --
+    def on_command(self, cmd: SlotCommand, now: float) -> bool:
+        """Accept a command for this robot that is newer than the last and not expired."""
+        if cmd.robot_id != self.cfg.robot_id or now > cmd.deadline_s:
+            self.rejected_commands += 1
+            return False
+        if self._command is not None and cmd.seq <= self._command.seq and cmd.stamp_s <= self._command.stamp_s:
+            self.rejected_commands += 1
+            return False
+        self._command, self._command_at = cmd, now
+        return True
+
+    def on_peer_state(self, state: RobotState, now: float) -> None:
+        """Another robot's report: where it is, for the laws that keep clear of neighbours."""
+        if self.listens_to_peers and state.robot_id != self.cfg.robot_id:
+            self._peers[state.robot_id] = (state.pose.x_m, state.pose.y_m, now)
+
+    def neighbours(self, pose: Pose, now: float) -> tuple[tuple[float, float], ...]:
+        """Peers reported within ``neighbour_timeout_s`` and within ``neighbour_range_m`` of ``pose``."""
+        ctl = self.cfg.control
+        for rid in [r for r, (_, _, at) in self._peers.items() if now - at > ctl.neighbour_timeout_s]:
+            del self._peers[rid]
+        return tuple((x, y) for x, y, _ in self._peers.values() if pose.distance_to(x, y) <= ctl.neighbour_range_m)
+
+    def on_heartbeat(self, hb: StationHeartbeat, now: float) -> None:
+        self._heartbeat_at = now
+
+    def on_camera_fix(self, fix: CameraFix) -> bool:
+        """The robot seen from above (S11's camera measurement); fused against the pose at the frame's time."""
+        if fix.robot_id != self.cfg.robot_id:
+            return False
+        return self.fusion.on_camera_fix(fix.stamp_s, fix.x_m, fix.y_m, fix.std_m, fix.yaw_rad, fix.yaw_std_rad)
+
+    def on_group(self, cmd: GroupCommand, now: float) -> None:
+        """An e-stop is always taken; a release only when newer than the last group command.
+
+        Ordered by stamp, not seq, so that a restarted station (whose seq starts again at 0)
+        can still release the latch it finds."""
+        if cmd.estop or cmd.stamp_s > self._group_stamp:
+            self._group_stamp = max(cmd.stamp_s, self._group_stamp)
+            self._estop = cmd.estop
+
+    # -- the loop --
+    def step(self, now: float, readings: SensorReadings, dropped: int = 0) -> AgentOutput:
+        for odo in readings.odometry:
+            self.fusion.on_odometry(odo.x_m, odo.y_m, odo.yaw_rad, odo.stamp_s)
+            self._odometry_at = now
+        for fix in readings.gps:
+            self.fusion.on_position_fix(fix.x_m, fix.y_m, fix.std_m)
+        if readings.odometry:
+            last = readings.odometry[-1]
+            self._v, self._omega = last.v_mps, last.omega_radps
+        if readings.scan is not None:
+            self._scan = readings.scan
+
+        cmd = self._command
+        halt = halt_reason(
+            now,
+            LinkTimes(self._heartbeat_at, self._command_at, cmd.deadline_s if cmd else None, self._odometry_at),
+            self._estop, self.cfg.watchdog.timeout_s, self.cfg.watchdog.sensor_timeout_s,
+        )
+        if halt is Halt.ESTOP:
+            self.automaton.apply_pause()
+        elif cmd is not None and halt is Halt.NONE:
+            self.automaton.apply(RobotInput(cmd.mode.value))
+
+        est = self.fusion.estimate
+        pose = est.pose
+        v = omega = 0.0
+        at_slot = False
+        if cmd is not None:
+            at_slot = self._at_slot(pose, cmd)
+        law = self.automaton.law
+        near = self.neighbours(pose, now) if self.listens_to_peers else ()
+        if halt is Halt.NONE and cmd is not None and law is not ControlLaw.HOLD:
+            yaw = cmd.target.yaw_rad
+            # The group's velocity (S14's V) at this slot: the slot's own, along its heading.
+            group_velocity = (cmd.v_ref_mps * math.cos(yaw), cmd.v_ref_mps * math.sin(yaw))
+            ref = SlotReference(Pose(cmd.target.x_m, cmd.target.y_m, yaw), cmd.v_ref_mps, cmd.omega_ref_radps,
+                                group_velocity, near)
+            limits = MotionLimits(min(self._limits.v_max_mps, cmd.speed_limit_mps), self._limits.omega_max_radps)
+            controller = self._track if law is ControlLaw.TRACK else self._reform
+            v, omega = controller.compute(pose, ref, limits)
+            if self.cfg.control.local_planner == "dwa":
+                v, omega = self._local_plan(now, pose, ref, (v, omega), limits)
+
+        velocity = VelocityCommand(stamp_s=now, deadline_s=now + self.cfg.watchdog.timeout_s,
+                                   robot_id=self.cfg.robot_id, v_mps=v, omega_radps=omega)
+        state = RobotState(
+            stamp_s=now, robot_id=self.cfg.robot_id, role=self.cfg.role,
+            pose=Pose2D(x_m=pose.x, y_m=pose.y, yaw_rad=pose.yaw),
+            v_mps=self._v, omega_radps=self._omega,
+            var_x_m2=est.var_xy_m2, var_y_m2=est.var_xy_m2, var_yaw_rad2=est.var_yaw_rad2,
+            automaton=RobotAutomatonState(self.automaton.state.value), at_slot=at_slot,
+            halt=HaltReason(halt.value),
+            cmd_v_mps=v, cmd_omega_radps=omega,
+            last_cmd_seq=cmd.seq if cmd else -1,
+            dropped_messages=dropped + self.rejected_commands,
+            marker_id=self.cfg.marker_id, camera_fixes=self.fusion.camera_fixes,
+            camera_fixes_refused=self.fusion.camera_refused, neighbours=len(near),
+        )
+        return AgentOutput(velocity, state, readings.scan)
+
+    def _local_plan(self, now: float, pose: Pose, ref: SlotReference, desired: tuple[float, float],
+                    limits: MotionLimits) -> tuple[float, float]:
+        """S7: the dynamic window over the latest scan (if fresh), from the measured velocity."""
+        scan = self._scan
+        if scan is None or now - scan.stamp_s > SCAN_STALE_S:
+            return desired
+        returns = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges_m, scan.range_max_m)
+        e_x, e_y, _ = tracking_errors(pose, ref.pose)
+        choice = dwa_choose(desired, (self._v, self._omega), (e_x, e_y), returns, (limits.v_min_mps, limits.v_max_mps),
+                            limits.omega_max_radps, self._dwa)
+        self.dwa_blocked += choice.blocked
+        return choice.v, choice.omega
+
+    def _at_slot(self, pose: Pose, cmd: SlotCommand) -> bool:
+        ctl = self.cfg.control
+        if pose.distance_to(cmd.target.x_m, cmd.target.y_m) > ctl.slot_tolerance_m:
+            return False
+        still = abs(cmd.v_ref_mps) < 0.02 and abs(cmd.omega_ref_radps) < 0.02
+        return not still or abs(wrap_angle(cmd.target.yaw_rad - pose.yaw)) <= ctl.slot_yaw_tolerance_rad

@@ -1,0 +1,104 @@
+"""The agent's config file (TOML), documented in docs/config.md."""
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from agents.config.bus import BusConfig
+from agents.config.loading import FrozenConfig
+from agents.config.params import config_model
+from agents.control.dwa import DwaParams
+from agents.localisation.fusion import FusionParams
+from agents.wire.messages import RobotRole
+
+DwaConfig = config_model(DwaParams)
+FusionConfig = config_model(FusionParams)
+
+
+class InitialPose(FrozenConfig):
+    x_m: float = 0.0
+    y_m: float = 0.0
+    yaw_rad: float = 0.0
+
+
+class LimitsConfig(FrozenConfig):
+    v_max_mps: float = Field(default=1.0, gt=0)
+    omega_max_radps: float = Field(default=1.5, gt=0)
+
+
+class WatchdogConfig(FrozenConfig):
+    # No valid command or station heartbeat for this long -> zero velocity.
+    timeout_s: float = Field(default=0.5, gt=0)
+    # No odometry for this long -> zero velocity (driver fault).
+    sensor_timeout_s: float = Field(default=0.5, gt=0)
+
+
+class ControlConfig(FrozenConfig):
+    track: str = "slot_pursuit"
+    reform: str = "slot_pursuit"
+    # Gains of each law by name, e.g. track_gains = {k1 = 3.0, k2 = 3.0} for "s8_lyapunov".
+    track_gains: dict[str, float] = {}
+    reform_gains: dict[str, float] = {}
+    # A law that reads the neighbours (tactical_keep) gets the other robots' reported positions
+    # within this range, when reported within the last neighbour_timeout_s.
+    neighbour_range_m: float = Field(default=3.0, gt=0)
+    neighbour_timeout_s: float = Field(default=0.5, gt=0)
+    # "dwa": a robot with a lidar bends its tracking command round what the lidar sees (S7).
+    local_planner: Literal["none", "dwa"] = "none"
+    dwa: DwaConfig = DwaConfig()
+    # A robot within this distance of its slot reports at_slot (success_p / success_m) ...
+    slot_tolerance_m: float = Field(default=0.25, gt=0)
+    # ... and, when the slot is still, within this heading of the slot's.
+    slot_yaw_tolerance_rad: float = Field(default=0.15, gt=0)
+
+    @field_validator("track", "reform")
+    @classmethod
+    def _known_controller(cls, name: str) -> str:
+        from agents.control import REGISTRY
+
+        if name not in REGISTRY:
+            raise ValueError(f"unknown controller {name!r}; known: {', '.join(sorted(REGISTRY))}")
+        return name
+
+    @model_validator(mode="after")
+    def _gains_fit(self) -> "ControlConfig":
+        from agents.control import make_controller
+
+        for which in ("track", "reform"):
+            try:
+                make_controller(getattr(self, which), **getattr(self, f"{which}_gains"))
+            except TypeError as exc:
+                raise ValueError(f"{which}_gains do not fit controller {getattr(self, which)!r}: {exc}") from None
+        return self
+
+
+class DriverConfig(FrozenConfig):
+    name: str = "sim"
+
+    @field_validator("name")
+    @classmethod
+    def _known_driver(cls, name: str) -> str:
+        from agents.drivers.driver import DRIVERS, driver_factory
+
+        try:
+            driver_factory(name)
+        except ValueError:
+            raise ValueError(f"unknown driver {name!r}; known: {', '.join(sorted(DRIVERS))}") from None
+        return name
+
+
+class AgentConfig(FrozenConfig):
+    robot_id: str = Field(default="r1", pattern=r"^[A-Za-z0-9_\-]+$")
+    role: RobotRole = RobotRole.FOLLOWER
+    loop_hz: float = Field(default=25.0, gt=0, le=500)
+    clock: Literal["sim", "wall"] = "wall"
+    bus: BusConfig = BusConfig()
+    driver: DriverConfig = DriverConfig()
+    initial_pose: InitialPose = InitialPose()
+    limits: LimitsConfig = LimitsConfig()
+    watchdog: WatchdogConfig = WatchdogConfig()
+    control: ControlConfig = ControlConfig()
+    fusion: FusionConfig = FusionConfig()
+    # The ArUco marker (DICT_4X4_50) on the robot's top; reported so the station can see the robot from above.
+    marker_id: int | None = Field(default=None, ge=0, le=999)

@@ -1,0 +1,73 @@
+"""``fleetd``: the ground-station daemon (station loop + REST/WebSocket API)."""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import signal
+import sys
+
+from agents.config.loading import ConfigError, load_config, parse_config
+from fleetd.config import StationConfig
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["map"]:
+        from fleetd.cli.map import main as map_main
+
+        return map_main(argv[1:])
+    if argv[:1] == ["plan"]:
+        from fleetd.cli.plan import main as plan_main
+
+        return plan_main(argv[1:])
+    ap = argparse.ArgumentParser(prog="fleetd", description="Run the fleetd ground station "
+                                                            "(`fleetd map --help`: tools for recorded flights; "
+                                                            "`fleetd plan --help`: planning tools).")
+    ap.add_argument("--config", help="station config TOML (see docs/config.md); defaults apply without it")
+    ap.add_argument("--port", type=int, help="API port (overrides api.port)")
+    ap.add_argument("--log-level", default="INFO")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    try:
+        cfg = load_config(args.config, StationConfig) if args.config else parse_config({}, StationConfig)
+    except ConfigError as exc:
+        print(f"fleetd: {exc}", file=sys.stderr)
+        return 2
+    if args.port is not None:
+        cfg = cfg.model_copy(update={"api": cfg.api.model_copy(update={"port": args.port})})
+
+    import uvicorn
+
+    from fleetd.api.app import create_app
+    from fleetd.runtime.station_runtime import StationRuntime
+
+    class Server(uvicorn.Server):
+        @contextlib.contextmanager
+        def capture_signals(self):
+            # uvicorn re-raises SIGTERM after its shutdown, which would kill us before the
+            # station closes its bus session: take the signals ourselves instead.
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, self.handle_exit)
+            yield
+
+    from agents.transport.bus import BusOpenError
+
+    try:
+        runtime = StationRuntime(cfg)
+    except BusOpenError as exc:
+        print(f"fleetd: {exc}", file=sys.stderr)
+        return 1
+    runtime.start()
+    app = create_app(runtime)
+    server = Server(uvicorn.Config(app, host=cfg.api.host, port=cfg.api.port, log_level="warning"))
+    logging.getLogger("fleetd").info("API on http://%s:%d/api/v1 (docs: /docs)", cfg.api.host, cfg.api.port)
+    try:
+        server.run()   # returns on SIGINT/SIGTERM
+    finally:
+        runtime.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

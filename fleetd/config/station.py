@@ -1,0 +1,247 @@
+"""The station's config file (TOML), documented in docs/config.md."""
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from agents.config.bus import BusConfig
+from agents.config.loading import FrozenConfig
+from fleetd.mapping.polygon import Polygon
+from fleetd.mapping.world_map import Obstacle, WorldMap
+from fleetd.perception.obstacles import ObstacleModel
+from agents.config.params import config_model
+
+
+class ApiConfig(FrozenConfig):
+    host: str = "127.0.0.1"
+    port: int = Field(default=8080, ge=0, le=65535)
+    stream_hz: float = Field(default=10.0, gt=0, le=100)
+
+
+class ObstacleConfig(FrozenConfig):
+    name: str
+    polygon_m: Annotated[list[tuple[float, float]], Field(min_length=3)]
+
+
+class OriginConfig(FrozenConfig):
+    """The geodetic point at the local frame's origin (WGS84): GPS and MAVLink positions convert through it."""
+
+    lat_deg: float = Field(default=50.8197, gt=-90, lt=90)
+    lon_deg: float = Field(default=-0.1366, ge=-180, le=180)
+    alt_m: float = 10.0
+
+
+class MapConfig(FrozenConfig):
+    """The prior map: world bounds (x_min, y_min, x_max, y_max, metres) and known obstacles."""
+
+    bounds_m: tuple[float, float, float, float] = (-50.0, -50.0, 50.0, 50.0)
+    origin: OriginConfig = OriginConfig()
+    obstacles: list[ObstacleConfig] = []
+
+    @model_validator(mode="after")
+    def _valid(self) -> "MapConfig":
+        self.world_map()
+        return self
+
+    def world_map(self) -> WorldMap:
+        x0, y0, x1, y1 = self.bounds_m
+        if not (x1 > x0 and y1 > y0):
+            raise ValueError("bounds_m must be [x_min, y_min, x_max, y_max] with max > min")
+        return WorldMap(x0, y0, x1, y1, tuple(Obstacle(o.name, Polygon(tuple(o.polygon_m))) for o in self.obstacles))
+
+
+class MissionConfig(FrozenConfig):
+    # The group's shape (fleetd.formation.shapes: wedge, column, line, grid, diamond, circle).
+    formation: str = "wedge"
+    spacing_m: float = Field(default=2.0, gt=0)
+    # Where a slot behind the leader is (docs/formation.md): "trail", that far back along the path
+    # the leader drove (a column drives where the leader drove), or "leader", rigid in its frame.
+    formation_frame: Literal["trail", "leader"] = "leader"
+    leader_speed_mps: float = Field(default=0.6, gt=0)
+    follower_speed_mps: float = Field(default=1.0, gt=0)
+    # The leader has reached a goal within this distance.
+    goal_tolerance_m: float = Field(default=0.4, gt=0)
+    # A goal must be at least this far from obstacles and the world's edge.
+    goal_clearance_m: float = Field(default=0.5, ge=0)
+    # The leader slows down when a follower is farther than this from its slot ...
+    lag_slowdown_m: float = Field(default=0.8, gt=0)
+    # ... and waits (speed limit 0) when one is farther than this.
+    lag_stop_m: float = Field(default=2.5, gt=0)
+    # What the leader is sent: the next route waypoint (its slot law drives there), or a moving
+    # reference along a time-parameterised trajectory of the route (for a tracking law, S8).
+    leader_reference: Literal["waypoints", "trajectory"] = "waypoints"
+    leader_turn_rate_radps: float = Field(default=0.8, gt=0)
+    leader_accel_mps2: float = Field(default=0.4, gt=0)
+
+    # Choose the shape from the free width ahead (docs/formation.md): the first of
+    # ``formation_preference`` that fits, narrowing at once, widening with ``hysteresis_m`` to spare.
+    formation_auto: bool = False
+    formation_preference: tuple[str, ...] = ("wedge", "column")
+    formation_lookahead_m: float = Field(default=8.0, gt=0)
+    formation_margin_m: float = Field(default=0.3, ge=0)
+    formation_hysteresis_m: float = Field(default=1.0, ge=0)
+    robot_radius_m: float = Field(default=0.3, gt=0)
+    # How followers move to new slots while re-forming (S12; docs/formation.md): "direct" (each on
+    # its own), "yield" (the thesis's rule: the one nearer its slot waits within reform_safety_m),
+    # "capt" (synchronised straight lines, falling back to "yield" where its condition fails).
+    reform_mode: Literal["direct", "yield", "capt"] = "direct"
+    reform_safety_m: float = Field(default=1.0, gt=0)
+
+    @field_validator("formation_preference")
+    @classmethod
+    def _known_preference(cls, names: tuple[str, ...]) -> tuple[str, ...]:
+        if not names:
+            raise ValueError("needs at least one shape")
+        for name in names:
+            cls._known_formation(name)
+        return names
+
+    @field_validator("formation")
+    @classmethod
+    def _known_formation(cls, name: str) -> str:
+        from fleetd.formation.shapes import SHAPES
+
+        if name not in SHAPES:
+            raise ValueError(f"unknown formation {name!r}; known: {', '.join(SHAPES)}")
+        return name
+
+
+class SafetyConfig(FrozenConfig):
+    # Every slot command expires this long after it was sent.
+    command_ttl_s: float = Field(default=0.5, gt=0)
+    heartbeat_hz: float = Field(default=10.0, gt=0)
+
+
+class CameraConfig(FrozenConfig):
+    width_px: int = Field(default=1280, gt=0)
+    height_px: int = Field(default=960, gt=0)
+    fx_px: float = Field(default=1000.0, gt=0)
+    fy_px: float = Field(default=1000.0, gt=0)
+
+
+class EscortConfig(FrozenConfig):
+    lead_m: float = Field(default=4.0, ge=0)
+    lookahead_m: float = Field(default=12.0, ge=0)
+    margin_m: float = Field(default=3.0, ge=0)
+    min_alt_m: float = Field(default=15.0, gt=0)
+    max_alt_m: float = Field(default=60.0, gt=0)
+
+
+class DroneConfig(FrozenConfig):
+    """``[drone]``: the MAVLink link to the accompanying drone (docs/drone.md)."""
+
+    # pymavlink connection URL: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0,57600
+    url: str
+    system_id: int = Field(default=1, ge=1, le=255)
+    heartbeat_timeout_s: float = Field(default=3.0, gt=0)
+    gcs_heartbeat_hz: float = Field(default=1.0, gt=0, le=50)
+    signing_key_file: str | None = None
+    setpoint_hz: float = Field(default=2.0, gt=0, le=20)
+    takeoff_alt_m: float = Field(default=15.0, gt=0.5, le=120)
+    camera: CameraConfig = CameraConfig()
+    escort: EscortConfig = EscortConfig()
+
+
+class PlanningConfig(FrozenConfig):
+    """``[planning]``: the grid the grid planners search (docs/planning.md)."""
+
+    res_m: float = Field(default=0.25, gt=0)
+    # Obstacles are inflated by this much: the robot's radius plus a margin (for a formation,
+    # its half-width, so the followers pass too).
+    inflate_m: float = Field(default=0.6, ge=0)
+    # The leader's lidar: a cell is an obstacle after this many returns; returns this close to a
+    # robot are the group itself.
+    lidar_min_hits: int = Field(default=2, ge=1)
+    lidar_robot_clearance_m: float = Field(default=1.0, ge=0)
+    # The obstacles fleetd derives from the drone's frames (S3) block the planning grid too.
+    drone_obstacles: bool = True
+    # jump_point: landmarks of the differential heuristic, computed on the map's grid once per
+    # map (0: the octile distance only).  docs/planning.md.
+    landmarks: int = Field(default=16, ge=0, le=64)
+
+
+class OccupancyConfig(FrozenConfig):
+    res_m: float = Field(default=0.25, gt=0)
+    # Cells within this distance of an obstacle are occupied (the robots' radius plus a margin).
+    inflate_m: float = Field(default=0.35, ge=0)
+    # A cell is seen (free unless occupied) when at least this share of it was covered by frames.
+    seen_fraction: float = Field(default=0.5, gt=0, le=1)
+
+
+class MappingConfig(FrozenConfig):
+    """``[mapping]``: the global map from the drone's frames (docs/mapping.md)."""
+
+    enabled: bool = True
+    # Where frames come from: the bus (the drone's companion computer, or the simulator), or a
+    # video URL (RTSP/UDP from the drone's camera), posed by the [drone] link's telemetry.
+    video_url: str | None = None
+    # Frames mapped per second of wall time at most (the newest frame is taken; others are skipped).
+    max_frame_hz: float = Field(default=5.0, gt=0, le=60)
+    # The mosaic's ground resolution, metres per pixel, and its tile size.
+    res_m: float = Field(default=0.1, gt=0)
+    tile_px: int = Field(default=256, ge=16, le=4096)
+    # Tiles kept as float accumulators (1 MiB each at 256²); older ones are kept compressed.
+    max_hot_tiles: int = Field(default=64, ge=4)
+    # Blended weight per pixel is capped here: the mosaic remembers about this many frames.
+    max_weight: float = Field(default=3.0, gt=0)
+    # Registration against the mosaic: how far rotation and scale may differ from the pose prior,
+    # the confidence below which a frame is rejected, and the largest position correction believed.
+    rotation_tol_deg: float = Field(default=5.0, gt=0, le=90)
+    scale_tol: float = Field(default=0.06, gt=0, lt=1)
+    min_confidence: float = Field(default=0.4, ge=0)
+    max_correction_m: float = Field(default=4.0, gt=0)
+    # Below this share of the frame already in the mosaic, a frame is placed by its pose alone.
+    min_overlap: float = Field(default=0.3, gt=0, le=1)
+    # 1-sigma of the telemetry's horizontal position and yaw at capture (including what the
+    # camera's unreported attitude jitter adds), and of one registration against the mosaic.
+    # Their ratio sets how strongly each frame is pulled toward its pose (docs/mapping.md).
+    pose_std_m: float = Field(default=1.0, gt=0)
+    yaw_std_deg: float = Field(default=2.0, gt=0)
+    registration_std_px: float = Field(default=0.3, gt=0)
+    registration_std_deg: float = Field(default=0.05, gt=0)
+    # Unreported camera tilt (vibration, no gimbal), rad: a similarity cannot undo it, and it
+    # grows a marker's position error with its distance from the frame's centre.
+    attitude_std_rad: float = Field(default=0.003, ge=0)
+    # Robots are cut out of the frames in a disc of this many marker sides around their marker, and
+    # of robot_radius_m + robot_margin_m around where they report themselves (markers are missed).
+    robot_mask_sides: float = Field(default=1.3, gt=0)
+    robot_radius_m: float = Field(default=0.35, ge=0)
+    robot_margin_m: float = Field(default=0.3, ge=0)
+    # Frames taken with more roll or pitch than this (an accelerating multirotor) are not mapped.
+    max_tilt_deg: float = Field(default=10.0, gt=0, le=45)
+    # Obstacles and occupancy are re-derived from the mosaic at most this often (seconds of frame time).
+    layers_period_s: float = Field(default=2.0, ge=0)
+    # Douglas–Peucker tolerance for obstacle outlines, metres.
+    simplify_tol_m: float = Field(default=0.15, ge=0)
+    obstacles: config_model(ObstacleModel) = config_model(ObstacleModel)()
+    occupancy: OccupancyConfig = OccupancyConfig()
+
+
+class StationConfig(FrozenConfig):
+    station_id: str = "station"
+    loop_hz: float = Field(default=20.0, gt=0, le=200)
+    clock: Literal["sim", "wall"] = "wall"
+    planner: str = "straight_line"
+    bus: BusConfig = BusConfig()
+    api: ApiConfig = ApiConfig()
+    map: MapConfig = MapConfig()
+    mission: MissionConfig = MissionConfig()
+    safety: SafetyConfig = SafetyConfig()
+    drone: DroneConfig | None = None
+    mapping: MappingConfig = MappingConfig()
+    planning: PlanningConfig = PlanningConfig()
+
+    @model_validator(mode="after")
+    def _video_needs_drone(self) -> "StationConfig":
+        if self.mapping.video_url is not None and self.drone is None:
+            raise ValueError("mapping.video_url needs a [drone] link: its telemetry poses the frames")
+        return self
+
+    @model_validator(mode="after")
+    def _known_planner(self) -> "StationConfig":
+        from fleetd.planning import PLANNERS
+
+        if self.planner not in PLANNERS:
+            raise ValueError(f"unknown planner {self.planner!r}; known: {', '.join(sorted(PLANNERS))}")
+        return self

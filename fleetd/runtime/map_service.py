@@ -1,0 +1,178 @@
+"""`MapService`: the global map built live from the drone's frame stream (runtime).
+
+A thread takes frames from a `FrameSource` (the bus by default: the drone's companion
+computer, or the simulated camera), feeds them to the `MapBuilder` and hands each frame's
+robot fixes to a callback (the station publishes them to the agents).  Every
+``layers_period_s`` of frame time it re-derives obstacles and occupancy; the API reads the
+newest `MapLayers`, which are immutable, so readers never wait for a frame.
+
+The frame source keeps only the newest few frames: when the machine is slower than the
+camera, or the camera faster than ``max_frame_hz``, old frames are skipped rather than
+queued (the map stays current and the station keeps its CPU for the fleet).
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from fleetd.config import StationConfig
+from fleetd.perception.camera_model import CameraModel
+from fleetd.frames import Frame, FrameSource
+from fleetd.station.map_builder import FramePlacement, MapBuilder, MapLayers
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Timings:
+    frames: int = 0
+    frame_ms_total: float = 0.0
+    frame_ms_max: float = 0.0
+    layers_ms_last: float = 0.0
+
+    def add_frame(self, ms: float) -> None:
+        self.frames += 1
+        self.frame_ms_total += ms
+        self.frame_ms_max = max(self.frame_ms_max, ms)
+
+    @property
+    def frame_ms_mean(self) -> float:
+        return self.frame_ms_total / self.frames if self.frames else 0.0
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    ok, buf = cv2.imencode(".png", image)
+    if not ok:
+        raise ValueError("PNG encoding failed")
+    return buf.tobytes()
+
+
+class MapService:
+    def __init__(self, cfg: StationConfig, source: FrameSource,
+                 on_placement: Callable[[Frame, FramePlacement], None] | None = None,
+                 robots_xy: Callable[[], list[tuple[float, float]]] | None = None,
+                 on_layers: Callable[[MapLayers], None] | None = None):
+        """``robots_xy`` says where the robots report themselves (world metres), to keep them out of the map;
+        ``on_layers`` receives each re-derived map (obstacles, occupancy) on the map thread."""
+        camera = None
+        if cfg.drone is not None:
+            c = cfg.drone.camera
+            camera = CameraModel(c.width_px, c.height_px, c.fx_px, c.fy_px)
+        self.cfg = cfg.mapping
+        self.builder = MapBuilder(cfg.mapping, cfg.map.bounds_m, camera)
+        self.source = source
+        self.on_placement = on_placement
+        self.robots_xy = robots_xy
+        self.on_layers = on_layers
+        self.timings = Timings()
+        self.layers: MapLayers | None = None
+        self.version = 0
+        self.last_placement: FramePlacement | None = None
+        self._lock = threading.Lock()          # guards the builder's stats read by the API, and the caches
+        self._png: dict[str, tuple[int, bytes]] = {}
+        self._layers_at = -float("inf")
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- the loop ------------------------------------------------------------------------
+    def process(self, frame: Frame) -> FramePlacement:
+        robots = self.robots_xy() if self.robots_xy is not None else []
+        t0 = time.perf_counter()
+        with self._lock:
+            placement = self.builder.add_frame(frame, robots)
+            self.last_placement = placement
+        self.timings.add_frame((time.perf_counter() - t0) * 1000.0)
+        if placement.status != "rejected" and frame.stamp_s - self._layers_at >= self.cfg.layers_period_s:
+            self.refresh_layers(frame.stamp_s)
+        if placement.status == "rejected":
+            log.debug("frame %d rejected: %s", frame.seq, placement.reason)
+        if self.on_placement is not None:
+            try:
+                self.on_placement(frame, placement)
+            except Exception:
+                log.exception("placement callback failed")
+        return placement
+
+    def refresh_layers(self, stamp_s: float) -> None:
+        t0 = time.perf_counter()
+        with self._lock:
+            layers = self.builder.layers(stamp_s)
+        self.timings.layers_ms_last = (time.perf_counter() - t0) * 1000.0
+        self._layers_at = stamp_s
+        if layers is not None:
+            self.layers = layers
+            self.version += 1
+            if self.on_layers is not None:
+                try:
+                    self.on_layers(layers)
+                except Exception:
+                    log.exception("map layers callback failed")
+
+    def run(self) -> None:
+        period = 1.0 / self.cfg.max_frame_hz
+        next_at = 0.0
+        while not self._stop.is_set():
+            # At most max_frame_hz frames a second: the source keeps the newest ones meanwhile.
+            wait = next_at - time.monotonic()
+            if wait > 0 and self._stop.wait(wait):
+                break
+            try:
+                frame = self.source.next_frame(0.2)
+            except Exception:
+                log.exception("frame source failed")
+                self._stop.wait(1.0)
+                continue
+            if frame is None:
+                continue
+            next_at = time.monotonic() + period
+            try:
+                self.process(frame)
+            except Exception:   # a bad frame must not stop the map
+                log.exception("frame %d could not be processed", frame.seq)
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self.run, name="map", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=3.0)
+        self.source.close()
+
+    # -- reading -------------------------------------------------------------------------
+    def png(self, kind: str) -> bytes | None:
+        """``mosaic`` (BGRA, transparent where unseen) or ``occupancy`` (grey), cached per layers version."""
+        layers = self.layers
+        if layers is None:
+            return None
+        with self._lock:
+            cached = self._png.get(kind)
+            if cached is not None and cached[0] == self.version:
+                return cached[1]
+        if kind == "mosaic":
+            img = layers.mosaic_bgra()
+        elif kind == "occupancy":
+            img = layers.occupancy.to_image()
+        else:
+            raise ValueError(f"unknown map image {kind!r}")
+        data = encode_png(img)
+        with self._lock:
+            self._png[kind] = (self.version, data)
+        return data
+
+    def stats(self) -> dict:
+        with self._lock:
+            s = self.builder.stats
+            g = self.builder.georef
+            return {"frames": s.frames, "seeded": s.seeded, "registered": s.registered,
+                    "rejected": s.rejected_total, "rejected_by_reason": dict(s.rejected),
+                    "markers_seen": s.markers_seen, "tiles": len(self.builder.mosaic.tiles), "hot_tiles": self.builder.mosaic.hot_tiles,
+                    "memory_bytes": self.builder.mosaic.memory_bytes,
+                    "georef_offset_m": (g.tx_m, g.ty_m), "georef_frames": self.builder.fit.count}

@@ -1,0 +1,180 @@
+"""The station process's runtime: a `Station` wired to the bus, on the fleet clock.
+
+Bus callbacks (robot states, presence, scans, collisions) feed the station under a lock;
+the loop thread steps it at ``loop_hz`` and publishes its slot commands, heartbeat and
+group command.  The API reads and commands the station through the same lock.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import Counter
+
+from agents.transport.bus import Bus
+from agents.runtime.clock import BusClock, Clock, WallClock, run_periodic
+from agents.wire.keys import FleetKeys
+from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotState, SimClock
+from fleetd.config import StationConfig
+from fleetd.station import Station
+
+log = logging.getLogger(__name__)
+
+
+class StationRuntime:
+    def __init__(self, cfg: StationConfig, bus: Bus | None = None):
+        self.cfg = cfg
+        self.bus = bus or Bus(cfg.bus)
+        self.keys = FleetKeys(cfg.bus.fleet)
+        self.station = Station(cfg, stopwatch=time.perf_counter)
+        self.lock = threading.RLock()
+        self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
+        self.collisions: list[CollisionEvent] = []
+        self.scans: Counter[str] = Counter()
+        self.sim_online = False
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        if isinstance(self.clock, BusClock):
+            bus_clock = self.clock
+            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s))
+        self.bus.subscribe(self.keys.robot_state("*"), RobotState, self._on_state)
+        self.bus.subscribe(self.keys.robot_scan("*"), LidarScan, self._on_scan)
+        self.bus.subscribe(self.keys.sim_collision, CollisionEvent, self._on_collision)
+        self.bus.watch_presence(self.keys.alive_all, self._on_presence)
+        self.drone_link = None
+        self.drone = None
+        if cfg.drone is not None:
+            self._start_drone(cfg)
+        self.map = None
+        self.camera_fixes: dict[str, CameraFix] = {}   # the last fix of each robot seen from above
+        if cfg.mapping.enabled:
+            from fleetd.runtime.map_service import MapService
+
+            self.map = MapService(cfg, self._frame_source(cfg), self._on_placement, self._robot_positions,
+                                  self._on_map_layers)
+
+    def _on_map_layers(self, layers) -> None:
+        """The drone map's obstacles go into the planning layer (routes through them are re-planned)."""
+        with self.lock:
+            self.station.on_drone_obstacles(list(layers.obstacles_m))
+
+    def _robot_positions(self) -> list[tuple[float, float]]:
+        with self.lock:
+            return [(r.state.pose.x_m, r.state.pose.y_m) for r in self.station.registry.robots.values()
+                    if r.state is not None]
+
+    def _frame_source(self, cfg: StationConfig):
+        if cfg.mapping.video_url is None:
+            from fleetd.frames.bus import BusFrameSource
+
+            return BusFrameSource(self.bus)
+        from fleetd.perception.camera_model import CameraModel
+        from fleetd.frames.posed import TelemetryPosedSource
+        from fleetd.frames.video import VideoFrameSource
+
+        c = cfg.drone.camera
+        return TelemetryPosedSource(VideoFrameSource(cfg.mapping.video_url), self.drone_link,
+                                    CameraModel(c.width_px, c.height_px, c.fx_px, c.fy_px))
+
+    def _on_placement(self, frame, placement) -> None:
+        """Send each robot seen in a frame its camera fix (S11) and keep the last one for the fleet state."""
+        if not placement.fixes:
+            return
+        with self.lock:
+            by_marker = {r.state.marker_id: r.robot_id for r in self.station.registry.robots.values()
+                         if r.state is not None and r.state.marker_id is not None}
+        drone_id = frame.source or "drone"
+        for fx in placement.fixes:
+            rid = by_marker.get(fx.marker_id)
+            if rid is None:
+                continue   # a marker no robot has announced
+            msg = CameraFix(stamp_s=placement.stamp_s, robot_id=rid, marker_id=fx.marker_id, drone_id=drone_id,
+                            frame_seq=placement.seq, x_m=fx.x_m, y_m=fx.y_m, std_m=max(fx.std_m, 1e-3),
+                            yaw_rad=fx.yaw_rad, yaw_std_rad=max(fx.yaw_std_rad, 1e-4))
+            self.bus.publish(self.keys.robot_camera_fix(rid), msg, reliable=True)
+            with self.lock:
+                self.camera_fixes[rid] = msg
+
+    def _start_drone(self, cfg: StationConfig) -> None:
+        from agents.geometry.geodesy import LocalFrame
+        from fleetd.perception.camera_model import CameraModel
+        from fleetd.drone_guidance.escort import EscortParams
+        from fleetd.drone.mavlink_link import MavlinkDroneLink, load_signing_key
+        from fleetd.runtime.drone_supervisor import DroneSupervisor
+
+        d, o = cfg.drone, cfg.map.origin
+        key = load_signing_key(d.signing_key_file) if d.signing_key_file else None
+        self.drone_link = MavlinkDroneLink(d.url, LocalFrame(o.lat_deg, o.lon_deg, o.alt_m), target_system=d.system_id,
+                                           heartbeat_timeout_s=d.heartbeat_timeout_s,
+                                           gcs_heartbeat_hz=d.gcs_heartbeat_hz, signing_key=key)
+        cam = CameraModel(d.camera.width_px, d.camera.height_px, d.camera.fx_px, d.camera.fy_px)
+        self.drone = DroneSupervisor(self.drone_link, cam, self._group_for_escort, EscortParams(**d.escort.model_dump()),
+                                     setpoint_hz=d.setpoint_hz, takeoff_alt_m=d.takeoff_alt_m)
+
+    def _group_for_escort(self) -> tuple[list[tuple[float, float]], float]:
+        """Positions of the online robots and the leader's heading (ENU yaw)."""
+        with self.lock:
+            robots = self.station.registry.active()
+            leader = self.station.registry.leader()
+            pts = [(r.state.pose.x_m, r.state.pose.y_m) for r in robots]
+            return pts, (leader.state.pose.yaw_rad if leader else float("nan"))
+
+    def now(self) -> float:
+        return self.clock.now()
+
+    def _on_state(self, key: str, msg: RobotState) -> None:
+        if self.keys.robot_id_from(key) != msg.robot_id:
+            self.bus.drops.count(key, "wrong_robot", f"robot_id {msg.robot_id!r} does not match its key")
+            return
+        with self.lock:
+            self.station.on_robot_state(msg, self.now())
+
+    def _on_scan(self, key: str, msg: LidarScan) -> None:
+        with self.lock:
+            self.scans[msg.robot_id] += 1
+            self.station.on_scan(msg, self.now())
+
+    def _on_collision(self, _key: str, ev: CollisionEvent) -> None:
+        with self.lock:
+            self.collisions.append(ev)
+
+    def _on_presence(self, key: str, alive: bool) -> None:
+        with self.lock:
+            if key == self.keys.alive_sim:
+                self.sim_online = alive
+                return
+            rid = self.keys.robot_id_from(key)
+            if rid is not None and key.startswith(self.keys.alive_agent("")):
+                self.station.on_presence(rid, alive, self.now())
+
+    def tick(self) -> None:
+        with self.lock:
+            out = self.station.step(self.now())
+        for cmd in out.commands:
+            self.bus.publish(self.keys.robot_cmd(cmd.robot_id), cmd, reliable=True)
+        if out.heartbeat is not None:
+            self.bus.publish(self.keys.station_heartbeat, out.heartbeat, reliable=True)
+        if out.group is not None:
+            self.bus.publish(self.keys.group_cmd, out.group, reliable=True)
+
+    def run(self) -> None:
+        self.bus.declare_presence(self.keys.alive_station)
+        run_periodic(self.clock, self.cfg.loop_hz, self._stop, self.tick,
+                     lambda exc: log.error("station tick failed: %s", exc, exc_info=exc))
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self.run, name="station", daemon=True)
+        self._thread.start()
+        if self.map is not None:
+            self.map.start()
+
+    def close(self) -> None:
+        if self.map is not None:
+            self.map.close()
+        if self.drone is not None:
+            self.drone.close()
+            self.drone_link.close()
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self.bus.close()

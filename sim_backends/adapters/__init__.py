@@ -1,0 +1,4 @@
+"""The simulator's faces to the rest of the system (adapter layer): the simulated drone's
+MAVLink 2 vehicle (`mavlink_vehicle`, `mavlink_telemetry`) and the in-process `RobotDriver`
+(`inprocess_driver`)."""
+LAYER = "adapter"

@@ -1,0 +1,62 @@
+"""Station and agent configs derived from a scenario, for both runtimes and the launcher.
+
+A scenario says what the world and robots are; the station learns only the prior map
+(bounds and obstacles present at t=0) and the mission parameters, each agent only its
+robot's id, role, start pose and limits.
+"""
+from __future__ import annotations
+
+from agents.config.bus import BusConfig
+from agents.config import AgentConfig, ControlConfig, InitialPose, LimitsConfig
+from agents.config.loading import parse_config
+from fleetd.config import CameraConfig, StationConfig
+from sim_backends.config.scenario import RobotSpec, Scenario
+
+
+def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: str = "sim",
+                       api_port: int = 8080, drone_url: str | None = None, speed_factor: float = 1.0) -> StationConfig:
+    m = scenario.mission
+    prior = scenario.prior_map()
+    raw = {
+        "clock": clock,
+        "planner": m.planner,
+        "planning": {"inflate_m": m.planner_inflate_m},
+        "bus": (bus or BusConfig()).model_dump(),
+        "api": {"port": api_port},
+        "map": {
+            "bounds_m": [prior.x_min, prior.y_min, prior.x_max, prior.y_max],
+            "origin": scenario.world.origin.model_dump(),
+            "obstacles": [{"name": o.name, "polygon_m": [list(v) for v in o.polygon.vertices]} for o in prior.obstacles],
+        },
+        "mission": {"leader_reference": m.leader_reference, "formation": m.formation, "spacing_m": m.spacing_m,
+                    "leader_speed_mps": m.leader_speed_mps,
+                    "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots),
+                    "formation_auto": m.formation_auto, "formation_preference": list(m.formation_preference),
+                    "reform_mode": m.reform_mode, "formation_frame": m.formation_frame,
+                    "robot_radius_m": max(r.radius_m for r in scenario.robots)},
+    }
+    if drone_url and scenario.drone is not None:
+        cam = scenario.drone.camera
+        raw["drone"] = {
+            "url": drone_url, "system_id": scenario.drone.system_id,
+            # The simulated drone's failsafe timers run on simulated time: beat as often as it runs faster.
+            "gcs_heartbeat_hz": max(1.0, speed_factor),
+            "camera": cam.model_dump(include=set(CameraConfig.model_fields)),
+        }
+        # The simulated telemetry is exact; what the frames' unreported attitude jitter adds on the
+        # ground, at a typical 30 m, is what the map should expect of it.
+        jitter_m = cam.jitter_rad * 30.0
+        raw["mapping"] = {"pose_std_m": max(jitter_m, 0.05), "yaw_std_deg": 0.3, "attitude_std_rad": cam.jitter_rad}
+    return parse_config(raw, StationConfig, source=f"scenario {scenario.scenario.name}")
+
+
+def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None = None, clock: str = "sim") -> AgentConfig:
+    x, y, yaw = robot.pose
+    return AgentConfig(
+        robot_id=robot.id, role=robot.role, clock=clock, bus=bus or BusConfig(),
+        initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
+        limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps),
+        marker_id=scenario.marker_ids()[robot.id],
+        control=ControlConfig(local_planner=robot.local_planner, track=robot.track_law, track_gains=robot.track_gains,
+                              reform=robot.reform_law, reform_gains=robot.reform_gains),
+    )

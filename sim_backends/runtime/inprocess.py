@@ -1,0 +1,150 @@
+"""The in-process runtime: simulator, agents and station stepped together on a simulated clock.
+
+No Zenoh and no threads: messages are handed over as objects the moment they are
+produced, so a run is deterministic for a given seed and runs as fast as the CPU allows.
+The same `SimWorld`, `Agent` and `Station` components run in the distributed runtime.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from agents.agent import Agent
+from agents.wire.messages import RobotRole
+from fleetd.coordinator import CoordinatorState
+from fleetd.station import Station
+from sim_backends.config.process_configs import agent_config_for, station_config_for
+from sim_backends.adapters.inprocess_driver import InProcessDriver
+from sim_backends.world.metrics import FormationErrorStats, time_in_states
+from sim_backends.config.scenario import Scenario
+from sim_backends.world import SimWorld
+
+
+@dataclass
+class MissionMetrics:
+    success: bool
+    scenario: str
+    seed: int
+    sim_time_s: float
+    wall_time_s: float
+    speed_factor: float
+    goals_reached: int
+    goals_total: int
+    collisions: int
+    min_robot_distance_m: float
+    min_robot_clearance_m: float
+    formation_error_mean_m: float
+    formation_error_max_m: float
+    final_state: str
+    transitions: int
+    min_obstacle_clearance_m: float | None = None   # None: no robot came within 5 m of an obstacle
+    formation_error_rms_m: float = 0.0
+    time_in_state_s: dict = field(default_factory=dict)
+    formations: list = field(default_factory=list)      # the shapes the group took, in order
+    planner: str = "straight_line"
+    replans: int = 0
+    replan_ms_max: float | None = None
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in d.items()}
+
+
+class InProcessRuntime:
+    def __init__(self, scenario: Scenario, seed: int | None = None, agent_hz: float = 25.0, station_hz: float = 20.0):
+        self.scenario = scenario
+        self.seed = scenario.scenario.seed if seed is None else seed
+        self.world = SimWorld(scenario, np.random.default_rng(self.seed))
+        self.station = Station(station_config_for(scenario, clock="sim"), stopwatch=time.perf_counter)
+        self.agents: dict[str, Agent] = {}
+        self.drivers: dict[str, InProcessDriver] = {}
+        for spec in scenario.robots:
+            self.agents[spec.id] = Agent(agent_config_for(scenario, spec, clock="sim"))
+            self.drivers[spec.id] = InProcessDriver(self.world, spec.id)
+        hz = scenario.clock.physics_hz
+        self.dt = 1.0 / hz
+        self._agent_every = max(1, round(hz / agent_hz))
+        self._station_every = max(1, round(hz / station_hz))
+        self._tick = 0
+        self.formation = FormationErrorStats(frame=self.station.cfg.mission.formation_frame)
+        self._formed_at = None   # the station's last (anchor, length) the metric has restarted its trail at
+        self._leader = scenario.leader.id
+        self._followers = [r.id for r in scenario.robots if r.role is RobotRole.FOLLOWER]
+
+    def step(self) -> None:
+        """One physics step, then the agents and the station when their period comes."""
+        self._tick += 1
+        out = self.world.step(self.dt)
+        now = self.world.t
+        for rid, sensor, msg in out.sensors:
+            self.drivers[rid].deliver(sensor, msg)
+        if self._tick % self._agent_every == 0:
+            states = []
+            for rid, agent in self.agents.items():
+                result = agent.step(now, self.drivers[rid].read())
+                self.drivers[rid].set_velocity(result.velocity)
+                self.station.on_robot_state(result.state, now)
+                states.append(result.state)
+                if result.scan_to_forward is not None:
+                    self.station.on_scan(result.scan_to_forward, now)
+            for agent in self.agents.values():
+                if agent.listens_to_peers:
+                    for state in states:
+                        agent.on_peer_state(state, now)
+        if self._tick % self._station_every == 0:
+            st = self.station.step(now)
+            for cmd in st.commands:
+                self.agents[cmd.robot_id].on_command(cmd, now)
+            for agent in self.agents.values():
+                if st.heartbeat is not None:
+                    agent.on_heartbeat(st.heartbeat, now)
+                if st.group is not None:
+                    agent.on_group(st.group, now)
+            if self.station.coordinator.state is CoordinatorState.KEEP_FORMATION and self._followers:
+                truth = self.world.truth()
+                if self.station.group.formed_at is not self._formed_at:
+                    self._formed_at = self.station.group.formed_at
+                    anchor, length = self._formed_at
+                    self.formation.formed(truth, self._leader, anchor.yaw, length)
+                self.formation.add(truth, self._leader, self.station.follower_offsets())
+
+    def run(self, time_limit_s: float | None = None) -> MissionMetrics:
+        """Run the scenario's mission to completion or the time limit."""
+        limit = self.scenario.scenario.time_limit_s if time_limit_s is None else time_limit_s
+        wall0 = time.perf_counter()
+        for rid in self.agents:
+            self.station.on_presence(rid, True, 0.0)
+        # The robots report once before the mission starts, as over the bus.
+        while self.world.t < 0.2:
+            self.step()
+        self.station.set_goals(list(self.scenario.mission.goals_m))
+        self.station.start(self.world.t)
+        started = False
+        while self.world.t < limit:
+            self.step()
+            state = self.station.coordinator.state
+            started = started or state is not CoordinatorState.INITIAL
+            if started and state is CoordinatorState.INITIAL:
+                break
+        wall = time.perf_counter() - wall0
+        mission = self.station.mission
+        done = mission.remaining == 0 and self.station.coordinator.state is CoordinatorState.INITIAL
+        collisions = self.world.collision_count
+        return MissionMetrics(
+            success=bool(done and collisions == 0), scenario=self.scenario.scenario.name, seed=self.seed,
+            sim_time_s=self.world.t, wall_time_s=wall, speed_factor=self.world.t / wall if wall > 0 else math.inf,
+            goals_reached=len(mission.reached), goals_total=len(mission.goals), collisions=collisions,
+            min_robot_distance_m=self.world.min_robot_distance, min_robot_clearance_m=self.world.min_robot_clearance,
+            formation_error_mean_m=self.formation.mean, formation_error_max_m=self.formation.max,
+            formation_error_rms_m=self.formation.rms,
+            min_obstacle_clearance_m=(self.world.min_obstacle_clearance
+                                      if math.isfinite(self.world.min_obstacle_clearance) else None),
+            time_in_state_s=time_in_states(self.station.transitions, self.world.t),
+            formations=[name for _, name in self.station.group.changes],
+            final_state=self.station.coordinator.state.value, transitions=len(self.station.transitions),
+            planner=self.station.planner.name, replans=len(self.station.replans),
+            replan_ms_max=max(self.station.replans) if self.station.replans else None,
+        )

@@ -1,0 +1,215 @@
+"""Start the distributed stack as separate OS processes: simulator, one agent per robot, fleetd.
+
+Every process is a peer on its own loopback endpoint and connects to all the others
+(a full mesh; Zenoh retries until each peer is up, so start order does not matter).
+Configs are written as TOML into a run directory, so each process is started exactly as
+an integrator would start it by hand.  `Stack` is used by ``fleet-sim run`` (the demo)
+and by the end-to-end tests.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import tomli_w
+
+from agents.config.bus import BusConfig
+from sim_backends.config.process_configs import agent_config_for, station_config_for
+from sim_backends.config.scenario import Scenario, load_scenario
+
+log = logging.getLogger(__name__)
+
+
+def _dump(model) -> dict:
+    return model.model_dump(mode="json", by_alias=True, exclude_none=True)   # TOML has no null
+
+
+class Stack:
+    def __init__(self, scenario_path: str | Path, run_dir: str | Path, base_port: int = 17450, api_port: int = 8080,
+                 speed_factor: float | None = None, fleet: str = "sim", log_level: str = "INFO",
+                 with_drone: bool = True):
+        self.scenario_path = Path(scenario_path)
+        self.scenario: Scenario = load_scenario(scenario_path)
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.api_port = api_port
+        self.speed = speed_factor or self.scenario.clock.speed_factor
+        self.fleet = fleet
+        self.log_level = log_level
+        names = ["sim", "fleetd"] + [r.id for r in self.scenario.robots]
+        self.endpoints = {n: f"tcp/127.0.0.1:{base_port + i}" for i, n in enumerate(names)}
+        # The drone's MAVLink link (UDP), on the port after the bus ports, when the scenario has a drone.
+        self.drone_port = base_port + len(names) if self.scenario.drone is not None and with_drone else None
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    @property
+    def api(self) -> str:
+        return f"http://127.0.0.1:{self.api_port}/api/v1"
+
+    def bus_for(self, name: str) -> BusConfig:
+        return BusConfig(fleet=self.fleet, listen=(self.endpoints[name],),
+                         connect=tuple(e for n, e in self.endpoints.items() if n != name))
+
+    def write_configs(self) -> None:
+        drone_url = f"udpin:127.0.0.1:{self.drone_port}" if self.drone_port else None
+        st = station_config_for(self.scenario, self.bus_for("fleetd"), clock="sim", api_port=self.api_port,
+                                drone_url=drone_url, speed_factor=self.speed)
+        (self.run_dir / "fleetd.toml").write_text(tomli_w.dumps(_dump(st)))
+        for robot in self.scenario.robots:
+            cfg = agent_config_for(self.scenario, robot, self.bus_for(robot.id), clock="sim")
+            (self.run_dir / f"agent-{robot.id}.toml").write_text(tomli_w.dumps(_dump(cfg)))
+
+    def commands(self) -> dict[str, list[str]]:
+        py = sys.executable
+        sim_bus = self.bus_for("sim")
+        cmds = {
+            "sim": [py, "-m", "sim_backends.cli.main", "--log-level", self.log_level, "serve",
+                    "--scenario", str(self.scenario_path), "--speed", str(self.speed), "--fleet", self.fleet,
+                    "--listen", *sim_bus.listen, "--connect", *sim_bus.connect]
+                   + (["--drone-mavlink", f"udpout:127.0.0.1:{self.drone_port}"] if self.drone_port else []),
+            "fleetd": [py, "-m", "fleetd.cli.main", "--config", str(self.run_dir / "fleetd.toml"), "--log-level", self.log_level],
+        }
+        for robot in self.scenario.robots:
+            cmds[robot.id] = [py, "-m", "agents.cli.main", "--robot-id", robot.id,
+                              "--config", str(self.run_dir / f"agent-{robot.id}.toml"), "--log-level", self.log_level]
+        return cmds
+
+    def start(self, names: list[str] | None = None) -> None:
+        self.write_configs()
+        cmds = self.commands()
+        for name in names or list(cmds):
+            logf = open(self.run_dir / f"{name}.log", "ab")
+            self.procs[name] = subprocess.Popen(cmds[name], stdout=logf, stderr=subprocess.STDOUT,
+                                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            logf.close()
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+        proc = self.procs.pop(name)
+        proc.send_signal(sig)
+        proc.wait(timeout=10)
+
+    def stop(self, timeout_s: float = 10.0, grace_s: float = 0.0) -> dict[str, int]:
+        """SIGTERM every child, then SIGKILL what is left after ``timeout_s``; returns exit codes.
+
+        ``grace_s``: first let children that were signalled already (a Ctrl-C reaches the whole
+        process group) exit on their own: a SIGTERM that lands while one is already shutting
+        down, after the interpreter has restored the default handlers, kills it (-15)."""
+        grace_end = time.monotonic() + grace_s
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=max(0.0, grace_end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + timeout_s
+        codes = {}
+        for name, proc in self.procs.items():
+            try:
+                codes[name] = proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                codes[name] = proc.wait()
+        self.procs.clear()
+        return codes
+
+    # -- the API, as a mission script would use it --
+    def request(self, method: str, path: str, body: dict | None = None) -> tuple[int, dict]:
+        data = json.dumps(body).encode() if body is not None else None
+        req = urllib.request.Request(self.api + path, data=data, method=method,
+                                     headers={"Content-Type": "application/json"})
+        try:
+            with urllib.request.urlopen(req, timeout=5) as resp:
+                return resp.status, json.loads(resp.read())
+        except urllib.error.HTTPError as err:
+            return err.code, json.loads(err.read() or b"{}")
+
+    def log_tail(self, name: str, lines: int = 30) -> str:
+        """The last ``lines`` lines of process ``name``'s log (for error messages)."""
+        path = self.run_dir / f"{name}.log"
+        try:
+            text = path.read_text(errors="replace")
+        except OSError as err:
+            return f"({path}: {err})"
+        return "\n".join(text.splitlines()[-lines:]) + f"\n({path})"
+
+    def wait_online(self, timeout_s: float = 60.0) -> dict:
+        """Wait until fleetd answers and every robot of the scenario is online with a state."""
+        n = len(self.scenario.robots)
+        deadline = time.monotonic() + timeout_s
+        last: dict = {}
+        while time.monotonic() < deadline:
+            for name, proc in self.procs.items():
+                if proc.poll() is not None:
+                    raise RuntimeError(f"{name} exited with code {proc.returncode}; the end of its log:\n"
+                                       + self.log_tail(name))
+            try:
+                status, last = self.request("GET", "/fleet")
+                if status == 200 and sum(1 for r in last["robots"] if r["online"] and r["pose"]) == n:
+                    return last
+            except OSError:
+                pass
+            time.sleep(0.2)
+        raise TimeoutError(f"fleet not online after {timeout_s} s; last answer: {last}")
+
+    def start_mission(self) -> dict:
+        goals = [{"x_m": x, "y_m": y} for x, y in self.scenario.mission.goals_m]
+        status, body = self.request("POST", "/mission/goals", {"goals": goals})
+        if status != 200:
+            raise RuntimeError(f"goals refused: {status} {body}")
+        status, body = self.request("POST", "/mission/start")
+        if status != 200:
+            raise RuntimeError(f"start refused: {status} {body}")
+        return body
+
+
+def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | None, auto_start: bool,
+             bus_port: int = 17450, with_drone: bool = True) -> int:
+    """Start the whole stack, start the scenario's mission, run until Ctrl-C / SIGTERM."""
+    stack = Stack(scenario_path, run_dir, base_port=bus_port, api_port=api_port, speed_factor=speed,
+                  with_drone=with_drone)
+    stop = {"now": False, "sigint": False}
+
+    def on_signal(signum, _frame):
+        stop["now"] = True
+        stop["sigint"] = stop["sigint"] or signum == signal.SIGINT
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    stack.start()
+    try:
+        stack.wait_online()
+        print(f"fleetd API:      {stack.api}/fleet", flush=True)
+        print(f"OpenAPI docs:    http://127.0.0.1:{api_port}/docs", flush=True)
+        print(f"state stream:    ws://127.0.0.1:{api_port}/api/v1/stream", flush=True)
+        print(f"logs & configs:  {stack.run_dir}", flush=True)
+        if auto_start:
+            stack.start_mission()
+            print(f"mission started: {len(stack.scenario.mission.goals_m)} goals (Ctrl-C to stop)", flush=True)
+        last_state = None
+        while not stop["now"]:
+            for name, proc in stack.procs.items():
+                if proc.poll() is not None:
+                    print(f"{name} exited with code {proc.returncode}; stopping", flush=True)
+                    stop["now"] = True
+            try:
+                _, fleet = stack.request("GET", "/fleet")
+                if fleet.get("coordinator_state") != last_state:
+                    last_state = fleet.get("coordinator_state")
+                    print(f"t={fleet['clock_s']:.1f} s  coordinator: {last_state}  "
+                          f"goals reached: {fleet['mission']['goals_reached']}", flush=True)
+            except OSError:
+                pass
+            time.sleep(0.5)
+    finally:
+        codes = stack.stop(grace_s=5.0 if stop["sigint"] else 0.0)
+        print("stopped: " + ", ".join(f"{n}={c}" for n, c in codes.items()), flush=True)
+    return 0
