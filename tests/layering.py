@@ -180,15 +180,13 @@ def check_source(rel_path: str, source: str) -> list[Violation]:
             if not isinstance(node, ast.Call):
                 continue
             chain = _dotted(node.func)
-            if not chain:
-                continue
+            attr = node.func.attr if isinstance(node.func, ast.Attribute) else None
             if len(chain) >= 3 and chain[0] in ("np", "numpy") and chain[1] == "random":
                 bad(node, "global-random", f"calls {'.'.join(chain)}: randomness comes in as a Generator")
-            elif len(chain) == 1 and chain[0] in FILE_NAMES:
-                bad(node, "file-access", f"calls {chain[0]}()")
-            elif len(chain) >= 2 and (chain[-1] in FILE_METHODS or tuple(chain[-2:]) in FILE_FUNCS
-                                      or chain[-1] == "open" and chain[0] not in ("self",)):
-                bad(node, "file-access", f"calls {'.'.join(chain)}()")
+            elif isinstance(node.func, ast.Name) and node.func.id in FILE_NAMES:
+                bad(node, "file-access", f"calls {node.func.id}()")
+            elif attr is not None and (attr in FILE_METHODS or tuple(chain[-2:]) in FILE_FUNCS):
+                bad(node, "file-access", f"calls {'.'.join(chain) or '(...).' + attr}()")
     return out
 
 

@@ -60,9 +60,9 @@ def create_app(rt: StationRuntime) -> FastAPI:
     @api.get("/robots/{robot_id}", response_model=RobotOut, responses=ERRORS)
     def get_robot(robot_id: str):
         with rt.lock:
-            rec = rt.station.registry.robots.get(robot_id)
+            rec = rt.station.fleet.robots.get(robot_id)
             if rec is None:
-                known = ", ".join(sorted(rt.station.registry.robots)) or "none"
+                known = ", ".join(sorted(rt.station.fleet.robots)) or "none"
                 return _error(404, "unknown_robot", f"no robot {robot_id!r} in fleet (known: {known})")
             return robot_view(rt, rec)
 

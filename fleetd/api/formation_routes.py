@@ -34,10 +34,10 @@ def _shape_out(name: str, n: int, spacing_m: float) -> FormationShapeOut:
 def install(api: APIRouter, rt: StationRuntime) -> None:
     def view() -> FormationsOut:
         st = rt.station
-        n = max(1, len(st.registry.active()))
+        n = max(1, len(st.fleet.active()))
         spacing = st.cfg.mission.spacing_m
-        sides = st.group.free_sides_m or (None, None)
-        return FormationsOut(current=st.formation, auto=st.group.auto, free_width_m=st.group.free_width_m,
+        sides = st.group.formation.free_sides_m or (None, None)
+        return FormationsOut(current=st.formation, auto=st.group.auto, free_width_m=st.group.formation.free_width_m,
                              free_left_m=sides[0], free_right_m=sides[1],
                              group_size=n, spacing_m=spacing,
                              state=st.coordinator.state.value,

@@ -15,7 +15,8 @@ from fleetd.api.schemas import (
     RobotOut,
     TransitionOut,
 )
-from fleetd.station.registry import RobotRecord
+from fleetd.station.events import CoordinatorTransition, RoutePlanned
+from fleetd.station.fleet import RobotRecord
 from fleetd.runtime.station_runtime import StationRuntime
 
 
@@ -28,7 +29,7 @@ def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:
         pose=PoseOut(x_m=s.pose.x_m, y_m=s.pose.y_m, yaw_rad=s.pose.yaw_rad),
         v_mps=s.v_mps, omega_radps=s.omega_radps, var_x_m2=s.var_x_m2, var_y_m2=s.var_y_m2,
         var_yaw_rad2=s.var_yaw_rad2, automaton=s.automaton.value, at_slot=s.at_slot, halt=s.halt.value,
-        slot_error_m=rt.station.slot_errors.get(rec.robot_id), stamp_s=s.stamp_s, dropped_messages=s.dropped_messages,
+        slot_error_m=rt.station.group.slot_errors.get(rec.robot_id), stamp_s=s.stamp_s, dropped_messages=s.dropped_messages,
         marker_id=s.marker_id, camera=camera_view(rt.camera_fixes.get(rec.robot_id)),
         camera_fixes_fused=s.camera_fixes, camera_fixes_refused=s.camera_fixes_refused,
         neighbours=s.neighbours)
@@ -49,12 +50,14 @@ def mission_view(rt: StationRuntime) -> MissionOut:
         state=st.coordinator.state.value,
         goals=[Point(x_m=x, y_m=y) for x, y in m.goals],
         current_goal_index=m.index, goals_reached=len(m.reached),
-        route=[Point(x_m=x, y_m=y) for x, y in st.route],
+        route=[Point(x_m=x, y_m=y) for x, y in st.route.waypoints],
         formation=st.formation,
-        planner=st.plan_info.planner, planning_ms=st.plan_info.planning_ms,
-        replan_ms=[round(ms, 3) for ms in st.replans[-100:] if not math.isnan(ms)],
-        transitions=[TransitionOut(stamp_s=t.stamp_s, source=t.source.value, input=t.input.value,
-                                   target=t.target.value, output=t.output.value) for t in st.transitions],
+        planner=st.route.plan_info.planner, planning_ms=st.route.plan_info.planning_ms,
+        replan_ms=[round(e.event.planning_ms, 3) for e in st.events.of(RoutePlanned)
+                   if e.event.replan and e.event.planning_ms is not None][-100:],
+        transitions=[TransitionOut(stamp_s=e.stamp_s, source=e.event.source, input=e.event.input,
+                                   target=e.event.target, output=e.event.output)
+                     for e in st.events.of(CoordinatorTransition)][-1000:],
     )
 
 
@@ -75,22 +78,22 @@ def drone_view(rt: StationRuntime) -> DroneOut | None:
 
 def plan_view(rt: StationRuntime) -> PlanOut:
     st = rt.station
-    info = st.plan_info
-    route = [Point(x_m=x, y_m=y) for x, y in st.route]
+    info = st.route.plan_info
+    route = [Point(x_m=x, y_m=y) for x, y in st.route.waypoints]
     length = None
-    leader = st.registry.leader()
-    if st.route and leader is not None and leader.state is not None:
-        pts = [(leader.state.pose.x_m, leader.state.pose.y_m)] + list(st.route)
+    leader = st.fleet.leader()
+    if st.route.waypoints and leader is not None and leader.state is not None:
+        pts = [(leader.state.pose.x_m, leader.state.pose.y_m)] + list(st.route.waypoints)
         length = sum(math.dist(a, b) for a, b in zip(pts[:-1], pts[1:]))
     return PlanOut(planner=info.planner, stamp_s=info.stamp_s if info.count else None,
                    goal=Point(x_m=info.goal[0], y_m=info.goal[1]) if info.goal else None, route=route,
                    route_length_m=length, planning_ms=info.planning_ms, expansions=info.expansions, plans=info.count,
-                   replans=len(st.replans), replan_ms_max=max(st.replans) if st.replans else None, error=info.error)
+                   replans=st.route.replans, replan_ms_max=st.route.replan_ms_max, error=info.error)
 
 
 def fleet_view(rt: StationRuntime) -> FleetOut:
     st = rt.station
-    robots = [robot_view(rt, r) for r in sorted(st.registry.robots.values(), key=lambda r: r.robot_id)]
+    robots = [robot_view(rt, r) for r in sorted(st.fleet.robots.values(), key=lambda r: r.robot_id)]
     return FleetOut(
         fleet=rt.keys.fleet, station_id=st.cfg.station_id, clock_s=rt.now(),
         coordinator_state=st.coordinator.state.value, simulator_online=rt.sim_online,

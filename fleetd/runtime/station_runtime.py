@@ -60,7 +60,7 @@ class StationRuntime:
 
     def _robot_positions(self) -> list[tuple[float, float]]:
         with self.lock:
-            return [(r.state.pose.x_m, r.state.pose.y_m) for r in self.station.registry.robots.values()
+            return [(r.state.pose.x_m, r.state.pose.y_m) for r in self.station.fleet.robots.values()
                     if r.state is not None]
 
     def _frame_source(self, cfg: StationConfig):
@@ -81,7 +81,7 @@ class StationRuntime:
         if not placement.fixes:
             return
         with self.lock:
-            by_marker = {r.state.marker_id: r.robot_id for r in self.station.registry.robots.values()
+            by_marker = {r.state.marker_id: r.robot_id for r in self.station.fleet.robots.values()
                          if r.state is not None and r.state.marker_id is not None}
         drone_id = frame.source or "drone"
         for fx in placement.fixes:
@@ -114,8 +114,8 @@ class StationRuntime:
     def _group_for_escort(self) -> tuple[list[tuple[float, float]], float]:
         """Positions of the online robots and the leader's heading (ENU yaw)."""
         with self.lock:
-            robots = self.station.registry.active()
-            leader = self.station.registry.leader()
+            robots = self.station.fleet.active()
+            leader = self.station.fleet.leader()
             pts = [(r.state.pose.x_m, r.state.pose.y_m) for r in robots]
             return pts, (leader.state.pose.yaw_rad if leader else float("nan"))
 

@@ -16,6 +16,7 @@ from agents.agent import Agent
 from agents.wire.messages import RobotRole
 from fleetd.coordinator import CoordinatorState
 from fleetd.station import Station
+from fleetd.station.events import CoordinatorTransition
 from sim_backends.config.process_configs import agent_config_for, station_config_for
 from sim_backends.adapters.inprocess_driver import InProcessDriver
 from sim_backends.world.metrics import FormationErrorStats, time_in_states
@@ -73,6 +74,8 @@ class InProcessRuntime:
         self._formed_at = None   # the station's last (anchor, length) the metric has restarted its trail at
         self._leader = scenario.leader.id
         self._followers = [r.id for r in scenario.robots if r.role is RobotRole.FOLLOWER]
+        self._events_seen = 0       # the station's event log, read with a cursor as any consumer does
+        self.transitions: list[tuple[float, str]] = []   # (stamp s, target state)
 
     def step(self) -> None:
         """One physics step, then the agents and the station when their period comes."""
@@ -103,10 +106,14 @@ class InProcessRuntime:
                     agent.on_heartbeat(st.heartbeat, now)
                 if st.group is not None:
                     agent.on_group(st.group, now)
+            for logged in self.station.events.after(self._events_seen):
+                self._events_seen = logged.seq
+                if isinstance(logged.event, CoordinatorTransition):
+                    self.transitions.append((logged.stamp_s, logged.event.target))
             if self.station.coordinator.state is CoordinatorState.KEEP_FORMATION and self._followers:
                 truth = self.world.truth()
-                if self.station.group.formed_at is not self._formed_at:
-                    self._formed_at = self.station.group.formed_at
+                if self.station.group.formation.formed_at is not self._formed_at:
+                    self._formed_at = self.station.group.formation.formed_at
                     anchor, length = self._formed_at
                     self.formation.formed(truth, self._leader, anchor.yaw, length)
                 self.formation.add(truth, self._leader, self.station.follower_offsets())
@@ -142,9 +149,9 @@ class InProcessRuntime:
             formation_error_rms_m=self.formation.rms,
             min_obstacle_clearance_m=(self.world.min_obstacle_clearance
                                       if math.isfinite(self.world.min_obstacle_clearance) else None),
-            time_in_state_s=time_in_states(self.station.transitions, self.world.t),
-            formations=[name for _, name in self.station.group.changes],
-            final_state=self.station.coordinator.state.value, transitions=len(self.station.transitions),
-            planner=self.station.planner.name, replans=len(self.station.replans),
-            replan_ms_max=max(self.station.replans) if self.station.replans else None,
+            time_in_state_s=time_in_states(self.transitions, self.world.t),
+            formations=[name for _, name in self.station.group.formation.changes],
+            final_state=self.station.coordinator.state.value, transitions=len(self.transitions),
+            planner=self.station.route.planner.name, replans=self.station.route.replans,
+            replan_ms_max=self.station.route.replan_ms_max,
         )

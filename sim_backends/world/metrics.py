@@ -56,12 +56,10 @@ class FormationErrorStats:
 
 def time_in_states(transitions, t_end_s: float, initial: str = "initial") -> dict[str, float]:
     """Seconds spent in each coordinator state from the first transition to ``t_end_s``
-    (``transitions``: objects with ``stamp_s``, ``source`` and ``target`` states)."""
+    (``transitions``: (stamp s, target state) of each transition, oldest first)."""
     out: dict[str, float] = {}
     trs = list(transitions)
-    if not trs:
-        return out
-    for a, b in zip(trs, trs[1:] + [None]):
-        end = b.stamp_s if b is not None else t_end_s
-        out[a.target.value] = round(out.get(a.target.value, 0.0) + max(0.0, end - a.stamp_s), 3)
+    for (t0, target), nxt in zip(trs, trs[1:] + [None]):
+        end = nxt[0] if nxt is not None else t_end_s
+        out[target] = round(out.get(target, 0.0) + max(0.0, end - t0), 3)
     return out

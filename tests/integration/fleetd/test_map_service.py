@@ -74,7 +74,7 @@ def test_frames_on_the_bus_build_the_map_and_robots_get_their_camera_fixes(stati
     assert client.get("/api/v1/map/mosaic.png").status_code == 404
     fixes = peer.inbox(KEYS.robot_camera_fix("*"), CameraFix, capacity=64)
     time.sleep(0.5)   # let the subscriptions reach each other
-    wait_for(lambda: (announce_robots(peer), len(rt.station.registry.robots) == 4)[1], 10, "robot states at the station")
+    wait_for(lambda: (announce_robots(peer), len(rt.station.fleet.robots) == 4)[1], 10, "robot states at the station")
     peer.put_bytes(KEYS.drone_frame("drone1"), b"FLFR not a frame")   # dropped and counted, nothing else
     for k, f in enumerate(frames):
         send_frame(peer, k, f, cam)
@@ -132,7 +132,7 @@ def test_obstacles_the_drone_maps_block_planning(bus_mesh, flight):
     client = TestClient(create_app(rt))
     try:
         time.sleep(0.5)
-        wait_for(lambda: (announce_robots(peer), len(rt.station.registry.robots) == 4)[1], 10, "robot states")
+        wait_for(lambda: (announce_robots(peer), len(rt.station.fleet.robots) == 4)[1], 10, "robot states")
         rock = next(ob for ob in SCENARIO.world.obstacles if ob.name == "rock_north")
         centre = np.mean(np.asarray(rock.polygon_m), axis=0)
         goal = {"goals": [{"x_m": float(centre[0]), "y_m": float(centre[1])}]}
@@ -140,7 +140,7 @@ def test_obstacles_the_drone_maps_block_planning(bus_mesh, flight):
         for k, f in enumerate(frames):
             send_frame(peer, k, f, cam)
             wait_for(lambda: rt.map.stats()["frames"] >= k + 1, 20, f"frame {k} processed")
-        wait_for(lambda: rt.station.local_layer.drone_cells > 0, 10, "the drone map's obstacles in the planning grid")
+        wait_for(lambda: rt.station.route.layer.drone_cells > 0, 10, "the drone map's obstacles in the planning grid")
         r = client.post("/api/v1/mission/goals", json=goal)
         assert r.status_code == 422, r.json()
         assert r.json()["field"] == "body.goals.0" and "seen by the drone map" in r.json()["message"]

@@ -64,15 +64,15 @@ def test_a_route_through_a_new_drone_obstacle_is_replanned_around_it():
     assert st.coordinator.state is CS.REFORM
     _moving(st, 0.2)
     _moving(st, 0.3)
-    assert st.coordinator.state is CS.KEEP_FORMATION and st.route == [(20, 0)]   # open ground: straight
+    assert st.coordinator.state is CS.KEEP_FORMATION and st.route.waypoints == [(20, 0)]   # open ground: straight
     st.on_drone_obstacles([BOX])
     _moving(st, 0.4, x=1.0)
-    assert len(st.replans) == 1 and st.plan_info.count == 2
-    assert st.route[-1] == (20, 0) and len(st.route) > 1 and not _crosses_box(st.route, (1.0, 0.0))
+    assert st.route.replans == 1 and st.route.plan_info.count == 2
+    assert st.route.waypoints[-1] == (20, 0) and len(st.route.waypoints) > 1 and not _crosses_box(st.route.waypoints, (1.0, 0.0))
     # The next re-derived map has the same obstacle: no further re-plan.
     st.on_drone_obstacles([BOX.copy()])
     _moving(st, 0.5, x=1.2)
-    assert len(st.replans) == 1
+    assert st.route.replans == 1
 
 
 def test_a_goal_inside_a_drone_obstacle_is_refused():
@@ -89,4 +89,4 @@ def test_drone_obstacles_can_be_left_out_of_planning():
     st = _station(drone_obstacles=False)
     st.on_drone_obstacles([BOX])
     st.set_goals([(10, 0)])
-    assert st.local_layer.drone_cells == 0
+    assert st.route.layer.drone_cells == 0

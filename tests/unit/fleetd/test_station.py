@@ -10,6 +10,7 @@ from fleetd.coordinator import CoordinatorState as CS
 from fleetd.formation.wedge import wedge_offsets
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.station import CommandRefused, Station
+from fleetd.station.events import CoordinatorTransition
 
 CFG = StationConfig.model_validate({
     "map": {"bounds_m": [-20, -20, 40, 20], "obstacles": [{"name": "rock", "polygon_m": [[10, 5], [12, 5], [12, 7]]}]},
@@ -119,7 +120,7 @@ def test_reform_then_keep_formation_then_success():
     st.step(0.4)
     assert st.coordinator.state is CS.INITIAL
     assert st.mission.remaining == 0
-    assert [t.input.value for t in st.transitions] == ["movement", "success_p", "success_m"]
+    assert [e.event.input for e in st.events.of(CoordinatorTransition)] == ["movement", "success_p", "success_m"]
 
 
 def test_the_leader_waits_for_lagging_followers():
@@ -200,12 +201,12 @@ def test_a_scan_is_dropped_while_a_robot_online_has_not_said_where_it_is():
                      range_max_m=12.0, ranges_m=tuple(ranges))
     for _ in range(2):
         st.on_scan(scan, 0.1)
-    assert st.local_layer.obstacle_cells == 0
+    assert st.route.layer.obstacle_cells == 0
     st.on_robot_state(state("r2", 3.0, 0.0), 0.2)
     for _ in range(2):
         st.on_scan(scan, 0.2)
-    mask = st.local_layer.lidar_mask()
+    mask = st.route.layer.lidar_mask()
     rows, cols = np.nonzero(mask)
-    g = st.local_layer
+    g = st.route.layer
     xs, ys = g.x0_m + (cols + 0.5) * g.res_m, g.y0_m + (rows + 0.5) * g.res_m
     assert len(xs) == 1 and (xs[0], ys[0]) == pytest.approx((0.0, 4.0), abs=g.res_m)   # only the obstacle

@@ -1,0 +1,330 @@
+"""The station's event log: every decision and every refusal, typed, stamped with the fleet clock.
+
+Each kind of event is a frozen dataclass below, named for what happened; its ``kind`` is the
+name the API and the recorder use, ``summary()`` the line a person reads (the runtime logs
+it).  `EventLog` numbers the events from 1 and keeps the newest ``capacity``: a reader keeps a
+cursor (the last ``seq`` it saw) and asks for what came ``after`` it, and learns from
+``first_seq`` whether older events it never saw were dropped.
+
+Who records what: the station's concerns record their own decisions (`fleetd.station`); the
+runtime records what reaches it from outside the station (drone mode changes, map updates,
+collisions reported by the simulator).  Points are world ENU metres; times are seconds of
+the fleet clock (simulated or wall).
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections import Counter, deque
+from dataclasses import dataclass
+from typing import ClassVar
+
+Point = tuple[float, float]
+
+
+def _pt(p: Point | None) -> str:
+    return "-" if p is None else f"({p[0]:.2f}, {p[1]:.2f})"
+
+
+@dataclass(frozen=True)
+class Event:
+    """Base of every event kind."""
+
+    kind: ClassVar[str] = "event"
+    level: ClassVar[str] = "info"      # "warning" for refusals, failures and faults
+
+    def summary(self) -> str:
+        return self.kind
+
+    def data(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class CoordinatorTransition(Event):
+    """The group coordinator (S13) took a transition; ``output`` is what every robot is told now."""
+
+    kind: ClassVar[str] = "coordinator_transition"
+    source: str
+    input: str
+    target: str
+    output: str
+
+    def summary(self) -> str:
+        return f"coordinator {self.source} --{self.input}--> {self.target} (robots: {self.output})"
+
+
+@dataclass(frozen=True)
+class OperatorCommand(Event):
+    """A control-centre command (start, pause, resume, stop, goals, formation) and its result."""
+
+    kind: ClassVar[str] = "operator_command"
+    command: str
+    accepted: bool
+    detail: str            # what it did, or why it was refused
+    state: str             # the coordinator's state after it
+
+    @property
+    def level(self) -> str:   # type: ignore[override]
+        return "info" if self.accepted else "warning"
+
+    def summary(self) -> str:
+        return f"operator {self.command}: {'done' if self.accepted else 'refused'}: {self.detail}"
+
+
+@dataclass(frozen=True)
+class GoalsAdded(Event):
+    """Goals queued; ``replaced`` the goals not yet reached that they replaced (empty when appended)."""
+
+    kind: ClassVar[str] = "goals_added"
+    goals: tuple[Point, ...]
+    appended: bool
+    replaced: tuple[Point, ...]
+
+    def summary(self) -> str:
+        how = "appended" if self.appended else f"replacing {len(self.replaced)} unreached"
+        return f"{len(self.goals)} goal(s) {how}: " + ", ".join(_pt(g) for g in self.goals[:5])
+
+
+@dataclass(frozen=True)
+class GoalRefused(Event):
+    kind: ClassVar[str] = "goal_refused"
+    level: ClassVar[str] = "warning"
+    index: int
+    goal: Point
+    reason: str
+
+    def summary(self) -> str:
+        return f"goal {self.index} {_pt(self.goal)} refused: {self.reason}"
+
+
+@dataclass(frozen=True)
+class GoalReached(Event):
+    kind: ClassVar[str] = "goal_reached"
+    index: int
+    goal: Point
+    remaining: int
+
+    def summary(self) -> str:
+        return f"goal {self.index} {_pt(self.goal)} reached; {self.remaining} to go"
+
+
+@dataclass(frozen=True)
+class RoutePlanned(Event):
+    """A route for the leader; ``reason`` says why it was planned (new goal, route blocked, retry)."""
+
+    kind: ClassVar[str] = "route_planned"
+    goal: Point
+    planner: str
+    reason: str
+    replan: bool
+    waypoints: int
+    length_m: float
+    planning_ms: float | None
+    expansions: int | None
+
+    def summary(self) -> str:
+        ms = "" if self.planning_ms is None else f" in {self.planning_ms:.1f} ms"
+        return (f"{'re-planned' if self.replan else 'planned'} to {_pt(self.goal)} ({self.reason}): "
+                f"{self.waypoints} waypoints, {self.length_m:.1f} m, {self.planner}{ms}")
+
+
+@dataclass(frozen=True)
+class PlanFailed(Event):
+    """No route to the goal: the group holds and the station retries."""
+
+    kind: ClassVar[str] = "plan_failed"
+    level: ClassVar[str] = "warning"
+    goal: Point
+    planner: str
+    reason: str
+    error: str
+
+    def summary(self) -> str:
+        return f"no route to {_pt(self.goal)} ({self.reason}): {self.error}"
+
+
+@dataclass(frozen=True)
+class FormationChosen(Event):
+    """The group's shape changed; ``by`` is "operator" or "auto" (the room the choice saw, m)."""
+
+    kind: ClassVar[str] = "formation_chosen"
+    shape: str
+    previous: str
+    by: str
+    free_left_m: float | None = None
+    free_right_m: float | None = None
+
+    def summary(self) -> str:
+        room = "" if self.free_left_m is None else \
+            f" (room left {self.free_left_m:.1f} m, right {self.free_right_m:.1f} m)"
+        return f"formation {self.previous} -> {self.shape} by {self.by}{room}"
+
+
+@dataclass(frozen=True)
+class RobotsAssigned(Event):
+    """Followers assigned to the shape's slots (S10); ``slots``: (robot id, dx, dy) in the leader's frame."""
+
+    kind: ClassVar[str] = "robots_assigned"
+    shape: str
+    slots: tuple[tuple[str, float, float], ...]
+
+    def summary(self) -> str:
+        return f"{self.shape}: " + ", ".join(f"{rid}->({dx:.1f}, {dy:.1f})" for rid, dx, dy in self.slots)
+
+
+@dataclass(frozen=True)
+class RobotJoined(Event):
+    kind: ClassVar[str] = "robot_joined"
+    robot_id: str
+
+    def summary(self) -> str:
+        return f"robot {self.robot_id} online"
+
+
+@dataclass(frozen=True)
+class RobotLost(Event):
+    kind: ClassVar[str] = "robot_lost"
+    level: ClassVar[str] = "warning"
+    robot_id: str
+
+    def summary(self) -> str:
+        return f"robot {self.robot_id} lost (offline)"
+
+
+@dataclass(frozen=True)
+class RobotBack(Event):
+    kind: ClassVar[str] = "robot_back"
+    robot_id: str
+    away_s: float
+
+    def summary(self) -> str:
+        return f"robot {self.robot_id} back after {self.away_s:.1f} s"
+
+
+@dataclass(frozen=True)
+class WatchdogStop(Event):
+    """A robot reports it holds itself at zero velocity (its watchdog, an e-stop, a driver fault)."""
+
+    kind: ClassVar[str] = "watchdog_stop"
+    level: ClassVar[str] = "warning"
+    robot_id: str
+    reason: str
+
+    def summary(self) -> str:
+        return f"robot {self.robot_id} stopped itself: {self.reason}"
+
+
+@dataclass(frozen=True)
+class WatchdogClear(Event):
+    kind: ClassVar[str] = "watchdog_clear"
+    robot_id: str
+    was: str
+
+    def summary(self) -> str:
+        return f"robot {self.robot_id} moving again (was {self.was})"
+
+
+@dataclass(frozen=True)
+class EStop(Event):
+    kind: ClassVar[str] = "estop"
+    engaged: bool
+    reason: str
+
+    @property
+    def level(self) -> str:   # type: ignore[override]
+        return "warning" if self.engaged else "info"
+
+    def summary(self) -> str:
+        return f"e-stop {'engaged' if self.engaged else 'released'}: {self.reason}"
+
+
+@dataclass(frozen=True)
+class DroneModeChanged(Event):
+    kind: ClassVar[str] = "drone_mode"
+    link: str
+    mode: str | None
+    armed: bool | None
+    behaviour: str
+
+    def summary(self) -> str:
+        return f"drone link {self.link}, mode {self.mode}, {'armed' if self.armed else 'disarmed'}, {self.behaviour}"
+
+
+@dataclass(frozen=True)
+class MapUpdated(Event):
+    """The drone map's layers were re-derived (obstacles, occupancy)."""
+
+    kind: ClassVar[str] = "map_updated"
+    version: int
+    obstacles: int
+    frames: int
+
+    def summary(self) -> str:
+        return f"map v{self.version}: {self.obstacles} obstacles from {self.frames} frames"
+
+
+@dataclass(frozen=True)
+class CollisionReported(Event):
+    """The simulator reports a contact (robot-robot or robot-obstacle)."""
+
+    kind: ClassVar[str] = "collision"
+    level: ClassVar[str] = "warning"
+    robots: tuple[str, ...]
+    obstacle: str | None
+    x_m: float
+    y_m: float
+
+    def summary(self) -> str:
+        what = f"with obstacle {self.obstacle}" if self.obstacle else "with each other"
+        return f"collision: {', '.join(self.robots)} {what} at ({self.x_m:.2f}, {self.y_m:.2f})"
+
+
+EVENT_KINDS: dict[str, type[Event]] = {cls.kind: cls for cls in Event.__subclasses__()}
+
+
+@dataclass(frozen=True)
+class Logged:
+    """An event as the log holds it: its number and when it happened (fleet clock, s)."""
+
+    seq: int
+    stamp_s: float
+    event: Event
+
+
+class EventLog:
+    """A bounded log of events, numbered from 1; readers page it with a cursor."""
+
+    def __init__(self, capacity: int = 10000):
+        self._events: deque[Logged] = deque(maxlen=capacity)
+        self.last_seq = 0
+        self.counts: Counter[str] = Counter()      # events of each kind ever recorded
+
+    def record(self, event: Event, stamp_s: float) -> Logged:
+        self.last_seq += 1
+        logged = Logged(self.last_seq, stamp_s, event)
+        self._events.append(logged)
+        self.counts[event.kind] += 1
+        return logged
+
+    @property
+    def first_seq(self) -> int:
+        """The oldest ``seq`` still held (``last_seq + 1`` when empty)."""
+        return self._events[0].seq if self._events else self.last_seq + 1
+
+    def after(self, seq: int, limit: int | None = None, kinds: set[str] | None = None) -> list[Logged]:
+        """The events numbered above ``seq``, oldest first, at most ``limit``, of ``kinds`` if given."""
+        out: list[Logged] = []
+        if seq >= self.last_seq:
+            return out
+        start = max(0, seq + 1 - self.first_seq)   # numbers are consecutive: index straight in
+        for k in range(start, len(self._events)):
+            logged = self._events[k]
+            if kinds is None or logged.event.kind in kinds:
+                out.append(logged)
+                if limit is not None and len(out) >= limit:
+                    break
+        return out
+
+    def of(self, *types: type[Event]) -> list[Logged]:
+        """Every held event of these types, oldest first."""
+        return [e for e in self._events if isinstance(e.event, types)]

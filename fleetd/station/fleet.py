@@ -1,0 +1,87 @@
+"""`Fleet`: which robots exist, which are online, their roles and last reported state.
+
+Presence comes from the bus's liveliness tokens (the runtime passes it in); states from the
+robots' reports.  It records a robot joining, being lost and coming back, and a robot
+reporting that it stopped itself (its watchdog, an e-stop, a driver fault) and moving again.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from agents.wire.messages import HaltReason, RobotRole, RobotState
+from fleetd.station.events import EventLog, RobotBack, RobotJoined, RobotLost, WatchdogClear, WatchdogStop
+
+Point = tuple[float, float]
+
+
+@dataclass
+class RobotRecord:
+    robot_id: str
+    online: bool = False
+    state: RobotState | None = None
+    last_seen_s: float | None = None
+    went_offline_s: float | None = None
+
+    @property
+    def role(self) -> RobotRole | None:
+        return self.state.role if self.state else None
+
+    @property
+    def xy(self) -> Point:
+        """Where it last reported itself (world m); only for a robot with a state."""
+        return self.state.pose.x_m, self.state.pose.y_m
+
+
+class Fleet:
+    def __init__(self, events: EventLog) -> None:
+        self.robots: dict[str, RobotRecord] = {}
+        self._events = events
+
+    def _record(self, robot_id: str) -> RobotRecord:
+        rec = self.robots.get(robot_id)
+        if rec is None:
+            rec = self.robots[robot_id] = RobotRecord(robot_id)
+        return rec
+
+    def on_presence(self, robot_id: str, online: bool, now: float) -> None:
+        known = robot_id in self.robots
+        rec = self._record(robot_id)
+        if rec.online and not online:
+            rec.went_offline_s = now
+            self._events.record(RobotLost(robot_id), now)
+        elif online and not rec.online:
+            if known and rec.went_offline_s is not None:
+                self._events.record(RobotBack(robot_id, now - rec.went_offline_s), now)
+            else:
+                self._events.record(RobotJoined(robot_id), now)
+        rec.online = online
+
+    def on_state(self, state: RobotState, now: float) -> None:
+        rec = self._record(state.robot_id)
+        if rec.state is None or state.stamp_s >= rec.state.stamp_s:
+            was = rec.state.halt if rec.state is not None else HaltReason.NONE
+            if state.halt is not was:
+                if state.halt is HaltReason.NONE:
+                    self._events.record(WatchdogClear(state.robot_id, was.value), now)
+                else:
+                    self._events.record(WatchdogStop(state.robot_id, state.halt.value), now)
+            rec.state = state
+            rec.last_seen_s = now
+
+    def active(self) -> list[RobotRecord]:
+        """Online robots that have reported a state, sorted by id."""
+        return sorted((r for r in self.robots.values() if r.online and r.state is not None), key=lambda r: r.robot_id)
+
+    def leader(self) -> RobotRecord | None:
+        return next((r for r in self.active() if r.role is RobotRole.LEADER), None)
+
+    def followers(self) -> list[RobotRecord]:
+        return [r for r in self.active() if r.role is RobotRole.FOLLOWER]
+
+    def all_reported(self) -> bool:
+        """Every robot online has reported where it is."""
+        return all(r.state is not None for r in self.robots.values() if r.online)
+
+    def positions(self) -> list[Point]:
+        """Where every robot that reported last said it was (world m), online or not."""
+        return [r.xy for r in self.robots.values() if r.state is not None]

@@ -1,0 +1,197 @@
+"""`LeaderRoute`: the leader's way to the current goal: planning, re-planning and its moving reference.
+
+It holds the global planner (`fleetd.planning`, chosen by ``planner`` in the config), the
+planning layer of what the leader's lidar and the drone map saw (`LocalLayer`), the route's
+waypoints, and, with ``mission.leader_reference = "trajectory"``, the time-parameterised
+trajectory along them and how far its clock has run.  A route is planned for a new goal, re-
+planned when the layer changes under it (S7), and retried ``PLAN_RETRY_S`` after a failure;
+each plan and each failure is recorded with its reason.  Goals are checked here before they
+are queued: finite, inside the map and clear of its obstacles, clear of what the layer saw,
+and reachable one from the next.
+
+World ENU metres and seconds; planning times (ms) come from the runtime's stopwatch.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from agents.geometry import Pose
+from fleetd.config import StationConfig
+from fleetd.mapping.local_layer import LocalLayer
+from fleetd.mapping.world_map import GoalRejected, WorldMap
+from fleetd.planning import PlanningError, make_planner
+from fleetd.planning.planner import PlanInfo
+from fleetd.planning.smoothing import in_sight
+from fleetd.planning.trajectory import Trajectory, TrajectoryLimits, plan_trajectory
+from fleetd.station.events import EventLog, PlanFailed, RoutePlanned
+
+Point = tuple[float, float]
+PLAN_RETRY_S = 1.0
+
+
+class LeaderRoute:
+    def __init__(self, cfg: StationConfig, world: WorldMap, events: EventLog,
+                 stopwatch: Callable[[], float] | None = None):
+        self.cfg, self.world = cfg, world
+        self._events = events
+        self._stopwatch = stopwatch
+        pc = cfg.planning
+        self.planner = make_planner(cfg.planner, res_m=pc.res_m, inflate_m=pc.inflate_m, landmarks=pc.landmarks)
+        self.layer: LocalLayer | None = None
+        if hasattr(self.planner, "warm_up"):
+            self.planner.warm_up()
+        if hasattr(self.planner, "grid"):
+            g = self.planner.grid(world)
+            self.layer = LocalLayer(g.blocked.shape, g.res_m, g.x0_m, g.y0_m, pc.inflate_m, pc.lidar_min_hits,
+                                    pc.lidar_robot_clearance_m)
+        self._layer_seen = 0          # the layer's version the route was last checked against
+        self.waypoints: list[Point] = []
+        self.trajectory: Trajectory | None = None
+        self._traj_tau = 0.0          # trajectory time reached (s), advanced slower when followers lag
+        self._traj_at: float | None = None
+        self.plan_info = PlanInfo(cfg.planner)
+        self.replans = 0              # re-plans because the layer blocked the route
+        self.replan_ms_max: float | None = None
+
+    # -- goals --------------------------------------------------------------------------
+    def check_goals(self, goals: list[Point], start: Point | None, appended: bool) -> None:
+        """Raise `GoalRejected` naming the first goal that cannot be queued; ``start``: where the first
+        must be reached from (the leader, or the last queued goal when ``appended``), None if unknown."""
+        for i, (x, y) in enumerate(goals):
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise GoalRejected(i, (x, y), "is not a finite point")
+            self.world.check_goal(i, x, y, self.cfg.mission.goal_clearance_m)
+            self._check_in_layer(i, (x, y))
+        if not hasattr(self.planner, "grid"):
+            return
+        prev = start
+        for i, goal in enumerate(goals):
+            if prev is not None:
+                try:
+                    self.planner.plan(self.world, prev, goal, self.overlay())
+                except PlanningError as exc:
+                    where = "the leader" if i == 0 and not appended else f"({prev[0]:g}, {prev[1]:g})"
+                    raise GoalRejected(i, goal, f"is unreachable from {where}: {getattr(exc, 'code', '')}: {exc}") \
+                        from None
+            prev = goal
+
+    def _check_in_layer(self, index: int, goal: Point) -> None:
+        """A goal on a cell that the drone map or the lidar blocked (inflated) is refused."""
+        layer = self.layer
+        if layer is None:
+            return
+        r, c = self.planner.grid(self.world).cell_of(*goal)
+        if 0 <= r < layer.shape[0] and 0 <= c < layer.shape[1] and layer.overlay()[r, c]:
+            raise GoalRejected(index, goal, f"is within {layer.inflate_m:g} m of an obstacle seen by "
+                                            f"{' and '.join(layer.sources_near(r, c))}")
+
+    # -- what the leader's lidar and the drone map saw ------------------------------------
+    def add_scan(self, leader: Pose, angle_min_rad: float, angle_increment_rad: float, ranges_m: np.ndarray,
+                 range_max_m: float, robots: list[Point]) -> None:
+        """A scan from the leader at ``leader``; returns near ``robots`` (the group) are not obstacles."""
+        if self.layer is not None:
+            self.layer.add_scan((leader.x, leader.y, leader.yaw), angle_min_rad, angle_increment_rad, ranges_m,
+                                range_max_m, robots)
+
+    def set_drone_obstacles(self, polygons_m: list) -> None:
+        if self.layer is not None and self.cfg.planning.drone_obstacles:
+            self.layer.set_drone_obstacles(polygons_m)
+
+    def seen(self) -> list[np.ndarray]:
+        """The obstacle cells the lidar and the drone map added (not inflated)."""
+        layer = self.layer
+        return [layer.lidar_mask(), layer.drone.astype(bool)] if layer is not None else []
+
+    def overlay(self):
+        """The cells the lidar and the drone map blocked, over the planning grid (None without a grid)."""
+        return self.layer.overlay() if self.layer is not None else None
+
+    # -- following it -------------------------------------------------------------------
+    def clear(self) -> None:
+        self.waypoints = []
+
+    def ensure(self, leader: Pose, v_mps: float, goal: Point, now: float) -> bool:
+        """A route from ``leader`` to ``goal``: planned when there is none for this goal, re-planned when
+        the layer blocked it; False while there is none (the group holds)."""
+        here = (leader.x, leader.y)
+        blocked = bool(self.waypoints) and self.waypoints[-1] == goal and not self._still_clear(here)
+        if self.waypoints and self.waypoints[-1] == goal and not blocked:
+            return True
+        info = self.plan_info
+        if info.error is not None and info.goal == goal and now - info.stamp_s < PLAN_RETRY_S:
+            return False
+        reason = "the lidar or the drone map blocked the route" if blocked else \
+            "retry after a failed plan" if info.error is not None and info.goal == goal else "new goal"
+        return self._plan(here, leader.yaw, v_mps, goal, now, reason, blocked)
+
+    def _still_clear(self, start: Point) -> bool:
+        """After the planning layer changed (lidar or drone map): is the remaining route still free?"""
+        layer = self.layer
+        if layer is None or layer.version == self._layer_seen or not self.waypoints:
+            return True
+        self._layer_seen = layer.version
+        return not self.planner.route_blocked(self.world, start, self.waypoints, layer.core())
+
+    def _plan(self, start: Point, yaw: float, v_mps: float, goal: Point, now: float, reason: str,
+              replan: bool) -> bool:
+        info = self.plan_info
+        if self.layer is not None:
+            self._layer_seen = self.layer.version
+        t0 = self._stopwatch() if self._stopwatch else None
+        try:
+            route = self.planner.plan(self.world, start, goal, self.overlay())
+            error = None
+        except PlanningError as exc:
+            route, error = [], f"{getattr(exc, 'code', 'planning_error')}: {exc}"
+        ms = None if t0 is None else (self._stopwatch() - t0) * 1000.0
+        if replan:
+            self.replans += 1
+            if ms is not None:
+                self.replan_ms_max = ms if self.replan_ms_max is None else max(self.replan_ms_max, ms)
+        expansions = getattr(self.planner, "last_expansions", None)
+        if error is None:
+            pts = [start] + list(route)
+            length = sum(math.dist(a, b) for a, b in zip(pts[:-1], pts[1:]))
+            self._events.record(RoutePlanned(goal, self.planner.name, reason, replan, len(route), length, ms,
+                                             expansions), now)
+        elif (error, goal) != (info.error, info.goal):
+            self._events.record(PlanFailed(goal, self.planner.name, reason, error), now)
+        self.plan_info = PlanInfo(self.planner.name, now, goal, error, ms, info.count + 1, expansions)
+        self.waypoints = list(route)
+        self.trajectory = None
+        if error is None and self.cfg.mission.leader_reference == "trajectory" and route:
+            self._start_trajectory(start, yaw, v_mps, route)
+        return error is None
+
+    def next_waypoint(self, leader: Pose) -> Point:
+        """The waypoint the leader heads for, dropping the first once it is within the goal tolerance."""
+        if len(self.waypoints) > 1 and leader.distance_to(*self.waypoints[0]) <= self.cfg.mission.goal_tolerance_m:
+            self.waypoints.pop(0)
+        return self.waypoints[0]
+
+    def _start_trajectory(self, start: Point, yaw: float, v_mps: float, route: list[Point]) -> None:
+        m = self.cfg.mission
+        lim = TrajectoryLimits(m.leader_speed_mps, m.leader_turn_rate_radps, m.leader_accel_mps2)
+        clear = None
+        if hasattr(self.planner, "grid"):
+            grid = self.planner.grid(self.world)
+            clear = lambda a, b: in_sight(grid.blocked, grid.cell_of(*a), grid.cell_of(*b))  # noqa: E731
+        v0 = max(0.0, v_mps)
+        try:
+            self.trajectory = plan_trajectory([start] + list(route), lim, clear=clear, initial_yaw=yaw,
+                                              v_start=v0 if v0 > 0.05 else 0.0)
+        except ValueError:   # start and goal the same point
+            self.trajectory = None
+        self._traj_tau, self._traj_at = 0.0, None
+
+    def reference(self, factor: float, now: float) -> tuple[Pose, float, float]:
+        """The leader's moving reference on the trajectory (pose, v m/s, omega rad/s); its clock runs at
+        ``factor`` of real time (followers lagging slow it down)."""
+        if self._traj_at is not None:
+            self._traj_tau += max(0.0, now - self._traj_at) * factor
+        self._traj_at = now
+        x, y, yaw, v, w = self.trajectory.at(self._traj_tau)
+        return Pose(x, y, yaw), v * factor, w * factor
