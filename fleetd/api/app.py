@@ -8,21 +8,24 @@ from __future__ import annotations
 
 import asyncio
 import logging
+from typing import Annotated
 
-from fastapi import APIRouter, FastAPI, Request, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, FastAPI, Query, Request, WebSocket, WebSocketDisconnect
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from fleetd.api import drone_routes, formation_routes, map_routes
-from fleetd.api.schemas import ErrorOut, FleetOut, GoalsRequest, MissionOut, PlanOut, RobotOut
-from fleetd.api.views import fleet_view, mission_view, plan_view, robot_view
+from fleetd.api.schemas import ErrorOut, Point, EventsOut, FleetOut, GoalsOut, GoalsRequest, MissionOut, PlanOut, RobotOut, StreamOut
+from fleetd.api.views import event_view, events_view, fleet_view, mission_view, plan_view, robot_view
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.runtime.station_runtime import StationRuntime
 from fleetd.station import CommandRefused
+from fleetd.station.events import EVENT_KINDS
 
 log = logging.getLogger(__name__)
 
 ERRORS = {404: {"model": ErrorOut}, 409: {"model": ErrorOut}, 422: {"model": ErrorOut}}
+STREAM_EVENTS_MAX = 200   # events in one stream frame at most (the rest follow in the next frames)
 
 
 def _error(status: int, code: str, message: str, **extra: str | None) -> JSONResponse:
@@ -76,11 +79,39 @@ def create_app(rt: StationRuntime) -> FastAPI:
         with rt.lock:
             return plan_view(rt)
 
-    @api.post("/mission/goals", response_model=MissionOut, responses=ERRORS)
-    def post_goals(req: GoalsRequest) -> MissionOut:
+    @api.post("/mission/goals", response_model=GoalsOut, responses=ERRORS,
+              summary="Queue goals: replace the unreached ones (the mission under way heads for the new ones), "
+                      "or append to them.")
+    def post_goals(req: GoalsRequest) -> GoalsOut:
         with rt.lock:
-            rt.station.set_goals([(g.x_m, g.y_m) for g in req.goals], append=req.append)
-            return mission_view(rt)
+            state = rt.station.coordinator.state.value
+            replaced = rt.station.set_goals([(g.x_m, g.y_m) for g in req.goals], append=req.append, now=rt.now())
+            n = len(req.goals)
+            if req.append:
+                message = f"{n} goal(s) appended"
+            elif replaced and state != "initial":
+                message = (f"{n} goal(s) queued, replacing {len(replaced)} unreached goal(s) of the mission under way "
+                           f"(state {state}): the group heads for the new ones now; send append=true to add instead")
+            else:
+                message = f"{n} goal(s) queued" + (f", replacing {len(replaced)} unreached" if replaced else "")
+            return GoalsOut(**mission_view(rt).model_dump(), replaced=[Point(x_m=x, y_m=y) for x, y in replaced],
+                            message=message)
+
+    @api.get("/events", response_model=EventsOut, responses=ERRORS,
+             summary="The station's event log after a cursor: every decision and refusal, oldest first.")
+    def get_events(after: Annotated[int, Query(ge=0, description="the last seq you have (0: from the oldest held)")] = 0,
+                   limit: Annotated[int, Query(ge=1, le=1000)] = 500,
+                   kind: Annotated[str | None, Query(description="comma-separated kinds to keep, e.g. "
+                                                                 "goal_reached,robot_lost")] = None):
+        kinds = None
+        if kind:
+            kinds = {k.strip() for k in kind.split(",") if k.strip()}
+            unknown = sorted(kinds - set(EVENT_KINDS))
+            if unknown:
+                return _error(422, "invalid_request", f"query.kind: unknown kind(s) {', '.join(unknown)}; "
+                                                      f"known: {', '.join(sorted(EVENT_KINDS))}", field="query.kind")
+        with rt.lock:
+            return events_view(rt, after, limit, kinds)
 
     def _command(name: str):
         def handler() -> MissionOut:
@@ -98,16 +129,23 @@ def create_app(rt: StationRuntime) -> FastAPI:
                           responses=ERRORS, summary=doc)
 
     @api.websocket("/stream")
-    async def stream(ws: WebSocket) -> None:
-        """Pushes `FleetOut` as JSON at the configured rate (default 10 Hz)."""
+    async def stream(ws: WebSocket, after: int | None = None) -> None:
+        """Pushes `StreamOut` as JSON at the configured rate (default 10 Hz): the fleet and the events
+        since the last frame (from ``?after=N`` if given, else those after the connection)."""
         await ws.accept()
         period = 1.0 / rt.cfg.api.stream_hz
         loop = asyncio.get_running_loop()
         next_t = loop.time()
+        with rt.lock:
+            cursor = rt.station.events.last_seq if after is None else max(0, after)
         try:
             while True:
                 with rt.lock:
-                    payload = fleet_view(rt).model_dump_json()
+                    new = rt.station.events.after(cursor, STREAM_EVENTS_MAX)
+                    cursor = new[-1].seq if new else cursor
+                    fleet = fleet_view(rt)
+                    payload = StreamOut.model_construct(**dict(fleet), events=[event_view(e) for e in new]) \
+                        .model_dump_json()
                 await ws.send_text(payload)
                 next_t += period   # absolute schedule: jitter does not lower the rate
                 await asyncio.sleep(max(0.0, next_t - loop.time()))

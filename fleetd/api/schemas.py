@@ -1,7 +1,7 @@
 """API request and response models (the API's own types; wire and domain types stay behind it)."""
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -86,6 +86,33 @@ class MissionOut(BaseModel):
     transitions: list[TransitionOut]
 
 
+class GoalsOut(MissionOut):
+    """The mission after ``POST /mission/goals``, with what the request replaced."""
+
+    replaced: list[Point] = Field(default_factory=list,
+                                  description="the unreached goals this request replaced (none when appended)")
+    message: str = Field(description="what was queued and what it replaced")
+
+
+class EventOut(BaseModel):
+    """One entry of the station's event log (docs/api.md lists each kind's fields)."""
+
+    seq: int = Field(description="the event's number: 1, 2, ... in the order they happened")
+    stamp_s: float = Field(description="when, on the fleet clock (simulated or wall), s")
+    kind: str = Field(description="what happened, e.g. coordinator_transition, goal_reached, robot_lost")
+    level: str = Field(description="info, or warning for refusals, failures and faults")
+    summary: str = Field(description="one line for a person")
+    data: dict[str, Any] = Field(description="the event's fields; points are [x_m, y_m]")
+
+
+class EventsOut(BaseModel):
+    events: list[EventOut]
+    next_after: int = Field(description="pass as ?after= to page on from here")
+    first_seq: int = Field(description="the oldest event still held (the log is bounded)")
+    last_seq: int = Field(description="the newest event so far (0: none yet)")
+    missed: int = Field(description="events after your cursor that were dropped before this read")
+
+
 class DroneOut(BaseModel):
     link: str
     mode: str | None = None
@@ -134,6 +161,12 @@ class FleetOut(BaseModel):
     bus_dropped: dict[str, int]
     mission: MissionOut
     drone: DroneOut | None = None
+
+
+class StreamOut(FleetOut):
+    """A frame of ``WS /api/v1/stream``: the `GET /fleet` body and the events since the last frame."""
+
+    events: list[EventOut] = Field(default_factory=list, description="new events of the log, oldest first")
 
 
 class ErrorOut(BaseModel):

@@ -7,6 +7,8 @@ from agents.wire.messages import CameraFix
 from fleetd.api.schemas import (
     CameraSightingOut,
     DroneOut,
+    EventOut,
+    EventsOut,
     FleetOut,
     MissionOut,
     PlanOut,
@@ -15,7 +17,7 @@ from fleetd.api.schemas import (
     RobotOut,
     TransitionOut,
 )
-from fleetd.station.events import CoordinatorTransition, RoutePlanned
+from fleetd.station.events import CoordinatorTransition, Logged, RoutePlanned
 from fleetd.station.fleet import RobotRecord
 from fleetd.runtime.station_runtime import StationRuntime
 
@@ -59,6 +61,22 @@ def mission_view(rt: StationRuntime) -> MissionOut:
                                    target=e.event.target, output=e.event.output)
                      for e in st.events.of(CoordinatorTransition)][-1000:],
     )
+
+
+def event_view(logged: Logged) -> EventOut:
+    e = logged.event
+    return EventOut(seq=logged.seq, stamp_s=logged.stamp_s, kind=e.kind, level=e.level, summary=e.summary(),
+                    data=e.data())
+
+
+def events_view(rt: StationRuntime, after: int, limit: int, kinds: set[str] | None) -> EventsOut:
+    log = rt.station.events
+    page = log.after(after, limit, kinds)
+    missed = max(0, log.first_seq - after - 1) if after < log.last_seq else 0
+    # Paged on from the last event returned when the page is full, else from the newest scanned.
+    next_after = page[-1].seq if len(page) == limit else max(after, log.last_seq)
+    return EventsOut(events=[event_view(e) for e in page], next_after=next_after, first_seq=log.first_seq,
+                     last_seq=log.last_seq, missed=missed)
 
 
 def drone_view(rt: StationRuntime) -> DroneOut | None:

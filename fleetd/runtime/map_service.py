@@ -147,6 +147,12 @@ class MapService:
         self.source.close()
 
     # -- reading -------------------------------------------------------------------------
+    @property
+    def frames_used(self) -> int:
+        """Frames placed in the mosaic so far (by their pose alone, or registered)."""
+        s = self.builder.stats
+        return s.seeded + s.registered
+
     def png(self, kind: str) -> bytes | None:
         """``mosaic`` (BGRA, transparent where unseen) or ``occupancy`` (grey), cached per layers version."""
         layers = self.layers

@@ -17,6 +17,7 @@ from agents.wire.keys import FleetKeys
 from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotState, SimClock
 from fleetd.config import StationConfig
 from fleetd.station import Station
+from fleetd.station.events import CollisionReported, DroneModeChanged, MapUpdated
 
 log = logging.getLogger(__name__)
 
@@ -34,6 +35,8 @@ class StationRuntime:
         self.sim_online = False
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._events_logged = 0     # the station's event log, read with a cursor
+        self._drone_seen: tuple = ()
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
             self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s))
@@ -57,6 +60,8 @@ class StationRuntime:
         """The drone map's obstacles go into the planning layer (routes through them are re-planned)."""
         with self.lock:
             self.station.on_drone_obstacles(list(layers.obstacles_m))
+            self.station.events.record(MapUpdated(self.map.version, len(layers.obstacles_m), self.map.frames_used),
+                                       self.now())
 
     def _robot_positions(self) -> list[tuple[float, float]]:
         with self.lock:
@@ -137,6 +142,7 @@ class StationRuntime:
     def _on_collision(self, _key: str, ev: CollisionEvent) -> None:
         with self.lock:
             self.collisions.append(ev)
+            self.station.events.record(CollisionReported(ev.a, ev.b, ev.what), self.now())
 
     def _on_presence(self, key: str, alive: bool) -> None:
         with self.lock:
@@ -147,9 +153,29 @@ class StationRuntime:
             if rid is not None and key.startswith(self.keys.alive_agent("")):
                 self.station.on_presence(rid, alive, self.now())
 
+    def _note_drone(self, now: float) -> None:
+        """Record the drone's link, mode, arming and behaviour when any of them changed."""
+        t = self.drone_link.telemetry()
+        seen = (t.link.value, t.mode, t.armed) if t is not None else ("connecting", None, None)
+        seen += (self.drone.behaviour,)
+        if seen != self._drone_seen:
+            self._drone_seen = seen
+            self.station.events.record(DroneModeChanged(*seen), now)
+
+    def _log_events(self) -> None:
+        """Every new event of the station's log, as one line of the process log."""
+        for logged in self.station.events.after(self._events_logged):
+            self._events_logged = logged.seq
+            e = logged.event
+            log.log(logging.WARNING if e.level == "warning" else logging.INFO, "t=%.2f %s", logged.stamp_s, e.summary())
+
     def tick(self) -> None:
         with self.lock:
-            out = self.station.step(self.now())
+            now = self.now()
+            if self.drone is not None:
+                self._note_drone(now)
+            out = self.station.step(now)
+            self._log_events()
         for cmd in out.commands:
             self.bus.publish(self.keys.robot_cmd(cmd.robot_id), cmd, reliable=True)
         if out.heartbeat is not None:

@@ -14,6 +14,7 @@ the fleet clock (simulated or wall).
 from __future__ import annotations
 
 import dataclasses
+import heapq
 from collections import Counter, deque
 from dataclasses import dataclass
 from typing import ClassVar
@@ -81,7 +82,8 @@ class GoalsAdded(Event):
     replaced: tuple[Point, ...]
 
     def summary(self) -> str:
-        how = "appended" if self.appended else f"replacing {len(self.replaced)} unreached"
+        how = "appended" if self.appended else f"queued, replacing {len(self.replaced)} unreached" if self.replaced \
+            else "queued"
         return f"{len(self.goals)} goal(s) {how}: " + ", ".join(_pt(g) for g in self.goals[:5])
 
 
@@ -265,18 +267,17 @@ class MapUpdated(Event):
 
 @dataclass(frozen=True)
 class CollisionReported(Event):
-    """The simulator reports a contact (robot-robot or robot-obstacle)."""
+    """The simulator reports a contact beginning: robot ``a`` with ``b``, a robot or an obstacle
+    (``what``: "robot", "obstacle" or "bounds", the world's edge)."""
 
     kind: ClassVar[str] = "collision"
     level: ClassVar[str] = "warning"
-    robots: tuple[str, ...]
-    obstacle: str | None
-    x_m: float
-    y_m: float
+    a: str
+    b: str
+    what: str
 
     def summary(self) -> str:
-        what = f"with obstacle {self.obstacle}" if self.obstacle else "with each other"
-        return f"collision: {', '.join(self.robots)} {what} at ({self.x_m:.2f}, {self.y_m:.2f})"
+        return f"collision: {self.a} with {'robot ' if self.what == 'robot' else ''}{self.b} ({self.what})"
 
 
 EVENT_KINDS: dict[str, type[Event]] = {cls.kind: cls for cls in Event.__subclasses__()}
@@ -292,10 +293,16 @@ class Logged:
 
 
 class EventLog:
-    """A bounded log of events, numbered from 1; readers page it with a cursor."""
+    """A bounded log of events, numbered from 1; readers page it with a cursor.
+
+    Besides the log itself (the newest ``capacity`` events), the newest ``capacity`` of each
+    kind are kept apart for `of`: a chatty kind cannot push the rare ones (transitions, goals)
+    out of the views that list them."""
 
     def __init__(self, capacity: int = 10000):
+        self.capacity = capacity
         self._events: deque[Logged] = deque(maxlen=capacity)
+        self._by_kind: dict[str, deque[Logged]] = {}
         self.last_seq = 0
         self.counts: Counter[str] = Counter()      # events of each kind ever recorded
 
@@ -303,6 +310,7 @@ class EventLog:
         self.last_seq += 1
         logged = Logged(self.last_seq, stamp_s, event)
         self._events.append(logged)
+        self._by_kind.setdefault(event.kind, deque(maxlen=self.capacity)).append(logged)
         self.counts[event.kind] += 1
         return logged
 
@@ -326,5 +334,6 @@ class EventLog:
         return out
 
     def of(self, *types: type[Event]) -> list[Logged]:
-        """Every held event of these types, oldest first."""
-        return [e for e in self._events if isinstance(e.event, types)]
+        """The newest ``capacity`` events of each of these types, oldest first."""
+        kept = [self._by_kind.get(t.kind, ()) for t in types]
+        return list(kept[0]) if len(kept) == 1 else list(heapq.merge(*kept, key=lambda e: e.seq))

@@ -94,7 +94,8 @@ class Station:
                 raise
             replaced.append(self.mission.set_goals(goals, now, append))
             self.route.clear()
-            return f"{len(goals)} goal(s) " + ("appended" if append else f"queued, replacing {len(replaced[0])} unreached")
+            gone = f", replacing {len(replaced[0])} unreached" if replaced[0] else ""
+            return f"{len(goals)} goal(s) " + ("appended" if append else "queued" + gone)
 
         self._operator("goals", now, act)
         return replaced[0]

@@ -10,7 +10,7 @@ from fleetd.coordinator import CoordinatorState as CS
 from fleetd.formation.wedge import wedge_offsets
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.station import CommandRefused, Station
-from fleetd.station.events import CoordinatorTransition
+from fleetd.station.events import CoordinatorTransition, FormationChosen, GoalReached, OperatorCommand, RoutePlanned
 
 CFG = StationConfig.model_validate({
     "map": {"bounds_m": [-20, -20, 40, 20], "obstacles": [{"name": "rock", "polygon_m": [[10, 5], [12, 5], [12, 7]]}]},
@@ -210,3 +210,61 @@ def test_a_scan_is_dropped_while_a_robot_online_has_not_said_where_it_is():
     g = st.route.layer
     xs, ys = g.x0_m + (cols + 0.5) * g.res_m, g.y0_m + (rows + 0.5) * g.res_m
     assert len(xs) == 1 and (xs[0], ys[0]) == pytest.approx((0.0, 4.0), abs=g.res_m)   # only the obstacle
+
+
+def test_a_mission_leaves_its_decisions_in_the_event_log_in_order():
+    st = station_with_fleet()
+    with pytest.raises(CommandRefused):
+        st.start(0.0)                                         # no goals yet
+    st.set_goals([(10, 0), (20, 0)], now=0.0)
+    st.start(0.0)
+    targets = {c.robot_id: c.target for c in st.step(0.1).commands}
+    for rid, tg in targets.items():
+        role = RobotRole.LEADER if rid == "r1" else RobotRole.FOLLOWER
+        st.on_robot_state(state(rid, tg.x_m, tg.y_m, role=role, automaton=RA.REFORMING, at_slot=True, t=0.2), 0.2)
+    st.step(0.2)
+    st.step(0.25)
+    st.on_robot_state(state("r1", 9.9, 0.1, role=RobotRole.LEADER, automaton=RA.FORMATION, v=0.5, t=0.3), 0.3)
+    st.step(0.3)
+    got = [(e.event.kind, e.stamp_s) for e in st.events.after(0)]
+    assert got == [("robot_joined", 0.0)] * 4 + [
+        ("operator_command", 0.0),                            # start refused
+        ("goals_added", 0.0), ("operator_command", 0.0),
+        ("coordinator_transition", 0.0), ("operator_command", 0.0),   # start: initial --movement--> reform
+        ("robots_assigned", 0.1),
+        ("coordinator_transition", 0.2),                      # success_p
+        ("route_planned", 0.25),
+        ("goal_reached", 0.3), ("route_planned", 0.3),
+    ]
+    refused = st.events.after(0, kinds={"operator_command"})[0].event
+    assert not refused.accepted and refused.command == "start" and "no goals" in refused.detail
+    reached = st.events.of(GoalReached)[0]
+    assert reached.stamp_s == 0.3 and reached.event.goal == (10, 0)
+    assert [e.event.reason for e in st.events.of(RoutePlanned)] == ["new goal", "new goal"]
+
+
+def test_the_automatic_choice_is_recorded_with_the_room_it_saw():
+    cfg = CFG.model_copy(update={"mission": CFG.mission.model_copy(update={"formation_auto": True})})
+    st = Station(cfg)
+    st.on_presence("r1", True, 0.0)
+    st.on_robot_state(state("r1", 0, 0, role=RobotRole.LEADER), 0.0)
+    for k in range(3):
+        st.on_presence(f"r{k + 2}", True, 0.0)
+        st.on_robot_state(state(f"r{k + 2}", -2.0 * (k + 1), 0), 0.0)
+    st.set_formation("column", 0.0)                      # the operator's pick turns the choice off ...
+    assert not st.group.auto
+    st.set_formation("auto", 0.0)                        # ... and "auto" turns it back on
+    commands = [(e.event.command, e.event.detail) for e in st.events.of(OperatorCommand)]
+    assert commands == [("formation", "column"), ("formation", "the station chooses the shape")]
+    st.group.formation.free_sides_m = None
+    st.set_goals([(10, 0)], now=0.0)
+    st.start(0.0)
+    targets = {c.robot_id: c.target for c in st.step(0.1).commands}
+    for rid, tg in targets.items():
+        role = RobotRole.LEADER if rid == "r1" else RobotRole.FOLLOWER
+        st.on_robot_state(state(rid, tg.x_m, tg.y_m, role=role, automaton=RA.REFORMING, at_slot=True, t=0.2), 0.2)
+    st.step(0.2)
+    st.step(0.3)                                          # keeping formation: the choice looks at open ground
+    chosen = [e.event for e in st.events.of(FormationChosen)]
+    assert chosen[0].by == "operator" and chosen[-1].by == "auto" and chosen[-1].shape == "wedge"
+    assert chosen[-1].free_left_m is not None and chosen[-1].free_left_m > 3

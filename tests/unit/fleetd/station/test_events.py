@@ -57,7 +57,7 @@ def test_every_kind_has_a_name_a_summary_and_plain_data():
         "estop": ev.EStop(True, "operator stop"),
         "drone_mode": ev.DroneModeChanged("up", "GUIDED", True, "escort"),
         "map_updated": ev.MapUpdated(3, 2, 40),
-        "collision": ev.CollisionReported(("r1", "r2"), None, 1.0, 2.0),
+        "collision": ev.CollisionReported("r1", "r2", "robot"),
     }
     assert set(samples) == set(EVENT_KINDS)   # a new kind gets a sample here
     for kind, e in samples.items():
@@ -67,3 +67,13 @@ def test_every_kind_has_a_name_a_summary_and_plain_data():
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(e, dataclasses.fields(e)[0].name, None)
     assert samples["operator_command"].level == "warning" and samples["estop"].level == "warning"
+
+
+def test_rare_kinds_outlive_a_chatty_one_in_their_own_view():
+    log = EventLog(capacity=4)
+    log.record(GoalRefused(0, (1.0, 2.0), "is outside the map"), 0.0)
+    for k in range(10):
+        log.record(RobotLost(f"r{k}"), 1.0 + k)
+    assert all(e.event.kind == "robot_lost" for e in log.after(0))       # the log itself moved on
+    assert [e.seq for e in log.of(GoalRefused)] == [1]                    # the kind's own view did not
+    assert [e.seq for e in log.of(GoalRefused, RobotLost)] == [1, 8, 9, 10, 11]

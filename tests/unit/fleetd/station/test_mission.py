@@ -28,4 +28,5 @@ def test_replacing_goals_says_which_unreached_goals_went():
     assert m.set_goals([(9, 9)], 2.0) == ((2, 2), (3, 3))
     assert m.index == 0 and m.reached == [] and m.goals == [(9, 9)]
     assert log.of(GoalsAdded)[-1].event.replaced == ((2, 2), (3, 3))
-    assert "replacing 2 unreached" in log.of(GoalsAdded)[-1].event.summary()
+    assert "queued, replacing 2 unreached" in log.of(GoalsAdded)[-1].event.summary()
+    assert log.of(GoalsAdded)[0].event.summary().startswith("3 goal(s) queued: ")

@@ -1,0 +1,55 @@
+"""The leader's route as a concern: why each plan was made, failures recorded once, retries."""
+import numpy as np
+
+from agents.geometry import Pose
+from fleetd.config import StationConfig
+from fleetd.station.events import EventLog, PlanFailed, RoutePlanned
+from fleetd.station.route import PLAN_RETRY_S, LeaderRoute
+
+CFG = StationConfig.model_validate({
+    "map": {"bounds_m": [-20, -20, 40, 20],
+            # a closed ring: (17, 0) inside it cannot be reached
+            "obstacles": [{"name": "ring_w", "polygon_m": [[14, -4], [15, -4], [15, 4], [14, 4]]},
+                          {"name": "ring_e", "polygon_m": [[19, -4], [20, -4], [20, 4], [19, 4]]},
+                          {"name": "ring_s", "polygon_m": [[14, -5], [20, -5], [20, -4], [14, -4]]},
+                          {"name": "ring_n", "polygon_m": [[14, 4], [20, 4], [20, 5], [14, 5]]}]},
+    "planner": "jump_point"})
+HERE = Pose(0.0, 0.0, 0.0)
+
+
+def route_and_log():
+    log = EventLog()
+    cfg = CFG
+    return LeaderRoute(cfg, cfg.map.world_map(), log, stopwatch=lambda: 0.0), log
+
+
+def test_a_new_goal_is_planned_once_and_kept_while_clear():
+    route, log = route_and_log()
+    assert route.ensure(HERE, 0.0, (10.0, 8.0), 0.0)
+    assert route.ensure(HERE, 0.0, (10.0, 8.0), 0.1)          # same goal, nothing changed: no new plan
+    planned = [e.event for e in log.of(RoutePlanned)]
+    assert len(planned) == 1 and planned[0].reason == "new goal" and not planned[0].replan
+    assert planned[0].planner == "jump_point" and planned[0].planning_ms == 0.0
+    assert planned[0].length_m >= np.hypot(10, 8) - 1e-6 and route.waypoints[-1] == (10.0, 8.0)
+
+
+def test_a_route_the_drone_map_blocks_is_replanned_with_its_reason():
+    route, log = route_and_log()
+    route.ensure(HERE, 0.0, (10.0, 0.0), 0.0)
+    assert route.waypoints == [(10.0, 0.0)]
+    route.set_drone_obstacles([np.array([[4.0, -2.0], [6.0, -2.0], [6.0, 2.0], [4.0, 2.0]])])
+    assert route.ensure(HERE, 0.0, (10.0, 0.0), 0.5)
+    last = log.of(RoutePlanned)[-1].event
+    assert last.replan and last.reason == "the lidar or the drone map blocked the route" and route.replans == 1
+    assert len(route.waypoints) > 1
+
+
+def test_an_unreachable_goal_fails_once_in_the_log_and_is_retried():
+    route, log = route_and_log()
+    assert not route.ensure(HERE, 0.0, (17.0, 0.0), 0.0)
+    assert not route.ensure(HERE, 0.0, (17.0, 0.0), 0.2)                  # within the retry period: not tried
+    assert route.plan_info.count == 1
+    assert not route.ensure(HERE, 0.0, (17.0, 0.0), PLAN_RETRY_S + 0.1)   # tried again, failed the same way
+    assert route.plan_info.count == 2 and route.waypoints == []
+    failed = [e.event for e in log.of(PlanFailed)]
+    assert len(failed) == 1 and failed[0].reason == "new goal" and failed[0].error.startswith("no_path")
