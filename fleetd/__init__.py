@@ -1,7 +1,9 @@
 """fleetd: the ground-station daemon of a drone-guided robot group.
 
-Layers (see the README): algorithms in `fleetd.mapping`, `fleetd.planning`,
-`fleetd.formation`, `fleetd.coordinator` (pure, no I/O, no clock); the `Station`
-component (`fleetd.station`) that steps them; the distributed runtime (`fleetd.runtime.station_runtime`)
-that wires the station to Zenoh and the API (`fleetd.api`).
+Packages by layer (docs/architecture.md): algorithms `coordinator`, `formation`, `planning`,
+`mapping`, `perception`, `drone_guidance` (pure, no I/O, no clock); config `config`;
+components `station` (the `Station` and its concerns, the map builder); adapters `api`,
+`drone` (MAVLink), `frames` (camera frame sources), `datasets` (file readers); runtime
+`runtime` (the station's loop, the map service, the drone supervisor) and `cli` (the
+``fleetd`` command and its tools).  No module sits here at the top.
 """

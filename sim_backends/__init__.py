@@ -1,6 +1,8 @@
 """The simulated backend: world, robots and sensors that replace the hardware under the same contracts.
 
-`world` steps the physics and sensors (pure, seeded); `server` puts each simulated robot
-on the bus as a driver would see hardware; `inprocess` runs simulator, agents and station
-in one process on a simulated clock; `launch` starts the distributed stack.
+Packages by layer (docs/architecture.md): algorithms `models` (kinematics, lidar, drone
+dynamics, battery, camera rendering); config `config` (scenarios); component `world` (the
+world stepped on a simulated clock, the autopilot, the camera feed, the metrics); adapters
+`adapters` (the drone's MAVLink face, the in-process driver); runtime `runtime` (the
+simulator on the bus, the in-process runtime, the stack launcher) and `cli` (``fleet-sim``).
 """

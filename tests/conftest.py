@@ -1,6 +1,7 @@
 """Shared fixtures: free loopback ports, real Zenoh buses, the shared test data."""
 from __future__ import annotations
 
+import os
 import socket
 import threading
 import time
@@ -10,7 +11,8 @@ from typing import Callable
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = ROOT.parent / "shared" / "data"
+# Reference data made by others (README, "Tests"): ../shared/data beside the checkout, or $FLEETD_TEST_DATA.
+SHARED_DATA = Path(os.environ.get("FLEETD_TEST_DATA") or ROOT.parent / "shared" / "data")
 
 # Below Linux's ephemeral range (32768-60999): a port handed out here must not be taken by some
 # process's outgoing connection before the test's server binds it.
@@ -97,7 +99,8 @@ def bus_mesh():
 @pytest.fixture
 def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
-        pytest.skip(f"test data folder {SHARED_DATA} is absent (it lives in ../shared/data beside the project)")
+        pytest.skip(f"test data folder {SHARED_DATA} is absent (../shared/data beside the checkout, or set "
+                    f"FLEETD_TEST_DATA; the README's Tests section says what it holds and where it comes from)")
     return SHARED_DATA
 
 

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
 import threading
 
@@ -26,6 +25,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from agents.transport.bus import BusOpenError
     from agents.runtime.agent_runtime import AgentRuntime
+    from agents.runtime.shutdown import on_stop_signals, shutting_down
 
     try:
         runtime = AgentRuntime(cfg)
@@ -33,13 +33,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"fleet-agent: {exc}", file=sys.stderr)
         return 1
     done = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: done.set())
+    on_stop_signals(done.set)
     runtime.start()
     logging.getLogger("fleet-agent").info("agent %s running (%s clock, %.0f Hz)", cfg.robot_id, cfg.clock, cfg.loop_hz)
     while not done.wait(0.2):
         if runtime._thread is not None and not runtime._thread.is_alive():
             break
+    shutting_down()
     runtime.close()
     return 0
 

@@ -13,6 +13,7 @@ from typing import Annotated
 from fastapi import APIRouter, FastAPI, Query, Request, WebSocket, WebSocketDisconnect
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from fastapi_offline import FastAPIOffline
 
 from fleetd.api import drone_routes, formation_routes, map_routes
 from fleetd.api.schemas import ErrorOut, Point, EventsOut, FleetOut, GoalsOut, GoalsRequest, MissionOut, PlanOut, RobotOut, StreamOut
@@ -33,7 +34,9 @@ def _error(status: int, code: str, message: str, **extra: str | None) -> JSONRes
 
 
 def create_app(rt: StationRuntime) -> FastAPI:
-    app = FastAPI(title="fleetd", version="1", description="Ground station of a drone-guided robot group.")
+    # Swagger UI (/docs) and ReDoc (/redoc) from the installed package's files: a station is often offline.
+    app = FastAPIOffline(title="fleetd", version="1", description="Ground station of a drone-guided robot group.",
+                         static_url="/docs-static")
     api = APIRouter(prefix="/api/v1")
 
     @app.exception_handler(RequestValidationError)

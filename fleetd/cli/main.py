@@ -51,6 +51,7 @@ def main(argv: list[str] | None = None) -> int:
                 signal.signal(sig, self.handle_exit)
             yield
 
+    from agents.runtime.shutdown import shutting_down
     from agents.transport.bus import BusOpenError
 
     try:
@@ -65,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         server.run()   # returns on SIGINT/SIGTERM
     finally:
+        shutting_down()
         runtime.close()
     return 0
 

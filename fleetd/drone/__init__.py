@@ -1,8 +1,10 @@
-"""The station's link to the accompanying drone.
+"""The station's link to the accompanying drone (adapter layer).
 
 `DroneLink` is the interface the station uses; `fleetd.drone.mavlink_link.MavlinkDroneLink`
 implements it over MAVLink 2 (pymavlink) for ArduPilot vehicles and the simulated drone.
 The station works without a drone: the group goes on with the last map when it is lost.
+Belongs here: the protocol and its conversions.  Not here: where the drone should fly
+(`fleetd.drone_guidance`) or the thread that flies it (`fleetd.runtime.drone_supervisor`).
 
 Every position here is in the fleet's local ENU frame (metres; ``alt_m`` is height above
 the frame's origin altitude); yaw is ENU (counter-clockwise from east).

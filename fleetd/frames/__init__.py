@@ -1,4 +1,4 @@
-"""`FrameSource`: where the drone's camera frames come from.
+"""`FrameSource`: where the drone's camera frames come from (adapter layer).
 
 Implementations, chosen by name (`make_frame_source`):
 
@@ -8,6 +8,9 @@ Implementations, chosen by name (`make_frame_source`):
   poses;
 * ``video`` (`fleetd.frames.video`): a video stream URL or file through OpenCV (RTSP/UDP
   from a real camera); frames carry their capture time and no pose.
+
+Belongs here: reading frames from a transport, a folder or a stream.  Not here: the
+`Frame` value itself (`fleetd.mapping.frame`) or what is done with it (the map builder).
 """
 from __future__ import annotations
 

@@ -277,7 +277,11 @@ class CollisionReported(Event):
     what: str
 
     def summary(self) -> str:
-        return f"collision: {self.a} with {'robot ' if self.what == 'robot' else ''}{self.b} ({self.what})"
+        if self.what == "robot":
+            return f"collision: robots {self.a} and {self.b} touched"
+        if self.what == "obstacle":
+            return f"collision: robot {self.a} hit obstacle {self.b}"
+        return f"collision: robot {self.a} hit the world's edge"
 
 
 EVENT_KINDS: dict[str, type[Event]] = {cls.kind: cls for cls in Event.__subclasses__()}

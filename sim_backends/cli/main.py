@@ -13,11 +13,11 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import signal
 import sys
 import threading
 
 from agents.config.loading import ConfigError
+from agents.runtime.shutdown import on_stop_signals, shutting_down
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -49,12 +49,12 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     except BusOpenError as exc:
         print(f"fleet-sim: {exc}", file=sys.stderr)
         return 1
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: server.stop())
+    on_stop_signals(server.stop)
     thread = threading.Thread(target=server.run, name="sim", daemon=True)
     thread.start()
     while thread.is_alive():
         thread.join(0.2)
+    shutting_down()
     server.close()
     return 0
 
@@ -77,12 +77,12 @@ def _cmd_drone(args: argparse.Namespace) -> int:
 
         key = load_signing_key(args.signing_key)
     drone = SimDrone(spec, origin, args.mavlink, speed_factor=args.speed, signing_key=key)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: drone.stop())
+    on_stop_signals(drone.stop)
     thread = drone.start()
     print(f"simulated drone on {args.mavlink} (system {spec.system_id})", flush=True)
     while thread.is_alive():
         thread.join(0.2)
+    shutting_down()
     drone.close()
     return 0
 

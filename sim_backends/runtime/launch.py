@@ -21,6 +21,7 @@ from pathlib import Path
 import tomli_w
 
 from agents.config.bus import BusConfig
+from agents.runtime.shutdown import shutting_down
 from sim_backends.config.process_configs import agent_config_for, station_config_for
 from sim_backends.config.scenario import Scenario, load_scenario
 
@@ -171,6 +172,16 @@ class Stack:
         return body
 
 
+# Events the demo prints on the console as they happen (all of them are in GET /api/v1/events).
+CONSOLE_EVENTS = ("collision", "goal_reached", "robot_lost", "robot_back", "plan_failed", "formation_chosen")
+
+
+def console_line(event: dict) -> str:
+    """One console line for an event of ``GET /api/v1/events`` (collisions stand out)."""
+    mark = "!! " if event["kind"] == "collision" else ""
+    return f"t={event['stamp_s']:.1f} s  {mark}{event['summary']}"
+
+
 def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | None, auto_start: bool,
              bus_port: int = 17450, with_drone: bool = True) -> int:
     """Start the whole stack, start the scenario's mission, run until Ctrl-C / SIGTERM."""
@@ -185,6 +196,7 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     stack.start()
+    collisions = 0
     try:
         stack.wait_online()
         print(f"fleetd API:      {stack.api}/fleet", flush=True)
@@ -193,8 +205,11 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
         print(f"logs & configs:  {stack.run_dir}", flush=True)
         if auto_start:
             stack.start_mission()
-            print(f"mission started: {len(stack.scenario.mission.goals_m)} goals (Ctrl-C to stop)", flush=True)
-        last_state = None
+            print(f"mission started: {len(stack.scenario.mission.goals_m)} goals (Ctrl-C to stop; to drive the "
+                  f"group from your own mission script, run with --no-start: docs/api.md)", flush=True)
+        else:
+            print("waiting for a mission through the API (docs/api.md); Ctrl-C to stop", flush=True)
+        last_state, cursor, collisions = None, 0, 0
         while not stop["now"]:
             for name, proc in stack.procs.items():
                 if proc.poll() is not None:
@@ -206,10 +221,19 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
                     last_state = fleet.get("coordinator_state")
                     print(f"t={fleet['clock_s']:.1f} s  coordinator: {last_state}  "
                           f"goals reached: {fleet['mission']['goals_reached']}", flush=True)
+                status, events = stack.request("GET", f"/events?after={cursor}&kind={','.join(CONSOLE_EVENTS)}")
+                if status == 200:
+                    cursor = events["next_after"]
+                    for event in events["events"]:
+                        collisions += event["kind"] == "collision"
+                        print(console_line(event), flush=True)
             except OSError:
                 pass
             time.sleep(0.5)
     finally:
+        shutting_down()
         codes = stack.stop(grace_s=5.0 if stop["sigint"] else 0.0)
         print("stopped: " + ", ".join(f"{n}={c}" for n, c in codes.items()), flush=True)
+        if collisions:
+            print(f"{collisions} collision(s) during the run: see above, and {stack.run_dir}/sim.log", flush=True)
     return 0

@@ -67,10 +67,11 @@ def test_a_taken_bus_endpoint_is_named_without_a_traceback(tmp_path, argv):
     assert "cannot open the bus" in out.stderr and listen in out.stderr and "Traceback" not in out.stderr
 
 
-@pytest.mark.parametrize("how", ["sigterm", "ctrl_c"])
+@pytest.mark.parametrize("how", ["sigterm", "group_sigterm", "ctrl_c"])
 def test_demo_runs_the_mission_and_shuts_every_child_down(tmp_path, how):
-    """SIGTERM to the launcher, or Ctrl-C as a terminal sends it: SIGINT to the whole process group,
-    children included (they must not then be killed by the launcher's SIGTERM mid-shutdown)."""
+    """SIGTERM to the launcher; SIGTERM to the whole process group (as a service manager or ``kill -TERM
+    -PGID`` sends it); Ctrl-C as a terminal sends it, SIGINT to the group.  Children signalled with the
+    group must not then be killed by the launcher's SIGTERM mid-shutdown (exit -15)."""
     port = free_port()
     proc = subprocess.Popen([PY, "-m", "sim_backends.cli.main", "run", "--scenario", "default", "--speed", "4",
                              "--port", str(port), "--run-dir", str(tmp_path / "demo"),
@@ -90,7 +91,7 @@ def test_demo_runs_the_mission_and_shuts_every_child_down(tmp_path, how):
         if how == "sigterm":
             proc.send_signal(signal.SIGTERM)
         else:
-            os.killpg(proc.pid, signal.SIGINT)
+            os.killpg(proc.pid, signal.SIGTERM if how == "group_sigterm" else signal.SIGINT)
         output, _ = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:

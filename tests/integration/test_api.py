@@ -211,3 +211,20 @@ def test_formations_list_the_shapes_with_their_counts_and_a_choice_re_forms_the_
     assert client.post("/api/v1/mission/pause").json()["state"] == "stop"
     r = client.post("/api/v1/formation", json={"name": "wedge"})
     assert r.status_code == 409 and r.json()["state"] == "stop"
+
+
+def test_the_api_docs_need_no_internet(api):
+    """/docs and /redoc load their scripts and styles from fleetd itself, not a CDN."""
+    import re
+
+    client, _rt, _robots = api
+    for page in ("/docs", "/redoc"):
+        html = client.get(page).text
+        assets = re.findall(r'(?:src|href)="([^"]+)"', html)
+        assert assets, page
+        assert not [a for a in assets if a.startswith(("http:", "https:", "//"))], (page, assets)
+        for asset in assets:
+            r = client.get(asset)
+            assert r.status_code == 200 and len(r.content) > 1000, (page, asset, r.status_code)
+    js = client.get("/docs-static/swagger-ui-bundle.js")
+    assert js.status_code == 200 and "javascript" in js.headers["content-type"]

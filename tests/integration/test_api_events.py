@@ -100,3 +100,19 @@ def test_goals_posted_during_a_mission_say_what_they_replaced(api):  # noqa: F81
     assert more["replaced"] == [] and more["message"] == "1 goal(s) appended" and len(more["goals"]) == 2
     added = [e["data"] for e in client.get("/api/v1/events", params={"kind": "goals_added"}).json()["events"]]
     assert [a["replaced"] for a in added] == [[], [[10, 0], [20, 0]], []]
+
+
+def test_a_collision_the_simulator_reports_is_an_event_naming_the_robots(api):  # noqa: F811
+    from agents.wire.messages import CollisionEvent
+
+    client, _rt, robots = api
+    bring_online(client, robots)
+    robots.publish(KEYS.sim_collision, CollisionEvent(stamp_s=3.0, a="r1", b="r2", what="robot"), reliable=True)
+    wait_for(lambda: client.get("/api/v1/events", params={"kind": "collision"}).json()["events"], 10,
+             "the collision in the event log")
+    e = client.get("/api/v1/events", params={"kind": "collision"}).json()["events"][0]
+    assert e["data"] == {"a": "r1", "b": "r2", "what": "robot"} and e["level"] == "warning"
+    assert client.get("/api/v1/fleet").json()["collisions"] == 1
+
+    from sim_backends.runtime.launch import console_line
+    assert console_line(e) == f"t={e['stamp_s']:.1f} s  !! collision: robots r1 and r2 touched"

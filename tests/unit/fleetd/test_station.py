@@ -212,17 +212,23 @@ def test_a_scan_is_dropped_while_a_robot_online_has_not_said_where_it_is():
     assert len(xs) == 1 and (xs[0], ys[0]) == pytest.approx((0.0, 4.0), abs=g.res_m)   # only the obstacle
 
 
+def form_up(st, t_step, t_report):
+    """Step the re-form at ``t_step``; every robot then reports at its slot, and the station moves on."""
+    targets = {c.robot_id: c.target for c in st.step(t_step).commands}
+    for rid, tg in targets.items():
+        role = RobotRole.LEADER if rid == "r1" else RobotRole.FOLLOWER
+        st.on_robot_state(state(rid, tg.x_m, tg.y_m, role=role, automaton=RA.REFORMING, at_slot=True, t=t_report),
+                          t_report)
+    st.step(t_report)
+
+
 def test_a_mission_leaves_its_decisions_in_the_event_log_in_order():
     st = station_with_fleet()
     with pytest.raises(CommandRefused):
         st.start(0.0)                                         # no goals yet
     st.set_goals([(10, 0), (20, 0)], now=0.0)
     st.start(0.0)
-    targets = {c.robot_id: c.target for c in st.step(0.1).commands}
-    for rid, tg in targets.items():
-        role = RobotRole.LEADER if rid == "r1" else RobotRole.FOLLOWER
-        st.on_robot_state(state(rid, tg.x_m, tg.y_m, role=role, automaton=RA.REFORMING, at_slot=True, t=0.2), 0.2)
-    st.step(0.2)
+    form_up(st, 0.1, 0.2)
     st.step(0.25)
     st.on_robot_state(state("r1", 9.9, 0.1, role=RobotRole.LEADER, automaton=RA.FORMATION, v=0.5, t=0.3), 0.3)
     st.step(0.3)
@@ -259,11 +265,7 @@ def test_the_automatic_choice_is_recorded_with_the_room_it_saw():
     st.group.formation.free_sides_m = None
     st.set_goals([(10, 0)], now=0.0)
     st.start(0.0)
-    targets = {c.robot_id: c.target for c in st.step(0.1).commands}
-    for rid, tg in targets.items():
-        role = RobotRole.LEADER if rid == "r1" else RobotRole.FOLLOWER
-        st.on_robot_state(state(rid, tg.x_m, tg.y_m, role=role, automaton=RA.REFORMING, at_slot=True, t=0.2), 0.2)
-    st.step(0.2)
+    form_up(st, 0.1, 0.2)
     st.step(0.3)                                          # keeping formation: the choice looks at open ground
     chosen = [e.event for e in st.events.of(FormationChosen)]
     assert chosen[0].by == "operator" and chosen[-1].by == "auto" and chosen[-1].shape == "wedge"
