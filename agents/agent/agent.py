@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from agents.logic.automaton import ControlLaw, RobotAutomaton, RobotInput
+from agents.logic.automaton import ControlLaw, RobotAutomaton, RobotInput, RobotMode
 from agents.config import AgentConfig
 from agents.control import MotionLimits, SlotReference, make_controller, uses_neighbours
 from agents.control.dwa import choose as dwa_choose
@@ -21,6 +21,7 @@ from agents.localisation.fusion import PoseFusion
 from agents.logic.watchdog import HaltReason as Halt
 from agents.logic.watchdog import LinkTimes, halt_reason
 from agents.wire.messages import (
+    AutomatonInput,
     CameraFix,
     GroupCommand,
     HaltReason,
@@ -35,6 +36,10 @@ from agents.wire.messages import (
 
 
 SCAN_STALE_S = 0.5   # an older scan is not used by the local planner
+# The logic's alphabets and the wire's name the same members (by value): the agent maps them.
+_INPUT_OF = {u: RobotInput(u.value) for u in AutomatonInput}
+_WIRE_MODE = {x: RobotAutomatonState(x.value) for x in RobotMode}
+_WIRE_HALT = {h: HaltReason(h.value) for h in Halt}
 
 
 @dataclass(frozen=True)
@@ -134,7 +139,7 @@ class Agent:
         if halt is Halt.ESTOP:
             self.automaton.apply_pause()
         elif cmd is not None and halt is Halt.NONE:
-            self.automaton.apply(RobotInput(cmd.mode.value))
+            self.automaton.apply(_INPUT_OF[cmd.mode])
 
         est = self.fusion.estimate
         pose = est.pose
@@ -163,8 +168,7 @@ class Agent:
             pose=Pose2D(x_m=pose.x, y_m=pose.y, yaw_rad=pose.yaw),
             v_mps=self._v, omega_radps=self._omega,
             var_x_m2=est.var_xy_m2, var_y_m2=est.var_xy_m2, var_yaw_rad2=est.var_yaw_rad2,
-            automaton=RobotAutomatonState(self.automaton.state.value), at_slot=at_slot,
-            halt=HaltReason(halt.value),
+            automaton=_WIRE_MODE[self.automaton.state], at_slot=at_slot, halt=_WIRE_HALT[halt],
             cmd_v_mps=v, cmd_omega_radps=omega,
             last_cmd_seq=cmd.seq if cmd else -1,
             dropped_messages=dropped + self.rejected_commands,

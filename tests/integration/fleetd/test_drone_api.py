@@ -65,6 +65,15 @@ def test_survey_needs_consent_to_arm_then_flies_the_lanes(drone_api):
     r = client.post("/api/v1/drone/land")
     assert r.status_code == 200 and r.json()["behaviour"] == "land"
     wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["landed"] and not d["armed"], 60, "landing")
+    # Each change of the drone's link, mode, arming or behaviour is in the event log, in order.
+    def modes():
+        return [(e["data"]["mode"], e["data"]["armed"], e["data"]["behaviour"])
+                for e in client.get("/api/v1/events", params={"kind": "drone_mode"}).json()["events"]]
+
+    seen = wait_for(lambda: (m := modes()) and m[-1][1] is False and m[-1][2] == "land" and m, 10,
+                    "the disarm after landing in the event log")
+    assert ("STABILIZE", False, "idle") in seen and ("AUTO", True, "survey") in seen
+    assert seen.index(("STABILIZE", False, "idle")) < seen.index(("AUTO", True, "survey"))
 
 
 def test_escort_follows_the_group(drone_api):

@@ -106,6 +106,9 @@ def test_frames_on_the_bus_build_the_map_and_robots_get_their_camera_fixes(stati
         assert np.hypot(fx.x_m - spec.pose[0], fx.y_m - spec.pose[1]) < 4 * fx.std_m
     robot = client.get("/api/v1/robots/r2").json()
     assert robot["marker_id"] == 2 and robot["camera"]["drone_id"] == "drone1"
+    updates = [e["data"] for e in client.get("/api/v1/events", params={"kind": "map_updated"}).json()["events"]]
+    assert updates and [u["version"] for u in updates] == sorted(u["version"] for u in updates)
+    assert updates[-1]["version"] == meta["version"] and 0 < updates[-1]["frames"] <= len(frames)
 
 
 def test_mapping_can_be_disabled(bus_mesh):
