@@ -109,7 +109,8 @@ def _fleetd_cpu(n_robots: int, seconds: float) -> float:
             while time.monotonic() < deadline:
                 publish_states()
                 try:
-                    if api("GET", "/fleet")["robots_online"] == n_robots:
+                    fleet = api("GET", "/fleet")   # online and reported (a leader with a state can start)
+                    if fleet["robots_online"] == n_robots and all(r["pose"] for r in fleet["robots"]):
                         break
                 except OSError:
                     pass

@@ -77,6 +77,13 @@ def auction(cost, theta: float = 5.0, rel_tol: float = 1e-9) -> tuple[np.ndarray
     return holds, int(bids)
 
 
+def warm_up() -> None:
+    """Compile the auction's kernel now: numba compiles it on first use (about 0.3 s here, more on
+    a board or a busy machine), which would otherwise stall the station's first re-form for
+    longer than its commands live."""
+    auction(np.array([[0.0, 1.0], [1.0, 0.5]]))
+
+
 def assign_slots(positions, slots) -> tuple[np.ndarray, float]:
     """(slot index of each robot, Σ squared distances), robots at ``positions`` (n x 2, m) to
     ``slots`` (n x 2, m)."""

@@ -18,6 +18,7 @@ import numpy as np
 
 from agents.geometry import Pose
 from fleetd.config import MissionConfig, PlanningConfig
+from fleetd.formation import auction
 from fleetd.formation.shapes import shape
 from fleetd.mapping.world_map import WorldMap
 from fleetd.station.events import EventLog, FormationChosen, RobotsAssigned
@@ -52,6 +53,9 @@ class Group:
     def __init__(self, mission: MissionConfig, planning: PlanningConfig, world: WorldMap, events: EventLog):
         self.cfg = mission
         self.formation = GroupFormation(mission, planning, world)
+        # Work the first re-form would otherwise do inside a tick: compile the auction, grid the map.
+        auction.warm_up()
+        self.formation.obstacles()
         self._events = events
         self.anchor: Pose | None = None          # where the group re-forms (the leader, facing the goal)
         self.reform: ReformMotion | None = None   # how the followers move while re-forming

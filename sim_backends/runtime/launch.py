@@ -216,17 +216,17 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
                     print(f"{name} exited with code {proc.returncode}; stopping", flush=True)
                     stop["now"] = True
             try:
-                _, fleet = stack.request("GET", "/fleet")
-                if fleet.get("coordinator_state") != last_state:
-                    last_state = fleet.get("coordinator_state")
-                    print(f"t={fleet['clock_s']:.1f} s  coordinator: {last_state}  "
-                          f"goals reached: {fleet['mission']['goals_reached']}", flush=True)
                 status, events = stack.request("GET", f"/events?after={cursor}&kind={','.join(CONSOLE_EVENTS)}")
                 if status == 200:
                     cursor = events["next_after"]
                     for event in events["events"]:
                         collisions += event["kind"] == "collision"
                         print(console_line(event), flush=True)
+                _, fleet = stack.request("GET", "/fleet")
+                if fleet.get("coordinator_state") != last_state:
+                    last_state = fleet.get("coordinator_state")
+                    print(f"t={fleet['clock_s']:.1f} s  coordinator: {last_state}  "
+                          f"goals reached: {fleet['mission']['goals_reached']}", flush=True)
             except OSError:
                 pass
             time.sleep(0.5)

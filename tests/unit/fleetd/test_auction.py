@@ -43,3 +43,11 @@ def test_ties_and_bad_input():
         auction(np.zeros((2, 3)))
     with pytest.raises(ValueError, match="finite"):
         auction(np.array([[0.0, np.inf], [1.0, 0.0]]))
+
+
+def test_warm_up_compiles_the_kernel_and_changes_nothing():
+    from fleetd.formation.auction import warm_up
+
+    warm_up()
+    holds, bids = auction(np.array([[4.0, 1.0], [2.0, 3.0]]))
+    assert list(holds) == [1, 0] and bids >= 2
