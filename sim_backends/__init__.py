@@ -5,4 +5,5 @@ dynamics, battery, camera rendering); config `config` (scenarios); component `wo
 world stepped on a simulated clock, the autopilot, the camera feed, the metrics); adapters
 `adapters` (the drone's MAVLink face, the in-process driver); runtime `runtime` (the
 simulator on the bus, the in-process runtime, the stack launcher) and `cli` (``fleet-sim``).
+No module sits here at the top: each lives in the package of its layer.
 """
