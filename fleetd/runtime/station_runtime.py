@@ -2,7 +2,9 @@
 
 Bus callbacks (robot states, presence, scans, collisions) feed the station under a lock;
 the loop thread steps it at ``loop_hz`` and publishes its slot commands, heartbeat and
-group command.  The API reads and commands the station through the same lock.
+group command.  The API reads and commands the station through the same lock.  Each event
+of the station's log becomes a line of the process log; the runtime itself records what
+reaches it from outside the station: the drone's mode changes, map updates, collisions.
 """
 from __future__ import annotations
 
@@ -162,10 +164,10 @@ class StationRuntime:
             self._drone_seen = seen
             self.station.events.record(DroneModeChanged(*seen), now)
 
-    def _log_events(self) -> None:
-        """Every new event of the station's log, as one line of the process log."""
-        for logged in self.station.events.after(self._events_logged):
-            self._events_logged = logged.seq
+    @staticmethod
+    def _log_events(new) -> None:
+        """Each new event of the station's log as one line of the process log (outside the lock)."""
+        for logged in new:
             e = logged.event
             log.log(logging.WARNING if e.level == "warning" else logging.INFO, "t=%.2f %s", logged.stamp_s, e.summary())
 
@@ -175,7 +177,10 @@ class StationRuntime:
             if self.drone is not None:
                 self._note_drone(now)
             out = self.station.step(now)
-            self._log_events()
+            new = self.station.events.after(self._events_logged)
+            if new:
+                self._events_logged = new[-1].seq
+        self._log_events(new)
         for cmd in out.commands:
             self.bus.publish(self.keys.robot_cmd(cmd.robot_id), cmd, reliable=True)
         if out.heartbeat is not None:
