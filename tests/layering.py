@@ -84,12 +84,10 @@ def declared_layer(package_dir: Path) -> str | None:
 def layer_of_path(rel: Path) -> str | None:
     """The layer of the module at ``rel`` (relative to the project root): its nearest declaring package's."""
     d = (ROOT / rel).parent
-    while d != ROOT and d.name not in ("",):
+    while d != ROOT and d.parent != ROOT:   # the top-level packages themselves declare none
         layer = declared_layer(d)
         if layer is not None:
             return layer
-        if d.parent == ROOT:
-            return None
         d = d.parent
     return None
 

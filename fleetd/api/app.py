@@ -21,7 +21,7 @@ from fleetd.api.views import event_view, events_view, fleet_view, mission_view, 
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.runtime.station_runtime import StationRuntime
 from fleetd.station import CommandRefused
-from fleetd.station.events import EVENT_KINDS
+from fleetd.station.events import EVENT_KINDS, goals_text
 
 log = logging.getLogger(__name__)
 
@@ -89,14 +89,10 @@ def create_app(rt: StationRuntime) -> FastAPI:
         with rt.lock:
             state = rt.station.coordinator.state.value
             replaced = rt.station.set_goals([(g.x_m, g.y_m) for g in req.goals], append=req.append, now=rt.now())
-            n = len(req.goals)
-            if req.append:
-                message = f"{n} goal(s) appended"
-            elif replaced and state != "initial":
-                message = (f"{n} goal(s) queued, replacing {len(replaced)} unreached goal(s) of the mission under way "
-                           f"(state {state}): the group heads for the new ones now; send append=true to add instead")
-            else:
-                message = f"{n} goal(s) queued" + (f", replacing {len(replaced)} unreached" if replaced else "")
+            message = goals_text(len(req.goals), req.append, len(replaced))
+            if replaced and state != "initial":
+                message += (f" goal(s) of the mission under way (state {state}): the group heads for the new ones now; "
+                            f"send append=true to add instead")
             return GoalsOut(**mission_view(rt).model_dump(), replaced=[Point(x_m=x, y_m=y) for x, y in replaced],
                             message=message)
 

@@ -59,7 +59,7 @@ def mission_view(rt: StationRuntime) -> MissionOut:
                    if e.event.replan and e.event.planning_ms is not None][-100:],
         transitions=[TransitionOut(stamp_s=e.stamp_s, source=e.event.source, input=e.event.input,
                                    target=e.event.target, output=e.event.output)
-                     for e in st.events.of(CoordinatorTransition)][-1000:],
+                     for e in st.events.of(CoordinatorTransition)[-1000:]],
     )
 
 
@@ -115,5 +115,5 @@ def fleet_view(rt: StationRuntime) -> FleetOut:
     return FleetOut(
         fleet=rt.keys.fleet, station_id=st.cfg.station_id, clock_s=rt.now(),
         coordinator_state=st.coordinator.state.value, simulator_online=rt.sim_online,
-        robots_online=sum(r.online for r in robots), robots=robots, collisions=len(rt.collisions),
+        robots_online=sum(r.online for r in robots), robots=robots, collisions=st.events.counts["collision"],
         bus_dropped=rt.bus.drops.by_reason(), mission=mission_view(rt), drone=drone_view(rt))

@@ -28,7 +28,7 @@ class GlobalPlanner(Protocol):
 @dataclass(frozen=True)
 class PlanInfo:
     """The station's last global plan: when (s), to where, and how it went (the route itself is
-    `fleetd.station.Station.route`)."""
+    `fleetd.station.route.LeaderRoute.waypoints`)."""
 
     planner: str
     stamp_s: float = 0.0

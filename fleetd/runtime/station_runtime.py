@@ -32,7 +32,6 @@ class StationRuntime:
         self.station = Station(cfg, stopwatch=time.perf_counter)
         self.lock = threading.RLock()
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
-        self.collisions: list[CollisionEvent] = []
         self.scans: Counter[str] = Counter()
         self.sim_online = False
         self._stop = threading.Event()
@@ -67,8 +66,7 @@ class StationRuntime:
 
     def _robot_positions(self) -> list[tuple[float, float]]:
         with self.lock:
-            return [(r.state.pose.x_m, r.state.pose.y_m) for r in self.station.fleet.robots.values()
-                    if r.state is not None]
+            return self.station.fleet.positions()
 
     def _frame_source(self, cfg: StationConfig):
         if cfg.mapping.video_url is None:
@@ -143,7 +141,6 @@ class StationRuntime:
 
     def _on_collision(self, _key: str, ev: CollisionEvent) -> None:
         with self.lock:
-            self.collisions.append(ev)
             self.station.events.record(CollisionReported(ev.a, ev.b, ev.what), self.now())
 
     def _on_presence(self, key: str, alive: bool) -> None:

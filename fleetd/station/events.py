@@ -26,6 +26,13 @@ def _pt(p: Point | None) -> str:
     return "-" if p is None else f"({p[0]:.2f}, {p[1]:.2f})"
 
 
+def goals_text(n: int, appended: bool, replaced: int) -> str:
+    """What queuing ``n`` goals did, in words: appended, queued, or queued replacing unreached ones."""
+    if appended:
+        return f"{n} goal(s) appended"
+    return f"{n} goal(s) queued" + (f", replacing {replaced} unreached" if replaced else "")
+
+
 @dataclass(frozen=True)
 class Event:
     """Base of every event kind."""
@@ -82,9 +89,8 @@ class GoalsAdded(Event):
     replaced: tuple[Point, ...]
 
     def summary(self) -> str:
-        how = "appended" if self.appended else f"queued, replacing {len(self.replaced)} unreached" if self.replaced \
-            else "queued"
-        return f"{len(self.goals)} goal(s) {how}: " + ", ".join(_pt(g) for g in self.goals[:5])
+        return goals_text(len(self.goals), self.appended, len(self.replaced)) + ": " + \
+            ", ".join(_pt(g) for g in self.goals[:5])
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from fleetd.config import StationConfig
 from fleetd.coordinator import CoordinatorInput, CoordinatorState
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, OperatorCommand
+from fleetd.station.events import EventLog, GoalRefused, OperatorCommand, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.mission import Mission, Point
@@ -94,8 +94,7 @@ class Station:
                 raise
             replaced.append(self.mission.set_goals(goals, now, append))
             self.route.clear()
-            gone = f", replacing {len(replaced[0])} unreached" if replaced[0] else ""
-            return f"{len(goals)} goal(s) " + ("appended" if append else "queued" + gone)
+            return goals_text(len(goals), append, len(replaced[0]))
 
         self._operator("goals", now, act)
         return replaced[0]
