@@ -17,13 +17,18 @@ def main(argv: list[str] | None = None) -> int:
         from fleetd.cli.map import main as map_main
 
         return map_main(argv[1:])
+    if argv[:1] == ["slam"]:
+        from fleetd.cli.slam import main as slam_main
+
+        return slam_main(argv[1:])
     if argv[:1] == ["plan"]:
         from fleetd.cli.plan import main as plan_main
 
         return plan_main(argv[1:])
     ap = argparse.ArgumentParser(prog="fleetd", description="Run the fleetd ground station "
                                                             "(`fleetd map --help`: tools for recorded flights; "
-                                                            "`fleetd plan --help`: planning tools).")
+                                                            "`fleetd plan --help`: planning tools; "
+                                                            "`fleetd slam --help`: lidar SLAM on logs).")
     ap.add_argument("--config", help="station config TOML (see docs/config.md); defaults apply without it")
     ap.add_argument("--port", type=int, help="API port (overrides api.port)")
     ap.add_argument("--log-level", default="INFO")

@@ -30,6 +30,8 @@ class MatchParams:
     fine_rad: float = field(default=math.radians(0.25), metadata={"gt": 0})
     sigma_m: float = field(default=0.1, metadata={"gt": 0})           # the likelihood field's width
     max_points: int = field(default=180, metadata={"ge": 10})         # returns used (evenly thinned)
+    distinct_m: float = field(default=0.5, metadata={"gt": 0})        # a runner-up pose is this far away,
+    distinct_rad: float = field(default=math.radians(10), metadata={"gt": 0})   # or turned this much
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,7 @@ class Match:
     yaw: float
     score: float                  # mean likelihood of the returns, 0..1
     covariance: np.ndarray        # 3 x 3 over (x, y, yaw) from the fine grid's scores
+    runner_up: float = 0.0        # the best coarse score of a distinct pose (> distinct_m or distinct_rad away)
 
 
 def likelihood_field(occupied: np.ndarray, res_m: float, sigma_m: float) -> np.ndarray:
@@ -87,27 +90,55 @@ class ScanMatcher:
     def match(self, angles_rad: np.ndarray, ranges_m: np.ndarray, range_max_m: float,
               guess: tuple[float, float, float]) -> Match | None:
         """The best pose of the scan near ``guess``; None for a scan with too few returns (< 10)."""
+        return self.match_points(scan_points(angles_rad, ranges_m, range_max_m, self.params.max_points), guess)
+
+    def match_points(self, points: np.ndarray, guess: tuple[float, float, float],
+                     prior_covariance: np.ndarray | None = None,
+                     window: tuple[float, float] | None = None) -> Match | None:
+        """The best pose near ``guess`` of returns ``points`` (n x 2, the lidar's frame); None below 10.
+
+        With ``prior_covariance`` (3 x 3, of the guess: the odometry's), each pose's score is
+        weighted by the prior's density there, exp(-d'Σ⁻¹d / 2), so a far pose must fit much
+        better than one near the guess to win; the returned score is the unweighted fit.
+        ``window`` (m, rad) replaces the parameters' search window for this call."""
         p = self.params
-        pts = scan_points(angles_rad, ranges_m, range_max_m, p.max_points)
+        window_m, window_rad = window or (p.window_m, p.window_rad)
+        pts = points
         if len(pts) < 10:
             return None
+        if len(pts) > p.max_points:
+            pts = pts[np.linspace(0, len(pts) - 1, p.max_points).round().astype(int)]
         gx, gy, gyaw = guess
 
         def axis(centre: float, half: float, step: float) -> np.ndarray:
             n = max(1, int(math.ceil(half / step)))
             return centre + step * np.arange(-n, n + 1)
 
-        xs, ys, yaws = axis(gx, p.window_m, p.coarse_m), axis(gy, p.window_m, p.coarse_m), \
-            axis(gyaw, p.window_rad, p.coarse_rad)
+        xs, ys, yaws = axis(gx, window_m, p.coarse_m), axis(gy, window_m, p.coarse_m), \
+            axis(gyaw, window_rad, p.coarse_rad)
+        prior = None if prior_covariance is None else np.linalg.inv(prior_covariance)
         coarse = self.scores(pts, xs, ys, yaws)
-        i, j, k = np.unravel_index(np.argmax(coarse), coarse.shape)
+        i, j, k = np.unravel_index(np.argmax(_weighted(coarse, xs, ys, yaws, guess, prior)), coarse.shape)
+        far = ((np.hypot(xs[:, None] - xs[i], ys[None, :] - ys[j]) > p.distinct_m)[:, :, None]
+               | (np.abs(yaws - yaws[k]) > p.distinct_rad)[None, None, :])
+        runner_up = float(coarse[far].max()) if far.any() else 0.0
         fine_m = min(self.res_m, p.coarse_m) / 2.0
         fx, fy, fyaw = axis(xs[i], p.coarse_m, fine_m), axis(ys[j], p.coarse_m, fine_m), \
             axis(yaws[k], p.coarse_rad, p.fine_rad)
         fine = self.scores(pts, fx, fy, fyaw)
-        i, j, k = np.unravel_index(np.argmax(fine), fine.shape)
+        i, j, k = np.unravel_index(np.argmax(_weighted(fine, fx, fy, fyaw, guess, prior)), fine.shape)
         return Match(float(fx[i]), float(fy[j]), float(fyaw[k]), float(fine[i, j, k]),
-                     _peak_covariance(fine, fx, fy, fyaw))
+                     _peak_covariance(fine, fx, fy, fyaw), runner_up)
+
+
+def _weighted(scores: np.ndarray, xs, ys, yaws, guess, information: np.ndarray | None) -> np.ndarray:
+    """``scores`` times the prior's density exp(-d'Ωd / 2) around ``guess`` (unchanged without Ω)."""
+    if information is None:
+        return scores
+    X, Y, T = np.meshgrid(xs - guess[0], ys - guess[1], (yaws - guess[2] + math.pi) % (2 * math.pi) - math.pi,
+                          indexing="ij")
+    d = np.stack([X, Y, T], axis=-1)
+    return scores * np.exp(-0.5 * np.einsum("...i,ij,...j->...", d, information, d))
 
 
 def _peak_covariance(scores: np.ndarray, xs: np.ndarray, ys: np.ndarray, yaws: np.ndarray) -> np.ndarray:
