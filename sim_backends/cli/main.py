@@ -110,6 +110,13 @@ def _cmd_survey_frames(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_match_trials(args: argparse.Namespace) -> int:
+    from sim_backends.cli.match_trials import print_trials, run_trials
+
+    print_trials(run_trials(args.worlds, args.seed))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="fleet-sim", description="The fleetd simulated backend.")
     ap.add_argument("--log-level", default="WARNING")
@@ -159,6 +166,11 @@ def main(argv: list[str] | None = None) -> int:
     frames.add_argument("--yaw-noise-deg", type=float, default=0.5)
     frames.add_argument("--alt-noise-m", type=float, default=0.2)
     frames.set_defaults(func=_cmd_survey_frames)
+
+    trials = sub.add_parser("match-trials", help="map matching (S5) over random worlds with known transforms")
+    trials.add_argument("--worlds", type=int, default=300)
+    trials.add_argument("--seed", type=int, default=0)
+    trials.set_defaults(func=_cmd_match_trials)
 
     lst = sub.add_parser("list", help="list the shipped scenarios")
     lst.set_defaults(func=_cmd_list)
