@@ -144,9 +144,8 @@ def similarity_from_pairs(local: np.ndarray, glob: np.ndarray) -> Similarity2D:
 
 
 def match_maps(local: OccupancyGrid, glob: OccupancyGrid, prior: Similarity2D = Similarity2D(),
-               params: MatchParams = MatchParams(), rng: np.random.Generator | None = None) -> MapMatch:
+               params: MatchParams = MatchParams()) -> MapMatch:
     """The transform of ``local`` onto ``glob`` near ``prior``; `MapMatchRefused` when unsure."""
-    rng = rng if rng is not None else np.random.default_rng(0)
     local_cells = occupied_points(local)
     glob_cells = occupied_points(glob)
     if len(local_cells) < params.min_local_cells:
@@ -158,7 +157,7 @@ def match_maps(local: OccupancyGrid, glob: OccupancyGrid, prior: Similarity2D = 
     gc = harris_corners(glob, params)
     if len(lc) < params.min_pairs or len(gc) < params.min_pairs:
         raise MapMatchRefused(f"too few corners (local {len(lc)}, global {len(gc)}; {params.min_pairs} needed)")
-    hyps = _hypotheses(lc, gc, params, rng)
+    hyps = _hypotheses(lc, gc, params)
     if len(hyps) == 0:
         raise MapMatchRefused("no segment pair agrees in direction (C_θ) and length")
     gtree = cKDTree(gc)
@@ -226,7 +225,7 @@ def _compose(a: Similarity2D, b: Similarity2D) -> Similarity2D:
     return Similarity2D(math.atan2(m[1, 0], m[0, 0]), float(m[0, 2]), float(m[1, 2]), math.hypot(m[0, 0], m[1, 0]))
 
 
-def _hypotheses(lc: np.ndarray, gc: np.ndarray, params: MatchParams, rng: np.random.Generator) -> np.ndarray:
+def _hypotheses(lc: np.ndarray, gc: np.ndarray, params: MatchParams) -> np.ndarray:
     """Similarities (h x 4: c, s, tx, ty with c = m cosθ, s = m sinθ) of segment pairs with C_θ ≥ C'_θ."""
     li, lk = segments(lc, params)
     gi, gk = segments(gc, params)
@@ -238,8 +237,8 @@ def _hypotheses(lc: np.ndarray, gc: np.ndarray, params: MatchParams, rng: np.ran
     cos = (lv @ gv.T) / np.outer(ll, gl)                                # C_θ of every segment pair
     ratio = gl[None, :] / ll[:, None]
     a, b = np.nonzero((cos >= params.cos_min) & (np.abs(ratio - 1.0) <= params.scale_tol))
-    if len(a) > params.max_hypotheses:
-        keep = rng.choice(len(a), params.max_hypotheses, replace=False)
+    if len(a) > params.max_hypotheses:                                  # an even thinning: deterministic
+        keep = np.linspace(0, len(a) - 1, params.max_hypotheses).round().astype(int)
         a, b = a[keep], b[keep]
     # the similarity taking local segment a onto global segment b: s = gv / lv as complex numbers
     lz = lv[a, 0] + 1j * lv[a, 1]
