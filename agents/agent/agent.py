@@ -29,6 +29,7 @@ from agents.wire.messages import (
     LidarScan,
     Pose2D,
     RobotState,
+    SlamFix,
     SlotCommand,
     StationHeartbeat,
     VelocityCommand,
@@ -63,6 +64,7 @@ class Agent:
         self._command_at: float | None = None
         self._heartbeat_at: float | None = None
         self._odometry_at: float | None = None
+        self._odom: Pose2D | None = None          # the last odometry reading's pose
         self._estop = False
         self._group_stamp = -math.inf
         self.rejected_commands = 0
@@ -108,6 +110,12 @@ class Agent:
             return False
         return self.fusion.on_camera_fix(fix.stamp_s, fix.x_m, fix.y_m, fix.std_m, fix.yaw_rad, fix.yaw_std_rad)
 
+    def on_slam_fix(self, fix: SlamFix) -> bool:
+        """The leader's pose from the station's lidar SLAM (S4); fused against the pose at the scan's time."""
+        if fix.robot_id != self.cfg.robot_id:
+            return False
+        return self.fusion.on_slam_fix(fix.stamp_s, fix.x_m, fix.y_m, fix.std_m, fix.yaw_rad, fix.yaw_std_rad)
+
     def on_group(self, cmd: GroupCommand, now: float) -> None:
         """An e-stop is always taken; a release only when newer than the last group command.
 
@@ -127,6 +135,7 @@ class Agent:
         if readings.odometry:
             last = readings.odometry[-1]
             self._v, self._omega = last.v_mps, last.omega_radps
+            self._odom = Pose2D(x_m=last.x_m, y_m=last.y_m, yaw_rad=last.yaw_rad)
         if readings.scan is not None:
             self._scan = readings.scan
 
@@ -173,9 +182,14 @@ class Agent:
             last_cmd_seq=cmd.seq if cmd else -1,
             dropped_messages=dropped + self.rejected_commands,
             marker_id=self.cfg.marker_id, camera_fixes=self.fusion.camera_fixes,
-            camera_fixes_refused=self.fusion.camera_refused, neighbours=len(near),
+            camera_fixes_refused=self.fusion.camera_refused, slam_fixes=self.fusion.slam_fixes,
+            slam_fixes_refused=self.fusion.slam_refused, neighbours=len(near),
         )
-        return AgentOutput(velocity, state, readings.scan)
+        forward = None
+        if readings.scan is not None:
+            # The station's SLAM takes the odometry's increments; its map, the pose it was taken at.
+            forward = readings.scan.model_copy(update={"pose": state.pose, "odom": self._odom})
+        return AgentOutput(velocity, state, forward)
 
     def _local_plan(self, now: float, pose: Pose, ref: SlotReference, desired: tuple[float, float],
                     limits: MotionLimits) -> tuple[float, float]:

@@ -9,7 +9,8 @@ are combined by inverse-variance weights.  Heading is propagated by odometry and
 the same way, by the course over ground between two GPS fixes when the robot drives
 straight far enough for that course to be informative, and by the camera's heading.
 
-The camera fix (the robot seen from above in a drone frame) arrives late: the frame was
+The camera fix (the robot seen from above in a drone frame), and the leader's SLAM fix from
+the station's lidar SLAM, arrive late: the frame was
 taken ``stamp_s`` ago and went through the station.  It is compared with the pose the
 robot had at that instant (a short history of odometry-propagated poses is kept), and the
 weighted innovation is applied to the current pose.  A fix whose innovation is beyond
@@ -67,6 +68,8 @@ class PoseFusion:
         self._history: deque[tuple[float, Pose]] = deque()   # (stamp, pose) after each odometry step
         self.camera_fixes = 0
         self.camera_refused = 0
+        self.slam_fixes = 0
+        self.slam_refused = 0
 
     @property
     def _var_xy(self) -> float:
@@ -121,11 +124,25 @@ class PoseFusion:
     def on_camera_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float | None = None,
                       yaw_std_rad: float | None = None) -> bool:
         """A camera fix of the robot as it was at ``stamp_s``; returns False if the gate refused it."""
+        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
+        self.camera_fixes += ok
+        self.camera_refused += not ok
+        return ok
+
+    def on_slam_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float,
+                    yaw_std_rad: float) -> bool:
+        """The station's lidar SLAM pose of the robot as it was at ``stamp_s``: fused like a camera fix."""
+        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
+        self.slam_fixes += ok
+        self.slam_refused += not ok
+        return ok
+
+    def _late_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float | None,
+                  yaw_std_rad: float | None) -> bool:
         then = self._pose_at(stamp_s)
         var = self._var_xy
         dx, dy = x_m - then.x, y_m - then.y
         if dx * dx + dy * dy > self.cfg.camera_gate_sigma ** 2 * (var + std_m * std_m):
-            self.camera_refused += 1
             return False
         (cx, cy), new_var = fuse([(0.0, 0.0), (dx, dy)], [var, std_m * std_m])
         d_yaw = 0.0
@@ -141,7 +158,6 @@ class PoseFusion:
                               for t, q in self._history)
         self._var_xy_at_fix = new_var
         self._dist_since_fix = 0.0
-        self.camera_fixes += 1
         return True
 
     def _pose_at(self, stamp_s: float) -> Pose:

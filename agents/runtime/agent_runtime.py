@@ -21,6 +21,7 @@ from agents.wire.messages import (
     GroupCommand,
     RobotState,
     SimClock,
+    SlamFix,
     SlotCommand,
     StationHeartbeat,
     VelocityCommand,
@@ -47,6 +48,7 @@ class AgentRuntime:
         self._commands = self.bus.inbox(self.keys.robot_cmd(rid), SlotCommand, capacity=8)
         self._heartbeats = self.bus.inbox(self.keys.station_heartbeat, StationHeartbeat, capacity=8)
         self._camera_fixes = self.bus.inbox(self.keys.robot_camera_fix(rid), CameraFix, capacity=8)
+        self._slam_fixes = self.bus.inbox(self.keys.robot_slam_fix(rid), SlamFix, capacity=8)
         # The other robots' states, only for a law that keeps clear of its neighbours (tactical_keep).
         self._peers = self.bus.inbox(self.keys.robot_state(), RobotState, capacity=64) \
             if self.agent.listens_to_peers else None
@@ -68,6 +70,8 @@ class AgentRuntime:
                 self.agent.on_command(cmd, now)
             for _key, fix in self._camera_fixes.drain():
                 self.agent.on_camera_fix(fix)
+            for _key, fix in self._slam_fixes.drain():
+                self.agent.on_slam_fix(fix)
             for _key, peer in self._peers.drain() if self._peers is not None else ():
                 self.agent.on_peer_state(peer, now)
             out = self.agent.step(now, readings, dropped=self.bus.drops.total)

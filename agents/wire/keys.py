@@ -7,6 +7,7 @@ fleet/<f>/robot/<id>/state                 RobotState          agent -> station,
 fleet/<f>/robot/<id>/cmd                   SlotCommand         station -> agent
 fleet/<f>/robot/<id>/scan                  LidarScan (binary)  agent (leader) -> station
 fleet/<f>/robot/<id>/camera_fix            CameraFix           station (map service) -> agent
+fleet/<f>/robot/<id>/slam_fix              SlamFix             station (lidar SLAM) -> leader agent
 fleet/<f>/group/cmd                        GroupCommand        station -> every agent
 fleet/<f>/station/heartbeat                StationHeartbeat    station -> every agent
 fleet/<f>/drone/<id>/frame                 CameraFrame (bin.)  drone companion -> station
@@ -56,6 +57,9 @@ class FleetKeys:
 
     def robot_camera_fix(self, robot_id: str = "*") -> str:
         return f"{self.root}/robot/{robot_id if robot_id == '*' else _check(robot_id, 'robot id')}/camera_fix"
+
+    def robot_slam_fix(self, robot_id: str = "*") -> str:
+        return f"{self.root}/robot/{robot_id if robot_id == '*' else _check(robot_id, 'robot id')}/slam_fix"
 
     @property
     def group_cmd(self) -> str:

@@ -111,6 +111,9 @@ class RobotState(WireModel):
     # Camera fixes (robot seen from above) fused, and refused by the innovation gate, so far.
     camera_fixes: int = 0
     camera_fixes_refused: int = 0
+    # SLAM fixes (the leader's pose from the station's lidar SLAM) fused, and refused, so far.
+    slam_fixes: int = 0
+    slam_fixes_refused: int = 0
     # Other robots heard within the control law's neighbour range (only a law that reads them, S14).
     neighbours: int = Field(default=0, ge=0)
 
@@ -205,6 +208,11 @@ class LidarScan(WireModel):
     # Ranges in metres; a beam with no return holds +inf.  Kept as a tuple so the model stays
     # hashable and frozen; `agents.wire.scan` packs it as float32.
     ranges_m: tuple[float, ...]
+    # Set by the agent that forwards the scan to the station (the simulator and drivers leave
+    # them out): its fused world pose, and its wheel odometry's pose (in the odometry's own
+    # drifting frame, for the SLAM's increments), both at the scan.
+    pose: Pose2D | None = None
+    odom: Pose2D | None = None
 
     @field_validator("ranges_m")
     @classmethod
@@ -270,6 +278,26 @@ class CameraFix(WireModel):
     std_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
     yaw_rad: Finite
     yaw_std_rad: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
+class SlamFix(WireModel):
+    """The leader's pose from the station's lidar SLAM (S4), station -> the leader's agent.
+
+    World ENU pose of the robot at the scan's time ``stamp_s`` (the agent fuses it against
+    its pose at that instant, like a camera fix), with 1-sigma errors: the scan match's
+    precision plus the drift the SLAM may have gathered since its last loop closure.
+    """
+
+    kind: Literal["slam_fix"] = "slam_fix"
+    stamp_s: Finite
+    robot_id: RobotId
+    x_m: Finite
+    y_m: Finite
+    std_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    yaw_rad: Finite
+    yaw_std_rad: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    keyframes: int = Field(default=0, ge=0)
+    loop_closures: int = Field(default=0, ge=0)
 
 
 class CameraIntrinsics(BaseModel):

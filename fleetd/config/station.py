@@ -11,6 +11,7 @@ from fleetd.mapping.polygon import Polygon
 from fleetd.mapping.world_map import Obstacle, WorldMap
 from fleetd.perception.obstacles import ObstacleModel
 from agents.config.params import config_model
+from fleetd.slam.leader import LeaderSlamParams
 
 
 class ApiConfig(FrozenConfig):
@@ -231,6 +232,8 @@ class StationConfig(FrozenConfig):
     drone: DroneConfig | None = None
     mapping: MappingConfig = MappingConfig()
     planning: PlanningConfig = PlanningConfig()
+    # The leader's lidar SLAM (S4) on the station: docs/slam.md.
+    slam: config_model(LeaderSlamParams) = config_model(LeaderSlamParams)()
 
     @model_validator(mode="after")
     def _video_needs_drone(self) -> "StationConfig":

@@ -1,10 +1,14 @@
 """What the mission learns about obstacles, as a layer over the planning grid (S7): the leader's
 lidar and the drone's map, on top of the configured world map.
 
-Each scan's returns (finite ranges short of the maximum) are put in the world frame through
-the leader's pose and counted per cell of the planning grid; a cell is an obstacle once
-``min_hits`` returns fell in it (one stray return is noise).  Returns within
-``robot_clearance_m`` of a robot's reported position are the group itself and are skipped.
+The lidar part is S4's log-odds occupancy grid (`fleetd.slam.log_odds`) on the planning
+grid's cells: each scan, put in the world through the leader's pose (the SLAM's, when it
+runs), raises the cells of its returns and lowers every cell its beams crossed.  A cell is an
+obstacle once about ``min_hits`` returns fell in it (one stray return is noise), and stops
+being one when the lidar has seen through it a few times: a false return, or an obstacle that
+moved, no longer blocks the route for good.  Returns within ``robot_clearance_m`` of a
+robot's reported position are the group itself: their beams clear the cells up to the robot
+but mark nothing.
 The drone's map (S3) comes as obstacle polygons in world metres, each time fleetd re-derives
 it; they replace the previous set (`set_drone_obstacles`).  `overlay` is the union of both,
 inflated like the configured map's, for the planner; ``version`` grows whenever the blocked
@@ -13,10 +17,24 @@ cells change, so the station knows when to look at its route again.
 from __future__ import annotations
 
 
+import math
+
 import cv2
 import numpy as np
 
 from fleetd.mapping.occupancy import inflation_disk, rasterise
+from fleetd.slam.log_odds import LogOddsGrid, LogOddsParams
+
+
+def layer_params(min_hits: int) -> LogOddsParams:
+    """Log-odds steps for which ``min_hits`` returns (and not one fewer) make a fresh cell an
+    obstacle, and about three passes of the lidar through a just-marked cell clear it."""
+    l_occ = math.log(0.7 / 0.3)
+    threshold = (min_hits - 0.5) * l_occ
+    occupied_above = 1.0 / (1.0 + math.exp(-threshold))
+    p_max = 1.0 / (1.0 + math.exp(-(threshold + 2.5 * l_occ)))
+    return LogOddsParams(p_occupied=0.7, p_free=0.4, p_min=0.12, p_max=max(p_max, occupied_above + 0.01),
+                         occupied_above=occupied_above, free_below=0.35)
 
 
 class LocalLayer:
@@ -24,7 +42,8 @@ class LocalLayer:
                  min_hits: int = 2, robot_clearance_m: float = 0.6):
         self.shape, self.res_m, self.x0_m, self.y0_m = shape, res_m, x0_m, y0_m
         self.inflate_m, self.min_hits, self.robot_clearance_m = inflate_m, min_hits, robot_clearance_m
-        self.hits = np.zeros(shape, np.uint16)
+        self.lidar = LogOddsGrid(shape, res_m, x0_m, y0_m, layer_params(min_hits))
+        self._lidar_mask = np.zeros(shape, bool)
         self.drone = np.zeros(shape, np.uint8)   # the drone map's obstacle cells, not inflated
         self.version = 0
         self._overlay: np.ndarray | None = None
@@ -32,25 +51,23 @@ class LocalLayer:
 
     def add_scan(self, pose: tuple[float, float, float], angle_min: float, increment: float, ranges: np.ndarray,
                  range_max: float, robots_xy: list[tuple[float, float]]) -> int:
-        """Count a scan's returns; ``pose`` is the scanning robot's (x, y, yaw).  Returns the cells that
-        became obstacles."""
+        """Integrate a scan; ``pose`` is the scanning robot's (x, y, yaw).  Returns the cells that
+        became obstacles (cells that cleared count in ``version`` too)."""
         r = np.asarray(ranges, float)
-        k = np.nonzero(np.isfinite(r) & (r < range_max * 0.999))[0]
-        if len(k) == 0:
+        angles = angle_min + np.arange(len(r)) * increment
+        group = np.zeros(len(r), bool)
+        if robots_xy:
+            ok = np.isfinite(r)
+            a = pose[2] + angles
+            px, py = pose[0] + np.where(ok, r, 0) * np.cos(a), pose[1] + np.where(ok, r, 0) * np.sin(a)
+            for x, y in robots_xy:
+                group |= ok & (np.hypot(px - x, py - y) <= self.robot_clearance_m)
+        if not self.lidar.integrate(pose, angles, r, range_max * 0.999, group):
             return 0
-        a = pose[2] + angle_min + k * increment
-        px, py = pose[0] + r[k] * np.cos(a), pose[1] + r[k] * np.sin(a)
-        keep = np.ones(len(k), bool)
-        for x, y in robots_xy:
-            keep &= np.hypot(px - x, py - y) > self.robot_clearance_m
-        rows = np.floor((py[keep] - self.y0_m) / self.res_m).astype(int)
-        cols = np.floor((px[keep] - self.x0_m) / self.res_m).astype(int)
-        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
-        rows, cols = rows[inside], cols[inside]
-        before = self.hits >= self.min_hits
-        np.add.at(self.hits, (rows, cols), 1)
-        new = int(np.count_nonzero((self.hits >= self.min_hits) & ~before))
-        if new:
+        mask = self.lidar.occupied()
+        new = int(np.count_nonzero(mask & ~self._lidar_mask))
+        if not np.array_equal(mask, self._lidar_mask):
+            self._lidar_mask = mask
             self.version += 1
             self._overlay = None
         return new
@@ -68,8 +85,8 @@ class LocalLayer:
         return new
 
     def lidar_mask(self) -> np.ndarray:
-        """The cells the lidar marked as obstacles (bool, not inflated)."""
-        return self.hits >= self.min_hits
+        """The cells the lidar marks as obstacles now (bool, not inflated)."""
+        return self._lidar_mask
 
     def sources_near(self, row: int, col: int) -> list[str]:
         """Which sources block cell (row, col) once inflated: "the drone map", "the lidar"."""

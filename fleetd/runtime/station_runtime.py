@@ -137,7 +137,9 @@ class StationRuntime:
     def _on_scan(self, key: str, msg: LidarScan) -> None:
         with self.lock:
             self.scans[msg.robot_id] += 1
-            self.station.on_scan(msg, self.now())
+            fix = self.station.on_scan(msg, self.now())
+        if fix is not None:
+            self.bus.publish(self.keys.robot_slam_fix(fix.robot_id), fix, reliable=True)
 
     def _on_collision(self, _key: str, ev: CollisionEvent) -> None:
         with self.lock:

@@ -56,6 +56,7 @@ class SlamParams:
     match_sigma_floor_rad: float = field(default=math.radians(0.5), metadata={"gt": 0})
     loop_radius_m: float = field(default=4.0, metadata={"gt": 0})
     loop_min_gap: int = field(default=20, metadata={"ge": 1})           # nodes between a closure's ends
+    loop_min_path_m: float = field(default=10.0, metadata={"ge": 0})    # and this far apart along the graph
     loop_half_span: int = field(default=5, metadata={"ge": 0})          # the older part's map: its node ± this
     # The loop search window grows with the graph's path between the two ends (their drift):
     loop_window_m: float = field(default=1.5, metadata={"gt": 0})            # at least
@@ -140,6 +141,8 @@ class GraphSlam:
         first = max(0, len(self.keyframes) - self.params.local_keyframes)
         nodes = range(first, len(self.keyframes))
         matcher = self._local_matcher(nodes, guess, self.params.track, self.params.res_m)
+        if matcher is None:
+            return None
         m = matcher.match_points(points, guess, self._prior_cov(self._since_node))
         if m is None or m.score < self.params.track_min_score:
             return None
@@ -148,7 +151,10 @@ class GraphSlam:
     def _refine_icp(self, nodes, points: np.ndarray, m: Match) -> Match:
         """``m`` refined by point-to-line ICP on the returns of ``nodes``; ``m`` itself if ICP strays."""
         p = self.params
-        found = Reference(self._cloud(nodes), p.icp).align(points, (m.x, m.y, m.yaw))
+        cloud = self._cloud(nodes)
+        if len(cloud) < p.icp.min_pairs:
+            return m
+        found = Reference(cloud, p.icp).align(points, (m.x, m.y, m.yaw))
         if found is None:
             return m
         d = between((m.x, m.y, m.yaw), found.pose)
@@ -158,11 +164,14 @@ class GraphSlam:
 
     def _cloud(self, nodes) -> np.ndarray:
         """The returns of ``nodes`` at their current estimates (world frame, n x 2)."""
-        return np.concatenate([transform_points(tuple(self.graph.poses[k]), self.keyframes[k].points) for k in nodes])
+        clouds = [transform_points(tuple(self.graph.poses[k]), self.keyframes[k].points) for k in nodes]
+        return np.concatenate(clouds) if clouds else np.zeros((0, 2))
 
-    def _local_matcher(self, nodes, centre: Pose2, mp: MatchParams, res_m: float) -> ScanMatcher:
-        """A matcher over the returns of ``nodes`` at their current estimates."""
+    def _local_matcher(self, nodes, centre: Pose2, mp: MatchParams, res_m: float) -> ScanMatcher | None:
+        """A matcher over the returns of ``nodes`` at their current estimates (None: under 10 returns)."""
         pts = self._cloud(nodes)
+        if len(pts) < 10:
+            return None
         margin = 2 * mp.window_m + 1.0
         lo = np.minimum(pts.min(axis=0), np.array(centre[:2])) - margin
         hi = np.maximum(pts.max(axis=0), np.array(centre[:2])) + margin
@@ -200,7 +209,8 @@ class GraphSlam:
         path = self._graph_path_m(node)[:old]          # how far apart the graph holds them (m)
         window_m = np.clip(p.loop_window_frac * path, p.loop_window_m, p.loop_window_max_m)
         d = np.hypot(*(self.graph.poses[:old, :2] - self.graph.poses[node, :2]).T)
-        reach = d - (p.loop_radius_m + window_m)
+        # a loop: near in space, far along the graph (not just the path a few metres back)
+        reach = np.where(path >= np.maximum(p.loop_min_path_m, 3.0 * d), d - (p.loop_radius_m + window_m), np.inf)
         if reach.min() > 0:
             return False
         cand = int(np.argmin(np.where(reach <= 0, d, np.inf)))
@@ -209,7 +219,10 @@ class GraphSlam:
         span = [k for k in range(cand - p.loop_half_span, cand + p.loop_half_span + 1) if 0 <= k < old]
         here = tuple(self.graph.poses[node])
         pts = self.keyframes[node].points
-        coarse = self._local_matcher(span, here, self._coarse, 2 * p.res_m).match_points(pts, here, window=window)
+        coarse_map = self._local_matcher(span, here, self._coarse, 2 * p.res_m)
+        if coarse_map is None:
+            return False
+        coarse = coarse_map.match_points(pts, here, window=window)
         if coarse is None or coarse.runner_up > p.loop_max_ambiguity * coarse.score:
             return False
         fine = self._local_matcher(span, here, self._refine, p.res_m).match_points(pts, (coarse.x, coarse.y, coarse.yaw))

@@ -58,34 +58,54 @@ class LogOddsGrid:
         return row, col, inside
 
     def integrate(self, pose: tuple[float, float, float], angles_rad: np.ndarray, ranges_m: np.ndarray,
-                  range_max_m: float) -> None:
+                  range_max_m: float, not_obstacle: np.ndarray | None = None) -> bool:
         """Add one scan taken at ``pose``: beam ``k`` points ``angles_rad[k]`` from the lidar's heading
-        and measured ``ranges_m[k]`` (inf or >= ``range_max_m``: no return within range; NaN: no beam)."""
+        and measured ``ranges_m[k]`` (inf or >= ``range_max_m``: no return within range; NaN: no beam).
+        A beam flagged in ``not_obstacle`` (it hit one of the group's robots) clears the cells up to
+        its return but does not mark the return.  True when a cell crossed a threshold (occupied or free)."""
         x, y, yaw = pose
         a = np.asarray(angles_rad, float) + yaw
         r = np.asarray(ranges_m, float)
         ok = ~np.isnan(r)
-        a, r = a[ok], r[ok]
-        hit = np.isfinite(r) & (r < range_max_m)
-        length = np.where(hit, r, range_max_m)
-        # Free space: points every half cell from the lidar up to (not into) the return's cell.
+        skip = np.zeros(len(r), bool) if not_obstacle is None else np.asarray(not_obstacle, bool)
+        a, r, skip = a[ok], r[ok], skip[ok]
+        ended = np.isfinite(r) & (r < range_max_m)
+        hit = ended & ~skip
+        length = np.where(ended, r, range_max_m)
+        # Free space: points every half cell from the lidar up to (not into) the return's cell,
+        # marked in a window around the lidar (each cell once per scan), returns marked after.
         step = self.res_m / 2.0
         n = np.ceil(length / step).astype(np.int64)
         beam = np.repeat(np.arange(len(r)), n)
         offset = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
         t = offset * step
-        pts = np.column_stack([x + t * np.cos(a[beam]), y + t * np.sin(a[beam])])
-        fr, fc, fin = self.cells(pts)
-        ends = np.column_stack([x + r[hit] * np.cos(a[hit]), y + r[hit] * np.sin(a[hit])])
-        hr, hc, hin = self.cells(ends)
-        w = self.shape[1]
-        occupied = np.unique(hr[hin] * w + hc[hin])
-        free = np.setdiff1d(np.unique(fr[fin] * w + fc[fin]), occupied, assume_unique=True)
-        flat = self.l.reshape(-1)
-        flat[free] += self._l_free
-        flat[occupied] += self._l_occ
-        np.clip(flat, self._l_min, self._l_max, out=flat)
+        ca, sa = np.cos(a), np.sin(a)
+        pts = np.column_stack([x + t * ca[beam], y + t * sa[beam]])
+        ends = np.column_stack([x + r[hit] * ca[hit], y + r[hit] * sa[hit]])
+        reach = float(length.max()) if len(length) else 0.0
+        r0 = max(0, int(math.floor((y - reach - self.y0_m) / self.res_m)) - 1)
+        c0 = max(0, int(math.floor((x - reach - self.x0_m) / self.res_m)) - 1)
+        r1 = min(self.shape[0], int(math.floor((y + reach - self.y0_m) / self.res_m)) + 2)
+        c1 = min(self.shape[1], int(math.floor((x + reach - self.x0_m) / self.res_m)) + 2)
         self.scans += 1
+        if r1 <= r0 or c1 <= c0:
+            return False
+        win = self.l[r0:r1, c0:c1]
+        free = np.zeros(win.shape, bool)
+        occupied = np.zeros(win.shape, bool)
+        fr, fc, fin = self.cells(pts)
+        free[fr[fin] - r0, fc[fin] - c0] = True
+        hr, hc, hin = self.cells(ends)
+        occupied[hr[hin] - r0, hc[hin] - c0] = True
+        free &= ~occupied
+        occ_t, free_t = logit(self.params.occupied_above), logit(self.params.free_below)
+        touched = free | occupied
+        before = win[touched]
+        win[free] += self._l_free
+        win[occupied] += self._l_occ
+        np.clip(win, self._l_min, self._l_max, out=win)
+        after = win[touched]
+        return bool(np.any((before > occ_t) != (after > occ_t)) or np.any((before < free_t) != (after < free_t)))
 
     def probability(self) -> np.ndarray:
         """p(occupied) of every cell (0.5 where unknown)."""

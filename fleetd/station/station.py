@@ -5,6 +5,7 @@ command per robot, the station heartbeat and, when due, the group command:
 
 * `Fleet` (robot states, presence), `Mission` (the goal queue), `LeaderRoute` (the leader's
   route: planning, re-planning, the trajectory; the lidar's and the drone map's obstacles),
+  `LeaderSlam` (S4: the leader's lidar SLAM, its pose for the planning layer and for the agent),
   `Group` (shape, assignment, re-forming motion, slot errors), `Coordination` (the S13
   automaton), `Safety` (e-stop, heartbeat, command deadlines and sequence numbers);
 * every decision and refusal goes to one `EventLog` (``events``).
@@ -31,7 +32,15 @@ from typing import Callable
 import numpy as np
 
 from agents.geometry import Pose
-from agents.wire.messages import GroupCommand, LidarScan, RobotAutomatonState, RobotState, SlotCommand, StationHeartbeat
+from agents.wire.messages import (
+    GroupCommand,
+    LidarScan,
+    RobotAutomatonState,
+    RobotState,
+    SlamFix,
+    SlotCommand,
+    StationHeartbeat,
+)
 from fleetd.config import StationConfig
 from fleetd.coordinator import CoordinatorInput, CoordinatorState
 from fleetd.mapping.world_map import GoalRejected
@@ -39,6 +48,7 @@ from fleetd.station.coordination import CommandRefused, Coordination
 from fleetd.station.events import EventLog, GoalRefused, OperatorCommand, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
+from fleetd.station.leader_slam import LeaderSlam
 from fleetd.station.mission import Mission, Point
 from fleetd.station.route import LeaderRoute
 from fleetd.station.safety import Safety
@@ -66,6 +76,8 @@ class Station:
         self.group = Group(cfg.mission, cfg.planning, self.world, self.events)
         self.coordinator = Coordination(self.events)
         self.safety = Safety(cfg.safety, cfg.station_id, self.events)
+        slam = cfg.slam.params()
+        self.slam = LeaderSlam(slam) if slam.enabled else None
         self.now = 0.0
 
     # ---------------------------------------------------------------- control centre
@@ -178,15 +190,26 @@ class Station:
     def on_presence(self, robot_id: str, online: bool, now: float) -> None:
         self.fleet.on_presence(robot_id, online, now)
 
-    def on_scan(self, scan: LidarScan, now: float) -> None:
-        """The leader's lidar: returns that are not the group go into the planning layer (S7).  Dropped
-        while a robot online has not reported where it is (its returns would become an obstacle)."""
+    def on_scan(self, scan: LidarScan, now: float) -> SlamFix | None:
+        """The leader's lidar: the SLAM (S4) corrects the pose it was taken at, and returns that are not
+        the group go into the planning layer (S7) at that pose.  Returns the SLAM fix for the leader's
+        agent, if any.  Dropped while a robot online has not reported where it is (its returns would
+        become an obstacle)."""
         leader = self.fleet.leader()
         if leader is None or scan.robot_id != leader.robot_id or not self.fleet.all_reported():
-            return
+            return None
         robots = [r.xy for r in self.fleet.robots.values() if r.state is not None and r.robot_id != leader.robot_id]
-        self.route.add_scan(pose_of(leader), scan.angle_min_rad, scan.angle_increment_rad, np.asarray(scan.ranges_m),
+        believed = pose_of(leader) if scan.pose is None else Pose(scan.pose.x_m, scan.pose.y_m, scan.pose.yaw_rad)
+        fix = None
+        if self.slam is not None:
+            std = math.sqrt(max(leader.state.var_x_m2, leader.state.var_y_m2)) if leader.state is not None else 0.0
+            step = self.slam.on_scan(scan, (believed.x, believed.y, believed.yaw), robots, std)
+            fix = step.fix
+            if step.std_m < std:      # over open ground the SLAM only dead-reckons: the GPS-fused pose is surer
+                believed = Pose(*step.pose)
+        self.route.add_scan(believed, scan.angle_min_rad, scan.angle_increment_rad, np.asarray(scan.ranges_m),
                             scan.range_max_m, robots)
+        return fix
 
     def on_drone_obstacles(self, polygons_m: list) -> None:
         """The drone map's obstacles (world metres), each time fleetd re-derives them: into the planning

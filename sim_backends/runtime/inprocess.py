@@ -92,7 +92,9 @@ class InProcessRuntime:
                 self.station.on_robot_state(result.state, now)
                 states.append(result.state)
                 if result.scan_to_forward is not None:
-                    self.station.on_scan(result.scan_to_forward, now)
+                    fix = self.station.on_scan(result.scan_to_forward, now)
+                    if fix is not None:
+                        self.agents[fix.robot_id].on_slam_fix(fix)
             for agent in self.agents.values():
                 if agent.listens_to_peers:
                     for state in states:

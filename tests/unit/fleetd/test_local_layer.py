@@ -21,7 +21,7 @@ def _scan_of_wall(x_wall: float, n: int = 360):
 def test_cells_become_obstacles_after_min_hits_and_are_inflated():
     layer = LocalLayer((40, 40), 0.25, -5.0, -5.0, inflate_m=0.5, min_hits=2)
     a0, inc, r = _scan_of_wall(3.0)
-    assert layer.add_scan((0.0, 0.0, 0.0), a0, inc, r, 12.0, []) == 0 or layer.obstacle_cells >= 0
+    assert layer.add_scan((0.0, 0.0, 0.0), a0, inc, r, 12.0, []) == 0 and layer.obstacle_cells == 0   # one hit: noise
     v = layer.version
     layer.add_scan((0.0, 0.0, 0.0), a0, inc, r, 12.0, [])
     assert layer.version > v and layer.obstacle_cells > 10
@@ -38,5 +38,24 @@ def test_returns_from_the_group_are_not_obstacles():
     layer.add_scan((0.0, 0.0, 0.0), a0, inc, r, 12.0, [(3.0, 0.0)])   # a follower stands at the wall's middle
     over = layer.overlay()
     row, col = int(5.0 / 0.25), int(8.0 / 0.25)
-    assert not (layer.hits[row - 2:row + 3, col] > 0).any()          # within 1 m of the robot: skipped
-    assert layer.hits[int(6.8 / 0.25), col] > 0 and over.any()       # 1.8 m away: kept
+    mask = layer.lidar_mask()
+    assert not mask[row - 2:row + 3, col].any()                      # within 1 m of the robot: skipped
+    assert mask[int(6.8 / 0.25), col] and over.any()                 # 1.8 m away: kept
+
+
+def test_a_false_return_clears_once_the_lidar_sees_through_it():
+    layer = LocalLayer((40, 40), 0.25, -5.0, -5.0, inflate_m=0.5, min_hits=2)
+    a0, inc, wall = _scan_of_wall(3.0)
+    for _ in range(3):
+        layer.add_scan((0.0, 0.0, 0.0), a0, inc, wall, 12.0, [])     # a return 3 m ahead, three times
+    row, col = int(5.0 / 0.25), int(8.0 / 0.25)
+    assert layer.lidar_mask()[row, col]
+    v = layer.version
+    _, _, far = _scan_of_wall(4.5)                                   # now the beams reach 4.5 m: through it
+    passes = 0
+    while layer.lidar_mask()[row, col]:
+        layer.add_scan((0.0, 0.0, 0.0), a0, inc, far, 12.0, [])
+        passes += 1
+        assert passes <= 6, "the false return never cleared"
+    assert layer.version > v and layer.overlay()[row, col] == 0
+    assert layer.lidar_mask()[row, int(9.5 / 0.25)]                   # the wall it sees now is an obstacle

@@ -1,0 +1,104 @@
+"""`LeaderSlam`: S4 on the station, fed with the leader's forwarded scans (component).
+
+Each scan the leader's agent forwards carries its wheel-odometry pose and its fused world
+pose at the scan (`LidarScan.odom`, ``.pose``).  The SLAM (`fleetd.slam.graph_slam`) takes
+the odometry's increments between the scans it is given; it is given one when the leader
+moved ``min_step_m`` or turned ``min_step_rad`` since the last one (scans at keyframe spacing,
+as the SLAM wants them, and a bounded CPU cost however fast the lidar runs).  Its map frame
+is the world frame: it starts at the leader's fused pose of the first scan.
+
+`on_scan` returns the leader's SLAM pose for every scan (between SLAM scans, the last SLAM
+pose moved on by the odometry since) with its 1-sigma (the station integrates the scan into
+the planning layer at whichever of it and the leader's own fused pose is the surer), and,
+for each scan the SLAM processed and matched, a `SlamFix` for the leader's agent.  The fix's
+1-sigma is the match's own, plus ``drift_frac`` of the path since the last loop closure (or
+the start), plus the 1-sigma of the leader's pose the map frame started at: without a
+closure the SLAM drifts too, and the agent must weigh it so.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from agents.wire.messages import LidarScan, SlamFix
+from fleetd.slam.graph_slam import GraphSlam
+from fleetd.slam.leader import LeaderSlamParams
+from fleetd.slam.se2 import Pose2, between, compose
+
+
+@dataclass(frozen=True)
+class SlamStep:
+    pose: Pose2                       # the leader's pose at the scan, SLAM-corrected (world frame)
+    std_m: float                      # its 1-sigma (inf: the SLAM has not started)
+    fix: SlamFix | None               # for the leader's agent, when the SLAM processed and matched this scan
+
+
+class LeaderSlam:
+    def __init__(self, params: LeaderSlamParams = LeaderSlamParams()):
+        self.params = params
+        self.slam: GraphSlam | None = None
+        self._odom_fed: Pose2 | None = None        # odometry pose at the last scan the SLAM took
+        self._fed_at = -math.inf
+        self._path_m = 0.0                         # odometry path since the last loop closure
+        self._anchor_std_m = 0.0
+        self._match_var = 0.0
+        self.scans_used = 0
+
+    @property
+    def pose(self) -> Pose2 | None:
+        return None if self.slam is None else self.slam.pose
+
+    def on_scan(self, scan: LidarScan, believed: Pose2, robots_xy: list[tuple[float, float]],
+                believed_std_m: float = 0.0) -> SlamStep:
+        """One scan of the leader, with its believed (fused) pose and that pose's 1-sigma; returns of
+        ``robots_xy`` (the group, within 1 m) are not used.  Scans without an odometry pose pass
+        through at ``believed``."""
+        p = self.params
+        if scan.odom is None:
+            return SlamStep(believed, math.inf, None)
+        odom = (scan.odom.x_m, scan.odom.y_m, scan.odom.yaw_rad)
+        if self.slam is None:
+            self.slam = GraphSlam(p.graph, start=believed)
+            self._anchor_std_m = believed_std_m          # the map frame is only as right as its start
+            return self._feed(scan, odom, (0.0, 0.0, 0.0), robots_xy)
+        step = between(self._odom_fed, odom)
+        if (math.hypot(step[0], step[1]) < p.min_step_m and abs(step[2]) < p.min_step_rad
+                and scan.stamp_s - self._fed_at < p.max_interval_s):
+            return SlamStep(compose(self.slam.pose, step), self._std(math.hypot(step[0], step[1])), None)
+        return self._feed(scan, odom, step, robots_xy)
+
+    def _feed(self, scan: LidarScan, odom: Pose2, step: Pose2, robots_xy) -> SlamStep:
+        p = self.params
+        ranges = np.asarray(scan.ranges_m, float)
+        angles = scan.angle_min_rad + scan.angle_increment_rad * np.arange(len(ranges))
+        guess = compose(self.slam.pose, step)
+        if robots_xy:
+            a = guess[2] + angles
+            ok = np.isfinite(ranges)
+            px = guess[0] + np.where(ok, ranges, 0) * np.cos(a)
+            py = guess[1] + np.where(ok, ranges, 0) * np.sin(a)
+            for x, y in robots_xy:
+                ranges = np.where(ok & (np.hypot(px - x, py - y) <= 1.0), np.nan, ranges)
+        before = self.slam.loops_accepted
+        update = self.slam.add(step, angles, ranges, scan.range_max_m * 0.999)
+        self._odom_fed = odom
+        self._fed_at = scan.stamp_s
+        self.scans_used += 1
+        self._path_m = 0.0 if self.slam.loops_accepted > before else self._path_m + math.hypot(step[0], step[1])
+        self._match_var = max(update.covariance[0, 0], update.covariance[1, 1])
+        std_m = self._std()
+        fix = None
+        if p.send_fixes and update.matched:
+            yaw_std = math.sqrt(update.covariance[2, 2] + (p.drift_frac * self._path_m / 10.0) ** 2)
+            x, y, yaw = update.pose
+            fix = SlamFix(stamp_s=scan.stamp_s, robot_id=scan.robot_id, x_m=x, y_m=y, std_m=max(std_m, 0.02),
+                          yaw_rad=yaw, yaw_std_rad=max(yaw_std, math.radians(0.2)),
+                          keyframes=len(self.slam.keyframes), loop_closures=self.slam.loops_accepted)
+        return SlamStep(update.pose, std_m, fix)
+
+    def _std(self, extra_path_m: float = 0.0) -> float:
+        """1-sigma of the SLAM's position: the last match's, the drift since the last closure, the start's."""
+        drift = self.params.drift_frac * (self._path_m + extra_path_m)
+        return math.sqrt(self._match_var + drift * drift + self._anchor_std_m ** 2)
