@@ -24,6 +24,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from sim_backends.config.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    if args.prior is not None:
+        if not args.headless:
+            print("fleet-sim run: --prior is for --headless runs (set world.prior in a scenario file otherwise)",
+                  file=sys.stderr)
+            return 2
+        scenario = scenario.model_copy(update={"world": scenario.world.model_copy(update={"prior": args.prior})})
     if args.headless:
         from sim_backends.runtime.inprocess import InProcessRuntime
 
@@ -126,6 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--scenario", default="default", help="a scenario file, or the name of a shipped one")
     run.add_argument("--headless", action="store_true", help="in-process on a simulated clock; print metrics JSON")
     run.add_argument("--seed", type=int, help="override the scenario's seed")
+    run.add_argument("--prior", choices=("none", "bounds", "full"),
+                     help="override what the station is told beforehand (the scenario's world.prior; --headless)")
     run.add_argument("--time-limit", type=float, help="override the scenario's time limit (simulated s)")
     run.add_argument("--speed", type=float, help="speed factor of the distributed run (default: the scenario's)")
     run.add_argument("--port", type=int, default=8080, help="fleetd API port of the distributed run")

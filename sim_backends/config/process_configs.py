@@ -43,8 +43,10 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
             "gcs_heartbeat_hz": max(1.0, speed_factor),
             "camera": cam.model_dump(include=set(CameraConfig.model_fields)),
         }
+    if scenario.drone is not None:
         # The simulated telemetry is exact; what the frames' unreported attitude jitter adds on the
         # ground, at a typical 30 m, is what the map should expect of it.
+        cam = scenario.drone.camera
         jitter_m = cam.jitter_rad * 30.0
         raw["mapping"] = {"pose_std_m": max(jitter_m, 0.05), "yaw_std_deg": 0.3, "attitude_std_rad": cam.jitter_rad}
     return parse_config(raw, StationConfig, source=f"scenario {scenario.scenario.name}")

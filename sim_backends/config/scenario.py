@@ -36,6 +36,10 @@ class WorldSpec(FrozenConfig):
     bounds_m: tuple[float, float, float, float]
     origin: OriginConfig = OriginConfig()
     obstacles: list[ObstacleSpec] = []
+    # What the station is told of this world before the mission: "full" (the bounds and every
+    # obstacle present at t = 0), "bounds" (the area's limits and nothing inside) or "none"
+    # (not even those: the station takes the robots' and goals' box plus a margin).
+    prior: Literal["none", "bounds", "full"] = "bounds"
 
     @model_validator(mode="after")
     def _bounds_ordered(self) -> "WorldSpec":
@@ -194,12 +198,22 @@ class Scenario(FrozenConfig):
         """Each robot's ArUco marker: its ``marker_id``, else its position in the list from 1."""
         return {r.id: r.marker_id if r.marker_id is not None else k + 1 for k, r in enumerate(self.robots)}
 
-    def prior_map(self) -> WorldMap:
-        """What the station knows before the mission: the bounds and the obstacles present at t=0."""
+    def prior_map(self, prior: str | None = None) -> WorldMap:
+        """What the station knows before the mission, as ``prior`` (default: the world's ``prior``)
+        says: the bounds and the obstacles present at t = 0, the bounds only, or neither."""
+        prior = prior or self.world.prior
         x0, y0, x1, y1 = self.world.bounds_m
-        obstacles = tuple(Obstacle(o.name, Polygon(tuple(o.polygon_m)))
-                          for o in self.world.obstacles if o.appear_at_s == 0.0)
+        if prior == "none":
+            pts = [r.pose[:2] for r in self.robots] + [tuple(g) for g in self.mission.goals_m]
+            xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+            m = NO_PRIOR_MARGIN_M
+            return WorldMap(min(xs) - m, min(ys) - m, max(xs) + m, max(ys) + m, ())
+        obstacles = () if prior == "bounds" else tuple(
+            Obstacle(o.name, Polygon(tuple(o.polygon_m))) for o in self.world.obstacles if o.appear_at_s == 0.0)
         return WorldMap(x0, y0, x1, y1, obstacles)
+
+
+NO_PRIOR_MARGIN_M = 20.0    # prior "none": the box of the robots and goals, this much wider
 
 
 def load_scenario(path: str | Path) -> Scenario:

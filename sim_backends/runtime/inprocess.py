@@ -48,6 +48,10 @@ class MissionMetrics:
     planner: str = "straight_line"
     replans: int = 0
     replan_ms_max: float | None = None
+    prior: str = "full"              # what the station knew beforehand: none, bounds or full
+    map_frames_placed: int = 0       # drone frames the map placed (0: no drone)
+    slam_keyframes: int = 0
+    slam_loop_closures: int = 0
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -55,11 +59,18 @@ class MissionMetrics:
 
 
 class InProcessRuntime:
-    def __init__(self, scenario: Scenario, seed: int | None = None, agent_hz: float = 25.0, station_hz: float = 20.0):
+    def __init__(self, scenario: Scenario, seed: int | None = None, agent_hz: float = 25.0, station_hz: float = 20.0,
+                 with_drone: bool = True):
         self.scenario = scenario
         self.seed = scenario.scenario.seed if seed is None else seed
         self.world = SimWorld(scenario, np.random.default_rng(self.seed))
-        self.station = Station(station_config_for(scenario, clock="sim"), stopwatch=time.perf_counter)
+        cfg = station_config_for(scenario, clock="sim")
+        self.station = Station(cfg, stopwatch=time.perf_counter)
+        self.drone = None
+        if scenario.drone is not None and with_drone:
+            from sim_backends.runtime.inprocess_drone import InProcessDrone
+
+            self.drone = InProcessDrone(scenario, cfg, np.random.default_rng(self.seed + 1))
         self.agents: dict[str, Agent] = {}
         self.drivers: dict[str, InProcessDriver] = {}
         for spec in scenario.robots:
@@ -84,6 +95,9 @@ class InProcessRuntime:
         now = self.world.t
         for rid, sensor, msg in out.sensors:
             self.drivers[rid].deliver(sensor, msg)
+        if self.drone is not None and self.station.coordinator.state is not CoordinatorState.INITIAL:
+            for fix in self.drone.step(now, self.world, self.station):
+                self.agents[fix.robot_id].on_camera_fix(fix)
         if self._tick % self._agent_every == 0:
             states = []
             for rid, agent in self.agents.items():
@@ -142,6 +156,7 @@ class InProcessRuntime:
         mission = self.station.mission
         done = mission.remaining == 0 and self.station.coordinator.state is CoordinatorState.INITIAL
         collisions = self.world.collision_count
+        slam = self.station.slam.slam if self.station.slam is not None else None
         return MissionMetrics(
             success=bool(done and collisions == 0), scenario=self.scenario.scenario.name, seed=self.seed,
             sim_time_s=self.world.t, wall_time_s=wall, speed_factor=self.world.t / wall if wall > 0 else math.inf,
@@ -156,4 +171,8 @@ class InProcessRuntime:
             final_state=self.station.coordinator.state.value, transitions=len(self.transitions),
             planner=self.station.route.planner.name, replans=self.station.route.replans,
             replan_ms_max=self.station.route.replan_ms_max,
+            prior=self.scenario.world.prior,
+            map_frames_placed=self.drone.frames_placed if self.drone is not None else 0,
+            slam_keyframes=len(slam.keyframes) if slam is not None else 0,
+            slam_loop_closures=slam.loops_accepted if slam is not None else 0,
         )

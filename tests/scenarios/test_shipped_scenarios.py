@@ -5,24 +5,41 @@ from sim_backends.runtime.inprocess import InProcessRuntime
 from sim_backends.config.scenario import load_scenario, shipped_scenarios
 
 
+UNMAPPED = {"default", "waypoints_ae", "reform_gap", "reform_gap_8"}   # S16 and the demo: issue 12
+
+
 @pytest.mark.parametrize("path", shipped_scenarios(), ids=lambda p: p.stem)
 def test_scenario_succeeds(path):
-    m = InProcessRuntime(load_scenario(path)).run()
+    sc = load_scenario(path)
+    m = InProcessRuntime(sc).run()
     assert m.success, m.as_dict()
     assert m.collisions == 0 and m.goals_reached == m.goals_total
     assert m.min_robot_clearance_m > 0
+    assert m.prior == sc.world.prior and m.slam_keyframes > 10, m.as_dict()
+    if path.stem in UNMAPPED:
+        # told only the area, the station maps it: frames -> mosaic -> obstacles -> plan, and the SLAM
+        assert sc.world.prior == "bounds" and sc.mission.planner != "straight_line", m.as_dict()
+        assert m.map_frames_placed > 20, m.as_dict()
 
 
 def test_in_process_runs_are_deterministic_for_a_seed():
+    """Without the drone, a seed gives the same run to the last digit.  With it, the map's image
+    arithmetic differs between runs by ~1e-12 m (floating-point sums that depend on memory layout),
+    and the closed loop carries that into the figures' last digits: the outcome must still agree."""
     sc = load_scenario("default")
-    a = InProcessRuntime(sc, seed=11).run(time_limit_s=20).as_dict()
-    b = InProcessRuntime(sc, seed=11).run(time_limit_s=20).as_dict()
-    c = InProcessRuntime(sc, seed=12).run(time_limit_s=20).as_dict()
+    a = InProcessRuntime(sc, seed=11, with_drone=False).run(time_limit_s=20).as_dict()
+    b = InProcessRuntime(sc, seed=11, with_drone=False).run(time_limit_s=20).as_dict()
+    c = InProcessRuntime(sc, seed=12, with_drone=False).run(time_limit_s=20).as_dict()
     for d in (a, b, c):
         d.pop("wall_time_s")
         d.pop("speed_factor")
     assert a == b
     assert a != c
+    d1 = InProcessRuntime(sc, seed=11).run(time_limit_s=20)
+    d2 = InProcessRuntime(sc, seed=11).run(time_limit_s=20)
+    assert (d1.goals_reached, d1.collisions, d1.formations) == (d2.goals_reached, d2.collisions, d2.formations)
+    assert d1.map_frames_placed > 20 and abs(d1.map_frames_placed - d2.map_frames_placed) <= 1
+    assert d1.formation_error_rms_m == pytest.approx(d2.formation_error_rms_m, rel=0.1)
 
 
 def test_waypoints_ae_needs_the_re_plan():
@@ -38,12 +55,24 @@ def test_waypoints_ae_needs_the_re_plan():
     assert s.collisions > 0 and s.replans == 0, s.as_dict()
 
 
+def _with(sc, planner: str, prior: str):
+    return sc.model_copy(update={"mission": sc.mission.model_copy(update={"planner": planner}),
+                                 "world": sc.world.model_copy(update={"prior": prior})})
+
+
 def test_waypoints_ae_with_the_incremental_planner():
-    """The same mission with D* Lite: each re-plan repairs the search to the current goal."""
-    sc = load_scenario("waypoints_ae")
-    inc = sc.model_copy(update={"mission": sc.mission.model_copy(update={"planner": "dstar_lite"})})
-    m = InProcessRuntime(inc).run()
+    """The same mission with D* Lite, the rocks known beforehand: each re-plan (the boulder only
+    the lidar sees) repairs the search to the current goal."""
+    m = InProcessRuntime(_with(load_scenario("waypoints_ae"), "dstar_lite", "full")).run()
     assert m.success and m.collisions == 0 and m.goals_reached == 5 and m.replans >= 1, m.as_dict()
+
+
+@pytest.mark.xfail(reason="known defect (issue 12 note): with the bounds prior D* Lite re-plans many times "
+                          "as the drone map's outlines change, and a robot touched a rock in 2 of 4 seeds", strict=False)
+def test_waypoints_ae_with_the_incremental_planner_on_unmapped_terrain():
+    m = InProcessRuntime(_with(load_scenario("waypoints_ae"), "dstar_lite", "bounds"), seed=3).run()
+    assert m.success and m.collisions == 0, m.as_dict()
+
 
 
 @pytest.mark.parametrize("name", ["reform_gap", "reform_gap_8"])

@@ -31,6 +31,15 @@ def test_bad_scenarios_name_the_problem(change, needle):
         parse_config({**BASE, **change}, Scenario, source="bad.toml")
 
 
-def test_prior_map_holds_only_obstacles_present_at_start():
+def test_prior_map_holds_what_the_prior_says():
     sc = parse_config(BASE, Scenario)
-    assert [o.name for o in sc.prior_map().obstacles] == ["wall"]
+    assert sc.world.prior == "bounds" and sc.prior_map().obstacles == ()          # the default: the area only
+    full = sc.prior_map("full")
+    assert [o.name for o in full.obstacles] == ["wall"]                          # present at t = 0 only
+    assert (full.x_min, full.y_min, full.x_max, full.y_max) == tuple(sc.world.bounds_m)
+    none = sc.prior_map("none")
+    assert none.obstacles == ()
+    pts = [r.pose[:2] for r in sc.robots] + [tuple(g) for g in sc.mission.goals_m]
+    assert none.x_min == min(p[0] for p in pts) - 20.0 and none.y_max == max(p[1] for p in pts) + 20.0
+    with pytest.raises(ConfigError, match="world.prior"):
+        parse_config({**BASE, "world": {**BASE["world"], "prior": "some"}}, Scenario, source="bad.toml")

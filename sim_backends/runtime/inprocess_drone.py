@@ -1,0 +1,129 @@
+"""The drone in the in-process runtime: the simulated autopilot flown by the station's escort
+behaviour, its camera's frames mapped by the station's map service, all on the simulated clock.
+
+What the distributed runtime does over MAVLink and the bus (`fleetd.runtime.drone_supervisor`,
+`fleetd.runtime.map_service`), done here by direct calls so a headless run stays
+deterministic: once the mission starts the drone arms and takes off in GUIDED; every
+``setpoint_hz`` it is sent the escort target over the group (`escort_target`, ahead of the
+leader so its camera surveys the route before the group reaches it); each camera frame
+(rendered from the world with the camera's noise) goes through the same `MapService.process`
+as the station's: mosaic, obstacles, robot sightings.  The derived obstacles reach the
+station's planning layer, the sightings the agents as camera fixes.
+"""
+from __future__ import annotations
+
+import logging
+
+import cv2
+import numpy as np
+
+from agents.wire.messages import CameraFix
+from fleetd.config import StationConfig
+from fleetd.drone_guidance.escort import EscortParams, escort_target, hold_altitude
+from fleetd.frames import Frame
+from fleetd.perception.camera_model import CameraModel
+from fleetd.runtime.map_service import MapService
+from fleetd.station import Station
+from fleetd.station.events import MapUpdated
+from sim_backends.config.scenario import Scenario
+from sim_backends.world import SimWorld
+from sim_backends.world.autopilot import Autopilot, CommandDenied, Mode
+from sim_backends.world.camera_feed import CameraFeed
+
+log = logging.getLogger(__name__)
+AUTOPILOT_HZ = 50.0
+
+
+class _NoSource:
+    """The map service's frame source, unused: frames are handed to `MapService.process`."""
+
+    def next_frame(self, timeout_s: float) -> None:
+        return None
+
+    def close(self) -> None:
+        pass
+
+
+class InProcessDrone:
+    def __init__(self, scenario: Scenario, cfg: StationConfig, rng: np.random.Generator):
+        spec = scenario.drone
+        self.autopilot = Autopilot(spec)
+        self.camera = CameraFeed(scenario, rng, np.random.default_rng(scenario.scenario.seed))
+        c = spec.camera
+        self.model = CameraModel(c.width_px, c.height_px, c.fx_px, c.fy_px)
+        self.escort = EscortParams(**cfg.drone.escort.model_dump()) if cfg.drone is not None else EscortParams()
+        self.setpoint_period_s = 1.0 / (cfg.drone.setpoint_hz if cfg.drone is not None else 2.0)
+        self.map = MapService(cfg, _NoSource())
+        self.fixes: list[CameraFix] = []          # the camera fixes of the last frame, for the agents
+        self._next_ap = self._next_frame = self._next_setpoint = 0.0
+        self._alt: float | None = None
+        self._version = 0
+        self.frames = 0
+
+    @property
+    def frames_placed(self) -> int:
+        return self.map.frames_used
+
+    def step(self, now: float, world: SimWorld, station: Station) -> list[CameraFix]:
+        """Advance to ``now``; returns the camera fixes of a frame taken now (else none)."""
+        ap = self.autopilot
+        ap.gcs_heartbeat(now)
+        if now + 1e-9 >= self._next_ap:
+            dt = 1.0 / AUTOPILOT_HZ
+            self._next_ap = max(self._next_ap + dt, now)
+            ap.step(now, dt)
+        if now + 1e-9 >= self._next_setpoint:
+            self._next_setpoint = now + self.setpoint_period_s
+            self._guide(now, station)
+        if now + 1e-9 < self._next_frame or not ap.flying:
+            return []
+        self._next_frame = max(self._next_frame + 1.0 / self.camera.spec.rate_hz, now)
+        return self._frame(now, world, station)
+
+    def _guide(self, now: float, station: Station) -> None:
+        """Take off once the mission runs, then hold the escort station over the group."""
+        ap = self.autopilot
+        robots = station.fleet.active()
+        leader = station.fleet.leader()
+        if not robots or leader is None or leader.state is None:
+            return
+        target = escort_target([(r.state.pose.x_m, r.state.pose.y_m) for r in robots if r.state is not None],
+                               leader.state.pose.yaw_rad, self.model, self.escort)
+        self._alt = hold_altitude(self._alt, target.alt_m)
+        try:
+            if not ap.armed:
+                if ap.mode is not Mode.GUIDED:
+                    ap.set_mode(Mode.GUIDED)
+                ap.arm(now)
+                ap.takeoff(self._alt)
+            elif ap.flying:
+                ap.goto(target.x_m, target.y_m, self._alt, target.yaw_rad)
+        except CommandDenied as exc:          # e.g. a target while still on the ground: next time
+            log.debug("drone: %s", exc)
+
+    def _frame(self, now: float, world: SimWorld, station: Station) -> list[CameraFix]:
+        obstacles = [(name, poly.array) for name, poly in world.active_obstacles()]
+        robots = [(rid, r.state.x, r.state.y, r.state.yaw) for rid, r in world.robots.items()]
+        header, jpeg = self.camera.frame(now, self.autopilot.state, obstacles, robots)
+        image = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+        frame = Frame(header.stamp_s, image, header.x_m, header.y_m, header.z_m, header.yaw_rad, header.roll_rad,
+                      header.pitch_rad, header.seq, self.model, header.drone_id)
+        self.map.robots_xy = station.fleet.positions
+        placement = self.map.process(frame)
+        self.frames += 1
+        if self.map.version != self._version and self.map.layers is not None:
+            self._version = self.map.version
+            station.on_drone_obstacles(list(self.map.layers.obstacles_m))
+            station.events.record(MapUpdated(self.map.version, len(self.map.layers.obstacles_m),
+                                             self.map.frames_used), now)
+        by_marker = {r.state.marker_id: r.robot_id for r in station.fleet.robots.values()
+                     if r.state is not None and r.state.marker_id is not None}
+        fixes = []
+        for fx in placement.fixes:
+            rid = by_marker.get(fx.marker_id)
+            if rid is not None:
+                fixes.append(CameraFix(stamp_s=placement.stamp_s, robot_id=rid, marker_id=fx.marker_id,
+                                       drone_id=header.drone_id, frame_seq=placement.seq, x_m=fx.x_m, y_m=fx.y_m,
+                                       std_m=max(fx.std_m, 1e-3), yaw_rad=fx.yaw_rad,
+                                       yaw_std_rad=max(fx.yaw_std_rad, 1e-4)))
+        return fixes
