@@ -17,6 +17,7 @@ from agents.control.dwa import scan_points
 from agents.control.tracking import tracking_errors
 from agents.agent.readings import SensorReadings
 from agents.geometry import Pose, wrap_angle
+from agents.localisation.ekf import PoseEkf
 from agents.localisation.fusion import PoseFusion
 from agents.logic.watchdog import HaltReason as Halt
 from agents.logic.watchdog import LinkTimes, halt_reason
@@ -54,7 +55,9 @@ class Agent:
     def __init__(self, cfg: AgentConfig):
         self.cfg = cfg
         p = cfg.initial_pose
-        self.fusion = PoseFusion(Pose(p.x_m, p.y_m, p.yaw_rad), cfg.fusion.params())
+        fusion = cfg.fusion.params()
+        estimator = PoseEkf if fusion.estimator == "ekf" else PoseFusion
+        self.fusion = estimator(Pose(p.x_m, p.y_m, p.yaw_rad), fusion)
         self._dwa = cfg.control.dwa.params()
         self.automaton = RobotAutomaton()
         self._track = make_controller(cfg.control.track, **cfg.control.track_gains)

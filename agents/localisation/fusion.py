@@ -27,6 +27,9 @@ from agents.geometry import Pose, wrap_angle
 from agents.localisation.inverse_variance import fuse
 
 
+ESTIMATORS = ("inverse_variance", "ekf")
+
+
 @dataclass(frozen=True)
 class FusionParams:
     """Config: ``fusion``.  Noise model of the odometry as random walks: the 1-sigma error grows with the square
@@ -43,6 +46,13 @@ class FusionParams:
     # Camera fixes: how far back the pose history reaches (s) and the innovation gate (sigmas).
     camera_history_s: float = 3.0
     camera_gate_sigma: float = 4.0
+    # Which estimator the agent runs: S11's inverse-variance fusion (`PoseFusion`) or the EKF
+    # beside it (`agents.localisation.ekf.PoseEkf`); both take these noise figures.
+    estimator: str = "inverse_variance"
+
+    def __post_init__(self) -> None:
+        if self.estimator not in ESTIMATORS:
+            raise ValueError(f"estimator {self.estimator!r} is not one of {', '.join(ESTIMATORS)}")
 
 
 @dataclass(frozen=True, slots=True)

@@ -5,6 +5,7 @@ the images and the polygons (the metadata says ``available: false``).
 """
 from __future__ import annotations
 
+import cv2
 from fastapi import APIRouter, Response
 from fastapi.responses import JSONResponse
 
@@ -17,6 +18,7 @@ from fleetd.api.schemas import (
     ObstaclesOut,
     OccupancyOut,
 )
+from fleetd.datasets.trajectory_files import map_image
 from fleetd.runtime.map_service import MapService
 from fleetd.runtime.station_runtime import StationRuntime
 
@@ -79,6 +81,23 @@ def install(api: APIRouter, rt: StationRuntime) -> None:
     api.add_api_route("/map/occupancy.png", image("occupancy"), methods=["GET"], responses=ERRORS,
                       summary="The occupancy grid, north-up: unknown 128, free 255, occupied 0.",
                       response_class=Response)
+
+    @api.get("/map/local", responses=ERRORS, response_class=Response,
+             summary="The leader's lidar map (S4's log-odds grid on the planning grid), PNG in the ROS "
+                     "map_server convention: 0 occupied, 254 free, 205 unknown, north up; its resolution "
+                     "and the world position of its lower-left corner in the X-Map-Resolution and "
+                     "X-Map-Origin headers (metres).")
+    def get_map_local():
+        with rt.lock:
+            layer = rt.station.route.layer
+            if layer is None:
+                return _err("no_local_map", "the planner has no grid (planner straight_line): nothing to map on")
+            occupied, free = layer.lidar.occupied(), layer.lidar.free()
+            res, x0, y0, version = layer.res_m, layer.x0_m, layer.y0_m, layer.version
+        ok, buf = cv2.imencode(".png", map_image(occupied, free))
+        return Response(content=buf.tobytes(), media_type="image/png",
+                        headers={"X-Map-Resolution": f"{res:g}", "X-Map-Origin": f"{x0:g},{y0:g}",
+                                 "X-Map-Version": str(version), "Cache-Control": "no-store"})
 
     @api.get("/map/obstacles", response_model=ObstaclesOut, responses=ERRORS,
              summary="Obstacles seen from the drone, as polygons in world metres.")

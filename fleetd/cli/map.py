@@ -1,6 +1,6 @@
 """``fleetd map ...``: command-line tools for people working with recorded flights.
 
-``fleetd map register A.jpg B.jpg [--rotation-prior-deg R] [--scale-prior S]`` prints one
+``fleetd map register A.jpg B.jpg [--rotation-prior-deg R] [--scale-prior S] [--method M]`` prints one
 JSON object ``{"rotation_deg", "scale", "dx_px", "dy_px", "confidence"}`` in the
 registration convention of `fleetd.mapping.registration` (exit 1 when registration fails,
 2 when an image cannot be read).
@@ -28,6 +28,9 @@ def main(argv: list[str]) -> int:
     reg.add_argument("--rotation-tol-deg", type=float, default=10.0)
     reg.add_argument("--scale-prior", type=float, help="expected scale (e.g. from the altitude change)")
     reg.add_argument("--scale-tol", type=float, default=0.1)
+    reg.add_argument("--method", choices=("robust", "fourier_mellin", "features"), default="robust",
+                     help="robust (default): Fourier-Mellin cross-checked by ORB features + RANSAC, the "
+                          "features as the fallback; or either alone")
     build = sub.add_parser("build", help="mosaic, obstacles and occupancy from a folder of frames")
     build.add_argument("frames_dir")
     build.add_argument("--poses", help="CSV of poses (file,stamp_s,x_m,y_m,alt_m,yaw_rad); default FRAMES_DIR/poses.csv")
@@ -63,7 +66,10 @@ def main(argv: list[str]) -> int:
         b = cv2.resize(b, (a.shape[1], a.shape[0]), interpolation=cv2.INTER_AREA)
         print(f"fleetd map register: {args.b} resized to {a.shape[1]}x{a.shape[0]} to match {args.a}", file=sys.stderr)
     try:
-        s = register(a, b, args.rotation_prior_deg, args.rotation_tol_deg, args.scale_prior, args.scale_tol)
+        from fleetd.mapping.feature_registration import register_features, register_robust
+
+        method = {"robust": register_robust, "fourier_mellin": register, "features": register_features}[args.method]
+        s = method(a, b, args.rotation_prior_deg, args.rotation_tol_deg, args.scale_prior, args.scale_tol)
     except RegistrationFailed as exc:
         print(f"fleetd map register: {exc}", file=sys.stderr)
         return 1

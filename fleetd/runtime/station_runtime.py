@@ -135,10 +135,12 @@ class StationRuntime:
             self.station.on_robot_state(msg, self.now())
 
     def _on_scan(self, key: str, msg: LidarScan) -> None:
+        if self._stop.is_set():          # closing: the bus goes next, and the scan's SLAM fix with it
+            return
         with self.lock:
             self.scans[msg.robot_id] += 1
             fix = self.station.on_scan(msg, self.now())
-        if fix is not None:
+        if fix is not None and not self._stop.is_set():
             self.bus.publish(self.keys.robot_slam_fix(fix.robot_id), fix, reliable=True)
 
     def _on_collision(self, _key: str, ev: CollisionEvent) -> None:

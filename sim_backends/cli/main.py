@@ -116,6 +116,13 @@ def _cmd_survey_frames(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare_localisation(args: argparse.Namespace) -> int:
+    from sim_backends.cli.localisation_table import compare, print_table
+
+    print_table(compare(tuple(args.scenarios), args.workers))
+    return 0
+
+
 def _cmd_match_trials(args: argparse.Namespace) -> int:
     from sim_backends.cli.match_trials import print_trials, run_trials
 
@@ -179,6 +186,12 @@ def main(argv: list[str] | None = None) -> int:
     trials.add_argument("--worlds", type=int, default=300)
     trials.add_argument("--seed", type=int, default=0)
     trials.set_defaults(func=_cmd_match_trials)
+
+    loc = sub.add_parser("compare-localisation",
+                         help="S11's fusion beside the EKF in the scenarios, camera fixes on and off")
+    loc.add_argument("--scenarios", nargs="+", default=["default", "waypoints_ae", "reform_gap", "reform_gap_8"])
+    loc.add_argument("--workers", type=int, default=2, help="parallel processes")
+    loc.set_defaults(func=_cmd_compare_localisation)
 
     lst = sub.add_parser("list", help="list the shipped scenarios")
     lst.set_defaults(func=_cmd_list)

@@ -52,6 +52,9 @@ class MissionMetrics:
     map_frames_placed: int = 0       # drone frames the map placed (0: no drone)
     slam_keyframes: int = 0
     slam_loop_closures: int = 0
+    estimator: str = "inverse_variance"      # the agents' localisation filter
+    localisation_rms_m: float = 0.0          # every robot's estimate against the truth, RMS over the run
+    localisation_heading_rms_deg: float = 0.0
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -60,7 +63,9 @@ class MissionMetrics:
 
 class InProcessRuntime:
     def __init__(self, scenario: Scenario, seed: int | None = None, agent_hz: float = 25.0, station_hz: float = 20.0,
-                 with_drone: bool = True):
+                 with_drone: bool = True, estimator: str | None = None, camera_fixes: bool = True):
+        """``estimator`` overrides every agent's (``fusion.estimator``); ``camera_fixes`` False keeps
+        the drone's sightings from the agents (the map is still built)."""
         self.scenario = scenario
         self.seed = scenario.scenario.seed if seed is None else seed
         self.world = SimWorld(scenario, np.random.default_rng(self.seed))
@@ -73,8 +78,12 @@ class InProcessRuntime:
             self.drone = InProcessDrone(scenario, cfg, np.random.default_rng(self.seed + 1))
         self.agents: dict[str, Agent] = {}
         self.drivers: dict[str, InProcessDriver] = {}
+        self.camera_fixes = camera_fixes
         for spec in scenario.robots:
-            self.agents[spec.id] = Agent(agent_config_for(scenario, spec, clock="sim"))
+            acfg = agent_config_for(scenario, spec, clock="sim")
+            if estimator is not None:
+                acfg = acfg.model_copy(update={"fusion": acfg.fusion.model_copy(update={"estimator": estimator})})
+            self.agents[spec.id] = Agent(acfg)
             self.drivers[spec.id] = InProcessDriver(self.world, spec.id)
         hz = scenario.clock.physics_hz
         self.dt = 1.0 / hz
@@ -86,6 +95,8 @@ class InProcessRuntime:
         self._leader = scenario.leader.id
         self._followers = [r.id for r in scenario.robots if r.role is RobotRole.FOLLOWER]
         self._events_seen = 0       # the station's event log, read with a cursor as any consumer does
+        self._loc_sq_m2 = self._loc_sq_rad2 = 0.0
+        self._loc_n = 0
         self.transitions: list[tuple[float, str]] = []   # (stamp s, target state)
 
     def step(self) -> None:
@@ -97,7 +108,8 @@ class InProcessRuntime:
             self.drivers[rid].deliver(sensor, msg)
         if self.drone is not None and self.station.coordinator.state is not CoordinatorState.INITIAL:
             for fix in self.drone.step(now, self.world, self.station):
-                self.agents[fix.robot_id].on_camera_fix(fix)
+                if self.camera_fixes:
+                    self.agents[fix.robot_id].on_camera_fix(fix)
         if self._tick % self._agent_every == 0:
             states = []
             for rid, agent in self.agents.items():
@@ -126,6 +138,7 @@ class InProcessRuntime:
                 self._events_seen = logged.seq
                 if isinstance(logged.event, CoordinatorTransition):
                     self.transitions.append((logged.stamp_s, logged.event.target))
+            self._localisation_error()
             if self.station.coordinator.state is CoordinatorState.KEEP_FORMATION and self._followers:
                 truth = self.world.truth()
                 if self.station.group.formation.formed_at is not self._formed_at:
@@ -133,6 +146,14 @@ class InProcessRuntime:
                     anchor, length = self._formed_at
                     self.formation.formed(truth, self._leader, anchor.yaw, length)
                 self.formation.add(truth, self._leader, self.station.follower_offsets())
+
+    def _localisation_error(self) -> None:
+        """Each agent's estimate against the truth, summed for the RMS figures."""
+        for rid, agent in self.agents.items():
+            est, true = agent.fusion.estimate.pose, self.world.robots[rid].state
+            self._loc_sq_m2 += (est.x - true.x) ** 2 + (est.y - true.y) ** 2
+            self._loc_sq_rad2 += math.remainder(est.yaw - true.yaw, 2 * math.pi) ** 2
+            self._loc_n += 1
 
     def run(self, time_limit_s: float | None = None) -> MissionMetrics:
         """Run the scenario's mission to completion or the time limit."""
@@ -175,4 +196,7 @@ class InProcessRuntime:
             map_frames_placed=self.drone.frames_placed if self.drone is not None else 0,
             slam_keyframes=len(slam.keyframes) if slam is not None else 0,
             slam_loop_closures=slam.loops_accepted if slam is not None else 0,
+            estimator=next(iter(self.agents.values())).fusion.cfg.estimator,
+            localisation_rms_m=math.sqrt(self._loc_sq_m2 / max(self._loc_n, 1)),
+            localisation_heading_rms_deg=math.degrees(math.sqrt(self._loc_sq_rad2 / max(self._loc_n, 1))),
         )
