@@ -46,9 +46,9 @@ class FusionParams:
     # Camera fixes: how far back the pose history reaches (s) and the innovation gate (sigmas).
     camera_history_s: float = 3.0
     camera_gate_sigma: float = 4.0
-    # Which estimator the agent runs: S11's inverse-variance fusion (`PoseFusion`) or the EKF
-    # beside it (`agents.localisation.ekf.PoseEkf`); both take these noise figures.
-    estimator: str = "inverse_variance"
+    # Which estimator the agent runs: "ekf" (`agents.localisation.ekf.PoseEkf`, the default: it
+    # measured better, docs/localisation.md) or S11's "inverse_variance" fusion (`PoseFusion`).
+    estimator: str = "ekf"
 
     def __post_init__(self) -> None:
         if self.estimator not in ESTIMATORS:

@@ -52,7 +52,7 @@ class MissionMetrics:
     map_frames_placed: int = 0       # drone frames the map placed (0: no drone)
     slam_keyframes: int = 0
     slam_loop_closures: int = 0
-    estimator: str = "inverse_variance"      # the agents' localisation filter
+    estimator: str = "ekf"                   # the agents' localisation filter
     localisation_rms_m: float = 0.0          # every robot's estimate against the truth, RMS over the run
     localisation_heading_rms_deg: float = 0.0
 
