@@ -117,7 +117,8 @@ class GraphSlam:
     def add(self, odometry: Pose2, angles_rad: np.ndarray, ranges_m: np.ndarray, range_max_m: float) -> SlamUpdate:
         """Add a scan taken after moving ``odometry`` (dx, dy, dyaw in the previous scan's frame)."""
         p = self.params
-        ranges = np.where(np.asarray(ranges_m, float) <= p.use_range_m, ranges_m, np.inf)
+        r = np.asarray(ranges_m, float)
+        ranges = np.where(np.isnan(r) | (r <= p.use_range_m), r, np.inf)     # NaN (no beam) stays NaN
         points = scan_points(angles_rad, ranges, min(range_max_m, p.use_range_m), p.track.max_points)
         guess = compose(self._pose, odometry)
         self._since_node = compose(self._since_node, odometry)
@@ -293,6 +294,7 @@ class GraphSlam:
         shape = tuple(np.ceil((hi - lo)[::-1] / res).astype(int) + 1)
         grid = LogOddsGrid(shape, res, float(lo[0]), float(lo[1]), p.map)
         for k, kf in enumerate(self.keyframes):
-            r = np.where(np.isfinite(kf.ranges_m) & (kf.ranges_m < reach), kf.ranges_m, np.inf)
+            r = kf.ranges_m
+            r = np.where(np.isnan(r) | (np.isfinite(r) & (r < reach)), r, np.inf)     # NaN: no beam
             grid.integrate(tuple(self.graph.poses[k]), kf.angles_rad, np.minimum(r, reach), reach)
         return grid
