@@ -14,9 +14,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
-from fleetd.mapping.map_matching import Similarity2D
+from fleetd.mapping.map_matching import Similarity2D, occupied_points
 from fleetd.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from sim_backends.models.lidar import cast_rays
 
@@ -59,8 +60,6 @@ def map_pair(rng: np.random.Generator, local_centre_x: float | None = None, worl
     res = 0.1
     shape = (int(world_m[1] / res), int(global_width_m / res))
     cells = np.full(shape, FREE, np.int8)
-    import cv2
-
     for b in boxes:
         cv2.fillPoly(cells, [np.round(b / res - 0.5).astype(np.int32)], OCCUPIED)
     glob = OccupancyGrid(res, 0.0, 0.0, cells)
@@ -106,8 +105,6 @@ def _inside(box: np.ndarray, x: float, y: float) -> bool:
 
 def transform_error(estimate: Similarity2D, truth: Similarity2D, local: OccupancyGrid) -> tuple[float, float]:
     """(RMS position error over the local map's occupied cells in m, rotation error in deg)."""
-    from fleetd.mapping.map_matching import occupied_points
-
     pts = occupied_points(local)
     d = estimate.apply(pts) - truth.apply(pts)
     rot = math.degrees(abs((estimate.theta_rad - truth.theta_rad + math.pi) % (2 * math.pi) - math.pi))
