@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.geometry import Pose, wrap_angle
-from agents.localisation.fusion import FusionParams, PoseEstimate
+from agents.localisation.fusion import FusionParams, LateFixes, PoseEstimate
 
 
 @dataclass
@@ -39,7 +39,7 @@ class _Entry:
     P: np.ndarray
 
 
-class PoseEkf:
+class PoseEkf(LateFixes):
     def __init__(self, initial: Pose, cfg: FusionParams | None = None):
         self.cfg = cfg = cfg or FusionParams()
         self.x = np.array([initial.x, initial.y, initial.yaw], float)
@@ -47,8 +47,6 @@ class PoseEkf:
         self._last_odom: tuple[float, float, float] | None = None
         self._history: deque[_Entry] = deque()
         self._now: float | None = None
-        self.camera_fixes = self.camera_refused = 0
-        self.slam_fixes = self.slam_refused = 0
         self.gps_refused = 0
 
     @property
@@ -78,20 +76,6 @@ class PoseEkf:
         self._record(self._now, "fix", (x_m, y_m, std_m, None, None))
         if camera is not None:
             self.on_camera_fix(self._now if self._now is not None else 0.0, camera[0], camera[1], camera[2])
-
-    def on_camera_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float | None = None,
-                      yaw_std_rad: float | None = None) -> bool:
-        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
-        self.camera_fixes += ok
-        self.camera_refused += not ok
-        return ok
-
-    def on_slam_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float,
-                    yaw_std_rad: float) -> bool:
-        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
-        self.slam_fixes += ok
-        self.slam_refused += not ok
-        return ok
 
     # -- the filter -----------------------------------------------------------------------
     def _predict(self, x: np.ndarray, P: np.ndarray, ds: float, dth: float) -> tuple[np.ndarray, np.ndarray]:

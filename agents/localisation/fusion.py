@@ -62,7 +62,30 @@ class PoseEstimate:
     var_yaw_rad2: float
 
 
-class PoseFusion:
+class LateFixes:
+    """The late fixes' entry points and counters, shared by the estimators: each implements
+    ``_late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad) -> accepted``."""
+
+    camera_fixes = camera_refused = slam_fixes = slam_refused = 0
+
+    def on_camera_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float | None = None,
+                      yaw_std_rad: float | None = None) -> bool:
+        """A camera fix of the robot as it was at ``stamp_s``; returns False if the gate refused it."""
+        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
+        self.camera_fixes += ok
+        self.camera_refused += not ok
+        return ok
+
+    def on_slam_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float,
+                    yaw_std_rad: float) -> bool:
+        """The station's lidar SLAM pose of the robot as it was at ``stamp_s``: fused like a camera fix."""
+        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
+        self.slam_fixes += ok
+        self.slam_refused += not ok
+        return ok
+
+
+class PoseFusion(LateFixes):
     """Stateful estimator; feed it odometry and fixes in time order."""
 
     def __init__(self, initial: Pose, cfg: FusionParams | None = None):
@@ -76,10 +99,6 @@ class PoseFusion:
         self._course_anchor: tuple[float, float, float] | None = None  # x, y, variance
         self._turn_since_anchor = 0.0
         self._history: deque[tuple[float, Pose]] = deque()   # (stamp, pose) after each odometry step
-        self.camera_fixes = 0
-        self.camera_refused = 0
-        self.slam_fixes = 0
-        self.slam_refused = 0
 
     @property
     def _var_xy(self) -> float:
@@ -130,22 +149,6 @@ class PoseFusion:
         self._pose = Pose(float(fx), float(fy), self._pose.yaw)
         self._var_xy_at_fix = var
         self._dist_since_fix = 0.0
-
-    def on_camera_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float | None = None,
-                      yaw_std_rad: float | None = None) -> bool:
-        """A camera fix of the robot as it was at ``stamp_s``; returns False if the gate refused it."""
-        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
-        self.camera_fixes += ok
-        self.camera_refused += not ok
-        return ok
-
-    def on_slam_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float,
-                    yaw_std_rad: float) -> bool:
-        """The station's lidar SLAM pose of the robot as it was at ``stamp_s``: fused like a camera fix."""
-        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
-        self.slam_fixes += ok
-        self.slam_refused += not ok
-        return ok
 
     def _late_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float | None,
                   yaw_std_rad: float | None) -> bool:

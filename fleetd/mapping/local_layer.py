@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from fleetd.mapping.occupancy import inflation_disk, rasterise
-from fleetd.slam.log_odds import LogOddsGrid, LogOddsParams
+from fleetd.slam.log_odds import LogOddsGrid, LogOddsParams, returns_near
 
 
 def layer_params(min_hits: int) -> LogOddsParams:
@@ -55,13 +55,7 @@ class LocalLayer:
         became obstacles (cells that cleared count in ``version`` too)."""
         r = np.asarray(ranges, float)
         angles = angle_min + np.arange(len(r)) * increment
-        group = np.zeros(len(r), bool)
-        if robots_xy:
-            ok = np.isfinite(r)
-            a = pose[2] + angles
-            px, py = pose[0] + np.where(ok, r, 0) * np.cos(a), pose[1] + np.where(ok, r, 0) * np.sin(a)
-            for x, y in robots_xy:
-                group |= ok & (np.hypot(px - x, py - y) <= self.robot_clearance_m)
+        group = returns_near(pose, angles, r, robots_xy, self.robot_clearance_m)
         if not self.lidar.integrate(pose, angles, r, range_max * 0.999, group):
             return 0
         mask = self.lidar.occupied()

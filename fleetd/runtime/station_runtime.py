@@ -19,7 +19,7 @@ from agents.wire.keys import FleetKeys
 from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotState, SimClock
 from fleetd.config import StationConfig
 from fleetd.station import Station
-from fleetd.station.events import CollisionReported, DroneModeChanged, MapUpdated
+from fleetd.station.events import CollisionReported, DroneModeChanged
 
 log = logging.getLogger(__name__)
 
@@ -60,9 +60,7 @@ class StationRuntime:
     def _on_map_layers(self, layers) -> None:
         """The drone map's obstacles go into the planning layer (routes through them are re-planned)."""
         with self.lock:
-            self.station.on_drone_obstacles(list(layers.obstacles_m))
-            self.station.events.record(MapUpdated(self.map.version, len(layers.obstacles_m), self.map.frames_used),
-                                       self.now())
+            self.station.on_map_layers(list(layers.obstacles_m), self.map.version, self.map.frames_used, self.now())
 
     def _robot_positions(self) -> list[tuple[float, float]]:
         with self.lock:
@@ -86,19 +84,11 @@ class StationRuntime:
         if not placement.fixes:
             return
         with self.lock:
-            by_marker = {r.state.marker_id: r.robot_id for r in self.station.fleet.robots.values()
-                         if r.state is not None and r.state.marker_id is not None}
-        drone_id = frame.source or "drone"
-        for fx in placement.fixes:
-            rid = by_marker.get(fx.marker_id)
-            if rid is None:
-                continue   # a marker no robot has announced
-            msg = CameraFix(stamp_s=placement.stamp_s, robot_id=rid, marker_id=fx.marker_id, drone_id=drone_id,
-                            frame_seq=placement.seq, x_m=fx.x_m, y_m=fx.y_m, std_m=max(fx.std_m, 1e-3),
-                            yaw_rad=fx.yaw_rad, yaw_std_rad=max(fx.yaw_std_rad, 1e-4))
-            self.bus.publish(self.keys.robot_camera_fix(rid), msg, reliable=True)
+            fixes = self.station.camera_fixes(placement, frame.source or "drone")
+        for msg in fixes:
+            self.bus.publish(self.keys.robot_camera_fix(msg.robot_id), msg, reliable=True)
             with self.lock:
-                self.camera_fixes[rid] = msg
+                self.camera_fixes[msg.robot_id] = msg
 
     def _start_drone(self, cfg: StationConfig) -> None:
         from agents.geometry.geodesy import LocalFrame

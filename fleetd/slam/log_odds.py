@@ -20,6 +20,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def returns_near(pose: tuple[float, float, float], angles_rad: np.ndarray, ranges_m: np.ndarray,
+                 points_xy: list[tuple[float, float]], radius_m: float) -> np.ndarray:
+    """Which beams of a scan taken at ``pose`` returned within ``radius_m`` of one of ``points_xy``
+    (world m): the returns off the group's own robots, which are not obstacles."""
+    r = np.asarray(ranges_m, float)
+    near = np.zeros(len(r), bool)
+    if not points_xy:
+        return near
+    ok = np.isfinite(r)
+    a = pose[2] + np.asarray(angles_rad, float)
+    px, py = pose[0] + np.where(ok, r, 0) * np.cos(a), pose[1] + np.where(ok, r, 0) * np.sin(a)
+    for x, y in points_xy:
+        near |= ok & (np.hypot(px - x, py - y) <= radius_m)
+    return near
+
+
 def logit(p: float) -> float:
     return math.log(p / (1.0 - p))
 

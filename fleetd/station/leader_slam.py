@@ -25,7 +25,11 @@ import numpy as np
 from agents.wire.messages import LidarScan, SlamFix
 from fleetd.slam.graph_slam import GraphSlam
 from fleetd.slam.leader import LeaderSlamParams
+from fleetd.slam.log_odds import returns_near
 from fleetd.slam.se2 import Pose2, between, compose
+
+
+GROUP_RADIUS_M = 1.0        # returns this close to another robot of the group are not used
 
 
 @dataclass(frozen=True)
@@ -74,13 +78,7 @@ class LeaderSlam:
         ranges = np.asarray(scan.ranges_m, float)
         angles = scan.angle_min_rad + scan.angle_increment_rad * np.arange(len(ranges))
         guess = compose(self.slam.pose, step)
-        if robots_xy:
-            a = guess[2] + angles
-            ok = np.isfinite(ranges)
-            px = guess[0] + np.where(ok, ranges, 0) * np.cos(a)
-            py = guess[1] + np.where(ok, ranges, 0) * np.sin(a)
-            for x, y in robots_xy:
-                ranges = np.where(ok & (np.hypot(px - x, py - y) <= 1.0), np.nan, ranges)
+        ranges = np.where(returns_near(guess, angles, ranges, robots_xy, GROUP_RADIUS_M), np.nan, ranges)
         before = self.slam.loops_accepted
         update = self.slam.add(step, angles, ranges, scan.range_max_m * 0.999)
         self._odom_fed = odom

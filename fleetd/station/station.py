@@ -33,6 +33,7 @@ import numpy as np
 
 from agents.geometry import Pose
 from agents.wire.messages import (
+    CameraFix,
     GroupCommand,
     LidarScan,
     RobotAutomatonState,
@@ -45,7 +46,7 @@ from fleetd.config import StationConfig
 from fleetd.coordinator import CoordinatorInput, CoordinatorState
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, OperatorCommand, goals_text
+from fleetd.station.events import EventLog, GoalRefused, MapUpdated, OperatorCommand, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -215,6 +216,20 @@ class Station:
         """The drone map's obstacles (world metres), each time fleetd re-derives them: into the planning
         layer (replacing the previous set) unless ``planning.drone_obstacles`` is off."""
         self.route.set_drone_obstacles(polygons_m)
+
+    def on_map_layers(self, obstacles_m: list, version: int, frames_used: int, now: float) -> None:
+        """The drone map re-derived its layers: its obstacles go into the planning layer, and it is logged."""
+        self.on_drone_obstacles(obstacles_m)
+        self.events.record(MapUpdated(version, len(obstacles_m), frames_used), now)
+
+    def camera_fixes(self, placement, drone_id: str) -> list[CameraFix]:
+        """The camera fix (S11) of each robot a placed frame saw, by the marker its agent announced."""
+        by_marker = {r.state.marker_id: r.robot_id for r in self.fleet.robots.values()
+                     if r.state is not None and r.state.marker_id is not None}
+        return [CameraFix(stamp_s=placement.stamp_s, robot_id=by_marker[fx.marker_id], marker_id=fx.marker_id,
+                          drone_id=drone_id, frame_seq=placement.seq, x_m=fx.x_m, y_m=fx.y_m,
+                          std_m=max(fx.std_m, 1e-3), yaw_rad=fx.yaw_rad, yaw_std_rad=max(fx.yaw_std_rad, 1e-4))
+                for fx in placement.fixes if fx.marker_id in by_marker]   # a marker no robot announced: none
 
     def follower_offsets(self) -> dict[str, tuple[float, float]]:
         """Each follower's slot offset (leader's frame, m) as the station holds it now."""

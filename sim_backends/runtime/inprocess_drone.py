@@ -24,7 +24,6 @@ from fleetd.frames import Frame
 from fleetd.perception.camera_model import CameraModel
 from fleetd.runtime.map_service import MapService
 from fleetd.station import Station
-from fleetd.station.events import MapUpdated
 from sim_backends.config.scenario import Scenario
 from sim_backends.world import SimWorld
 from sim_backends.world.autopilot import Autopilot, CommandDenied, Mode
@@ -54,7 +53,6 @@ class InProcessDrone:
         self.escort = EscortParams(**cfg.drone.escort.model_dump()) if cfg.drone is not None else EscortParams()
         self.setpoint_period_s = 1.0 / (cfg.drone.setpoint_hz if cfg.drone is not None else 2.0)
         self.map = MapService(cfg, _NoSource())
-        self.fixes: list[CameraFix] = []          # the camera fixes of the last frame, for the agents
         self._next_ap = self._next_frame = self._next_setpoint = 0.0
         self._alt: float | None = None
         self._version = 0
@@ -113,17 +111,5 @@ class InProcessDrone:
         self.frames += 1
         if self.map.version != self._version and self.map.layers is not None:
             self._version = self.map.version
-            station.on_drone_obstacles(list(self.map.layers.obstacles_m))
-            station.events.record(MapUpdated(self.map.version, len(self.map.layers.obstacles_m),
-                                             self.map.frames_used), now)
-        by_marker = {r.state.marker_id: r.robot_id for r in station.fleet.robots.values()
-                     if r.state is not None and r.state.marker_id is not None}
-        fixes = []
-        for fx in placement.fixes:
-            rid = by_marker.get(fx.marker_id)
-            if rid is not None:
-                fixes.append(CameraFix(stamp_s=placement.stamp_s, robot_id=rid, marker_id=fx.marker_id,
-                                       drone_id=header.drone_id, frame_seq=placement.seq, x_m=fx.x_m, y_m=fx.y_m,
-                                       std_m=max(fx.std_m, 1e-3), yaw_rad=fx.yaw_rad,
-                                       yaw_std_rad=max(fx.yaw_std_rad, 1e-4)))
-        return fixes
+            station.on_map_layers(list(self.map.layers.obstacles_m), self.map.version, self.map.frames_used, now)
+        return station.camera_fixes(placement, header.drone_id)
