@@ -1,9 +1,12 @@
-"""Map endpoints under /api/v1/map: metadata, the mosaic and occupancy as PNG, obstacles as polygons.
+"""Map endpoints under /api/v1/map: metadata, the mosaic and occupancy as PNG, obstacles as polygons,
+the leader's lidar map, and the map-to-map transform (S5's tie of the drone map to the SLAM map).
 
 Mapping disabled -> 404 ``mapping_disabled``; no frame placed yet -> 404 ``map_empty`` for
 the images and the polygons (the metadata says ``available: false``).
 """
 from __future__ import annotations
+
+import math
 
 import cv2
 from fastapi import APIRouter, Response
@@ -14,9 +17,11 @@ from fleetd.api.schemas import (
     MapFramesOut,
     MapImageOut,
     MapOut,
+    MapTransformOut,
     ObstacleOut,
     ObstaclesOut,
     OccupancyOut,
+    SimilarityOut,
 )
 from fleetd.datasets.trajectory_files import map_image
 from fleetd.runtime.map_service import MapService
@@ -51,6 +56,21 @@ def map_view(svc: MapService) -> MapOut:
         out.occupancy = OccupancyOut(res_m=occ.res_m, x0_m=occ.x0_m, y0_m=occ.y0_m, width=occ.shape[1],
                                      height=occ.shape[0], inflate_m=svc.cfg.occupancy.inflate_m, cells=occ.counts())
     out.obstacles = len(layers.obstacles_m)
+    return out
+
+
+def transform_view(svc: MapService) -> MapTransformOut:
+    st = svc.stats()
+    t, last = st["tie"], st["tie_last"]
+    good = svc.tie.answered
+    out = MapTransformOut(enabled=svc.tie.params.enabled, tied=st["ties"] > 0,
+                          transform=SimilarityOut(theta_deg=round(math.degrees(t.theta_rad), 4), scale=round(t.scale, 5),
+                                                  tx_m=round(t.tx_m, 4), ty_m=round(t.ty_m, 4)),
+                          ties=st["ties"], refusals=st["tie_refusals"], georef_offset_m=st["georef_offset_m"])
+    if good is not None:
+        out.confidence, out.pairs = round(good.confidence, 4), good.pairs
+    if last is not None:
+        out.stamp_s, out.last_tied, out.last_reason = last.stamp_s, last.tied, last.reason
     return out
 
 
@@ -98,6 +118,14 @@ def install(api: APIRouter, rt: StationRuntime) -> None:
         return Response(content=buf.tobytes(), media_type="image/png",
                         headers={"X-Map-Resolution": f"{res:g}", "X-Map-Origin": f"{x0:g},{y0:g}",
                                  "X-Map-Version": str(version), "Cache-Control": "no-store"})
+
+    @api.get("/map/transform", response_model=MapTransformOut, responses=ERRORS,
+             summary="The map-to-map transform (S5): how the drone map is tied to the leader's SLAM map, "
+                     "with its confidence.")
+    def get_map_transform():
+        if rt.map is None:
+            return _err("mapping_disabled", disabled)
+        return transform_view(rt.map)
 
     @api.get("/map/obstacles", response_model=ObstaclesOut, responses=ERRORS,
              summary="Obstacles seen from the drone, as polygons in world metres.")

@@ -221,6 +221,29 @@ class MapOut(BaseModel):
     layers_ms: float = Field(description="time of the last obstacles + occupancy update")
 
 
+class SimilarityOut(BaseModel):
+    theta_deg: float = Field(description="rotation, counter-clockwise")
+    scale: float
+    tx_m: float
+    ty_m: float
+
+
+class MapTransformOut(BaseModel):
+    """The drone map's tie to the robots' world (S5): world = scale · R(theta) · survey + (tx, ty)."""
+
+    enabled: bool = Field(description="mapping.tie.enabled")
+    tied: bool = Field(description="whether any match has tied the map yet (else the tie is the identity)")
+    transform: SimilarityOut = Field(description="survey (the drone's telemetry frame) -> world, in use now")
+    confidence: float | None = Field(default=None, description="S5's confidence of the last match that answered, 0..1")
+    pairs: int | None = Field(default=None, description="corner pairs behind it")
+    stamp_s: float | None = Field(default=None, description="frame time of the last attempt")
+    last_tied: bool | None = Field(default=None, description="whether the last attempt answered")
+    last_reason: str = Field(default="", description="why the last attempt was refused")
+    ties: int = 0
+    refusals: int = 0
+    georef_offset_m: tuple[float, float] = Field(description="plane -> survey translation fitted from telemetry")
+
+
 class ObstacleOut(BaseModel):
     id: int
     polygon_m: list[tuple[float, float]]

@@ -11,6 +11,7 @@ from fleetd.mapping.polygon import Polygon
 from fleetd.mapping.world_map import Obstacle, WorldMap
 from fleetd.perception.obstacles import ObstacleModel
 from agents.config.params import config_model
+from fleetd.mapping.map_tie import MapTieParams
 from fleetd.slam.leader import LeaderSlamParams
 
 
@@ -69,6 +70,12 @@ class MissionConfig(FrozenConfig):
     lag_slowdown_m: float = Field(default=0.8, gt=0)
     # ... and waits (speed limit 0) when one is farther than this.
     lag_stop_m: float = Field(default=2.5, gt=0)
+    # Keeping formation, a follower's slot closer than this to an obstacle the station knows, or
+    # out of the follower's sight, gives way to the nearest reachable place within
+    # slot_max_shift_m of the follower (fleetd/formation/slot_clearance.py; 0: off, the default
+    # until it is cheap enough and the S16 e2e run keeps its shapes with it: docs/formation.md).
+    slot_clearance_m: float = Field(default=0.0, ge=0)
+    slot_max_shift_m: float = Field(default=3.0, gt=0)
     # What the leader is sent: the next route waypoint (its slot law drives there), or a moving
     # reference along a time-parameterised trajectory of the route (for a tracking law, S8).
     leader_reference: Literal["waypoints", "trajectory"] = "waypoints"
@@ -155,6 +162,9 @@ class PlanningConfig(FrozenConfig):
     # robot are the group itself.
     lidar_min_hits: int = Field(default=2, ge=1)
     lidar_robot_clearance_m: float = Field(default=1.0, ge=0)
+    # The followers' scans go into the layer too (at their own fused poses; not into the SLAM):
+    # what they see beside the leader's track is known, and their slots are kept clear of it.
+    follower_scans: bool = True
     # The obstacles fleetd derives from the drone's frames (S3) block the planning grid too.
     drone_obstacles: bool = True
     # jump_point: landmarks of the differential heuristic, computed on the map's grid once per
@@ -192,6 +202,9 @@ class MappingConfig(FrozenConfig):
     scale_tol: float = Field(default=0.06, gt=0, lt=1)
     min_confidence: float = Field(default=0.4, ge=0)
     max_correction_m: float = Field(default=4.0, gt=0)
+    # S1's Fourier-Mellin alone, or cross-checked by ORB features + RANSAC with the features as the
+    # fallback when the spectral peak is weak (real frames with parallax need it: docs/mapping.md).
+    registration: Literal["robust", "fourier_mellin"] = "robust"
     # Below this share of the frame already in the mosaic, a frame is placed by its pose alone.
     min_overlap: float = Field(default=0.3, gt=0, le=1)
     # 1-sigma of the telemetry's horizontal position and yaw at capture (including what the
@@ -216,6 +229,8 @@ class MappingConfig(FrozenConfig):
     # Douglas–Peucker tolerance for obstacle outlines, metres.
     simplify_tol_m: float = Field(default=0.15, ge=0)
     obstacles: config_model(ObstacleModel) = config_model(ObstacleModel)()
+    # S5: the leader's SLAM map matched on this map ties it to the robots' world (docs/slam.md).
+    tie: config_model(MapTieParams) = config_model(MapTieParams)()
     occupancy: OccupancyConfig = OccupancyConfig()
 
 

@@ -97,8 +97,9 @@ def agree(s: Similarity, t: Similarity, size_px: float, rot_deg: float = 2.0, sc
 
 def register_robust(a: np.ndarray, b: np.ndarray, rotation_prior_deg: float | None = None,
                     rotation_tol_deg: float = 10.0, scale_prior: float | None = None, scale_tol: float = 0.1,
-                    min_confidence: float = 0.4) -> Similarity:
-    """Fourier–Mellin cross-checked by features, the features as the fallback (module docstring)."""
+                    min_confidence: float = 0.4, features: int = 3000) -> Similarity:
+    """Fourier–Mellin cross-checked by features, the features as the fallback (module docstring);
+    ``features``: ORB keypoints per image."""
     prior = dict(rotation_prior_deg=rotation_prior_deg, rotation_tol_deg=rotation_tol_deg,
                  scale_prior=scale_prior, scale_tol=scale_tol, min_confidence=min_confidence)
     try:
@@ -106,7 +107,7 @@ def register_robust(a: np.ndarray, b: np.ndarray, rotation_prior_deg: float | No
     except RegistrationFailed:
         spectral = None
     try:
-        feat = register_features(a, b, **prior)
+        feat = register_features(a, b, features=features, **prior)
     except RegistrationFailed:
         feat = None
     if spectral is None and feat is None:

@@ -48,14 +48,21 @@ class LocalLayer:
         self.version = 0
         self._overlay: np.ndarray | None = None
         self._disk = inflation_disk(inflate_m, res_m)
+        self._clearance: dict[float, np.ndarray] = {}
+        self._clearance_key: tuple | None = None
 
     def add_scan(self, pose: tuple[float, float, float], angle_min: float, increment: float, ranges: np.ndarray,
-                 range_max: float, robots_xy: list[tuple[float, float]]) -> int:
-        """Integrate a scan; ``pose`` is the scanning robot's (x, y, yaw).  Returns the cells that
-        became obstacles (cells that cleared count in ``version`` too)."""
+                 range_max: float, robots_xy: list[tuple[float, float]],
+                 robots_margin_m: list[float] | None = None) -> int:
+        """Integrate a scan; ``pose`` is the scanning robot's (x, y, yaw).  Returns within
+        ``robot_clearance_m`` (plus each robot's ``robots_margin_m``: how unsure its position is) of
+        ``robots_xy`` are the group.  Returns the cells that became obstacles (cells that cleared
+        count in ``version`` too)."""
         r = np.asarray(ranges, float)
         angles = angle_min + np.arange(len(r)) * increment
-        group = returns_near(pose, angles, r, robots_xy, self.robot_clearance_m)
+        radius = self.robot_clearance_m if robots_margin_m is None else \
+            [self.robot_clearance_m + m for m in robots_margin_m]
+        group = returns_near(pose, angles, r, robots_xy, radius)
         if not self.lidar.integrate(pose, angles, r, range_max * 0.999, group):
             return 0
         mask = self.lidar.occupied()
@@ -105,6 +112,18 @@ class LocalLayer:
             occ = self.lidar_mask().astype(np.uint8) | self.drone
             self._overlay = cv2.dilate(occ, self._disk) if occ.any() else occ
         return self._overlay
+
+    def clearance(self, base: np.ndarray, clearance_m: float) -> np.ndarray:
+        """Cells within ``clearance_m`` of an obstacle of ``base`` (the world map's cells, not inflated),
+        the drone map or the lidar (bool): where a robot's centre may not be.  Cached per version."""
+        key = (self.version, id(base))
+        if self._clearance_key != key:
+            self._clearance, self._clearance_key = {}, key
+        if clearance_m not in self._clearance:
+            occ = base.astype(np.uint8) | self.lidar_mask().astype(np.uint8) | self.drone
+            disk = inflation_disk(clearance_m, self.res_m)
+            self._clearance[clearance_m] = (cv2.dilate(occ, disk) if occ.any() else occ) > 0
+        return self._clearance[clearance_m]
 
     def core(self) -> np.ndarray:
         """The overlay one cell thinner: for asking whether a route is blocked, so that a route that

@@ -194,7 +194,7 @@ def match_maps(local: OccupancyGrid, glob: OccupancyGrid, prior: Similarity2D = 
     confidence = float(np.isfinite(d).mean())
     if confidence < params.min_confidence:
         raise MapMatchRefused(f"confidence {confidence:.2f} is below {params.min_confidence}", confidence)
-    total = _compose(t, prior)
+    total = compose(t, prior)
     turn = abs(math.remainder(total.theta_rad - prior.theta_rad, 2 * math.pi))
     if abs(total.scale / prior.scale - 1.0) > params.scale_tol * 1.5 or turn > math.acos(params.cos_min) * 1.5:
         raise MapMatchRefused(f"the answer (scale {total.scale:.3f}, rotation {math.degrees(total.theta_rad):.1f} deg) "
@@ -220,7 +220,8 @@ def _seen_area(grid: OccupancyGrid, margin_m: float):
     return test
 
 
-def _compose(a: Similarity2D, b: Similarity2D) -> Similarity2D:
+def compose(a: Similarity2D, b: Similarity2D) -> Similarity2D:
+    """a ∘ b: first b, then a."""
     m = a.matrix() @ b.matrix()
     return Similarity2D(math.atan2(m[1, 0], m[0, 0]), float(m[0, 2]), float(m[1, 2]), math.hypot(m[0, 0], m[1, 0]))
 

@@ -70,13 +70,18 @@ class GridRoutePlanner:
         return grid.blocking(overlay)
 
     def route_blocked(self, world: WorldMap, start: Point, route: list[Point], overlay: np.ndarray | None) -> bool:
-        """Whether any leg of the remaining route crosses a blocked cell (the start's own cell excepted)."""
+        """Whether any leg of the remaining route crosses a blocked cell.  A start inside an obstacle's
+        inflation is judged from the nearest free cell, as `plan` starts its search there: else the
+        way out of the inflation would count as blocked, and every re-plan would be blocked again."""
         grid = self.with_overlay(self.grid(world), overlay)
         cells = [grid.cell_of(*p) for p in [start] + list(route)]
-        blocked = grid.blocked.copy()
+        blocked = grid.blocked
         h, w = blocked.shape
-        if 0 <= cells[0][0] < h and 0 <= cells[0][1] < w:
-            blocked[cells[0]] = 0
+        if 0 <= cells[0][0] < h and 0 <= cells[0][1] < w and blocked[cells[0]]:
+            cells[0] = nearest_free(blocked, cells[0]) or cells[0]
+            if blocked[cells[0]]:
+                blocked = blocked.copy()
+                blocked[cells[0]] = 0
         return any(not in_sight(blocked, a, b) for a, b in zip(cells[:-1], cells[1:]))
 
     def warm_up(self) -> None:

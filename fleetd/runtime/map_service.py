@@ -4,7 +4,9 @@ A thread takes frames from a `FrameSource` (the bus by default: the drone's comp
 computer, or the simulated camera), feeds them to the `MapBuilder` and hands each frame's
 robot fixes to a callback (the station publishes them to the agents).  Every
 ``layers_period_s`` of frame time it re-derives obstacles and occupancy; the API reads the
-newest `MapLayers`, which are immutable, so readers never wait for a frame.
+newest `MapLayers`, which are immutable, so readers never wait for a frame.  After a
+re-derivation, when ``mapping.tie.period_s`` has passed, `tie_to_slam` matches the leader's
+SLAM map on it (S5) and ties the map to the robots' world from the next layers on.
 
 The frame source keeps only the newest few frames: when the machine is slower than the
 camera, or the camera faster than ``max_frame_hz``, old frames are skipped rather than
@@ -24,6 +26,9 @@ import numpy as np
 from fleetd.config import StationConfig
 from fleetd.perception.camera_model import CameraModel
 from fleetd.frames import Frame, FrameSource
+from fleetd.mapping.map_tie import MapTie, TieOutcome
+from fleetd.mapping.occupancy import OccupancyGrid
+from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.map_builder import FramePlacement, MapBuilder, MapLayers
 
 log = logging.getLogger(__name__)
@@ -66,6 +71,7 @@ class MapService:
             camera = CameraModel(c.width_px, c.height_px, c.fx_px, c.fy_px)
         self.cfg = cfg.mapping
         self.builder = MapBuilder(cfg.mapping, cfg.map.bounds_m, camera)
+        self.tie = MapTie(cfg.mapping.tie.params())
         self.source = source
         self.on_placement = on_placement
         self.robots_xy = robots_xy
@@ -113,6 +119,31 @@ class MapService:
                     self.on_layers(layers)
                 except Exception:
                     log.exception("map layers callback failed")
+
+    def tie_to_slam(self, layers: MapLayers, slam_map: Callable[[int], MapSnapshot | OccupancyGrid | None]
+                    ) -> TieOutcome | None:
+        """S5, when due: match the leader's SLAM map on ``layers`` and, if it answers, tie the map to it
+        from the next layers on.  ``slam_map(keyframes)`` gives the SLAM's newest keyframes (drawn here,
+        at ``mapping.tie.res_m``) or its map itself, None while there is none."""
+        if not self.tie.due(layers.stamp_s):
+            return None
+        p = self.tie.params
+        local = slam_map(p.keyframes)
+        if local is None:
+            return None
+        std = 0.0
+        if isinstance(local, MapSnapshot):
+            returns = sum(int((np.hypot(*kf.points.T) < p.range_m).sum()) for kf in local.keyframes)
+            if returns < p.match.min_local_cells:       # too little to match: not worth drawing
+                return self.tie.refuse(layers.stamp_s, self.builder.tie,
+                                       f"the SLAM's newest keyframes have {returns} returns within "
+                                       f"{p.range_m:g} m (at least {p.match.min_local_cells} needed)")
+            std, local = local.std_m, local.occupancy(p.res_m, p.range_m).to_occupancy()
+        outcome = self.tie.match(local, layers, layers.stamp_s, std)
+        if outcome.tied:
+            with self._lock:
+                self.builder.set_tie(outcome.tie)
+        return outcome
 
     def run(self) -> None:
         period = 1.0 / self.cfg.max_frame_hz
@@ -181,4 +212,6 @@ class MapService:
                     "rejected": s.rejected_total, "rejected_by_reason": dict(s.rejected),
                     "markers_seen": s.markers_seen, "tiles": len(self.builder.mosaic.tiles), "hot_tiles": self.builder.mosaic.hot_tiles,
                     "memory_bytes": self.builder.mosaic.memory_bytes,
-                    "georef_offset_m": (g.tx_m, g.ty_m), "georef_frames": self.builder.fit.count}
+                    "georef_offset_m": (g.tx_m, g.ty_m), "georef_frames": self.builder.fit.count,
+                    "tie": self.builder.tie, "tie_last": self.tie.last, "ties": self.tie.tied,
+                    "tie_refusals": self.tie.refused}

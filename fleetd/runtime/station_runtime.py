@@ -58,9 +58,18 @@ class StationRuntime:
                                   self._on_map_layers)
 
     def _on_map_layers(self, layers) -> None:
-        """The drone map's obstacles go into the planning layer (routes through them are re-planned)."""
+        """The drone map's obstacles go into the planning layer (routes through them are re-planned);
+        when due, the map is tied to the leader's SLAM map (S5), off the station's lock."""
         with self.lock:
             self.station.on_map_layers(list(layers.obstacles_m), self.map.version, self.map.frames_used, self.now())
+        outcome = self.map.tie_to_slam(layers, self._slam_map)
+        if outcome is not None:
+            with self.lock:
+                self.station.on_map_tie(outcome, self.now())
+
+    def _slam_map(self, keyframes: int):
+        with self.lock:            # a snapshot: its map is drawn after the lock is let go
+            return self.station.slam_map(keyframes)
 
     def _robot_positions(self) -> list[tuple[float, float]]:
         with self.lock:

@@ -81,7 +81,7 @@ class SlamUpdate:
     loop_closed: bool           # a loop closure was accepted at this scan
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Keyframe:
     points: np.ndarray          # returns in the lidar's frame (n x 2, m), for matching
     angles_rad: np.ndarray      # the whole scan, for the map
@@ -283,18 +283,40 @@ class GraphSlam:
         return np.diag([st * st, st * st, sr * sr])
 
     # -- the map --------------------------------------------------------------------------
+    def occupancy(self, res_m: float | None = None, range_max_m: float | None = None,
+                  last: int | None = None) -> LogOddsGrid:
+        """The log-odds grid of every keyframe's scan (or the ``last`` ones') at its optimised pose
+        (beams up to ``use_range_m``)."""
+        return self.snapshot(last).occupancy(res_m, range_max_m)
+
+    def snapshot(self, last: int | None = None) -> "MapSnapshot":
+        """The keyframes (all, or the ``last`` ones) at their poses now: cheap to take, and the map
+        can be drawn from it on another thread while the SLAM goes on."""
+        first = 0 if last is None else max(0, len(self.keyframes) - last)
+        return MapSnapshot(tuple(self.keyframes[first:]), self.graph.poses[first:len(self.keyframes)].copy(), self.params)
+
+
+@dataclass(frozen=True)
+class MapSnapshot:
+    """Keyframes and their poses (k x 3) as they were; `occupancy` draws their map."""
+
+    keyframes: tuple[_Keyframe, ...]
+    poses: np.ndarray
+    params: SlamParams
+    std_m: float = 0.0            # how far the map frame may be off the world there (1-sigma, m), if known
+
     def occupancy(self, res_m: float | None = None, range_max_m: float | None = None) -> LogOddsGrid:
-        """The log-odds grid of every keyframe's scan at its optimised pose (beams up to ``use_range_m``)."""
+        """The log-odds grid of the keyframes' scans at their poses (beams up to ``use_range_m``)."""
         p = self.params
         res = res_m or p.res_m
         reach = min(range_max_m or p.use_range_m, p.use_range_m)
-        pts = [transform_points(tuple(self.graph.poses[k]), kf.points) for k, kf in enumerate(self.keyframes)]
-        allp = np.concatenate(pts + [self.graph.poses[:, :2]])
+        pts = [transform_points(tuple(pose), kf.points) for pose, kf in zip(self.poses, self.keyframes)]
+        allp = np.concatenate(pts + [self.poses[:, :2]])
         lo, hi = allp.min(axis=0) - 1.0, allp.max(axis=0) + 1.0
         shape = tuple(np.ceil((hi - lo)[::-1] / res).astype(int) + 1)
         grid = LogOddsGrid(shape, res, float(lo[0]), float(lo[1]), p.map)
-        for k, kf in enumerate(self.keyframes):
+        for pose, kf in zip(self.poses, self.keyframes):
             r = kf.ranges_m
             r = np.where(np.isnan(r) | (np.isfinite(r) & (r < reach)), r, np.inf)     # NaN: no beam
-            grid.integrate(tuple(self.graph.poses[k]), kf.angles_rad, np.minimum(r, reach), reach)
+            grid.integrate(tuple(pose), kf.angles_rad, np.minimum(r, reach), reach)
         return grid

@@ -19,20 +19,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fleetd.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+
 
 def returns_near(pose: tuple[float, float, float], angles_rad: np.ndarray, ranges_m: np.ndarray,
-                 points_xy: list[tuple[float, float]], radius_m: float) -> np.ndarray:
-    """Which beams of a scan taken at ``pose`` returned within ``radius_m`` of one of ``points_xy``
-    (world m): the returns off the group's own robots, which are not obstacles."""
+                 points_xy: list[tuple[float, float]], radius_m: float | list[float]) -> np.ndarray:
+    """Which beams of a scan taken at ``pose`` returned within ``radius_m`` (one for all, or one per
+    point) of one of ``points_xy`` (world m): the returns off the group's own robots, which are not
+    obstacles."""
     r = np.asarray(ranges_m, float)
     near = np.zeros(len(r), bool)
     if not points_xy:
         return near
+    radii = np.broadcast_to(np.asarray(radius_m, float), (len(points_xy),))
     ok = np.isfinite(r)
     a = pose[2] + np.asarray(angles_rad, float)
     px, py = pose[0] + np.where(ok, r, 0) * np.cos(a), pose[1] + np.where(ok, r, 0) * np.sin(a)
-    for x, y in points_xy:
-        near |= ok & (np.hypot(px - x, py - y) <= radius_m)
+    for (x, y), rad in zip(points_xy, radii):
+        near |= ok & (np.hypot(px - x, py - y) <= rad)
     return near
 
 
@@ -135,3 +139,10 @@ class LogOddsGrid:
 
     def unknown(self) -> np.ndarray:
         return ~(self.occupied() | self.free())
+
+    def to_occupancy(self) -> OccupancyGrid:
+        """The decided grid: occupied, free, or unknown where the evidence is neither (same cells)."""
+        cells = np.full(self.shape, UNKNOWN, np.int8)
+        cells[self.free()] = FREE
+        cells[self.occupied()] = OCCUPIED
+        return OccupancyGrid(self.res_m, self.x0_m, self.y0_m, cells)

@@ -272,6 +272,37 @@ class MapUpdated(Event):
 
 
 @dataclass(frozen=True)
+class MapTied(Event):
+    """S5 matched the leader's SLAM map on the drone map: the drone map's tie (survey -> world) is
+    now ``theta_deg``, ``scale``, (``tx_m``, ``ty_m``); the correction moved it ``correction_m``."""
+
+    kind: ClassVar[str] = "map_tied"
+    confidence: float
+    pairs: int
+    correction_m: float
+    theta_deg: float
+    scale: float
+    tx_m: float
+    ty_m: float
+
+    def summary(self) -> str:
+        return (f"drone map tied to the SLAM map (confidence {self.confidence:.2f}, {self.pairs} pairs): moved "
+                f"{self.correction_m:.2f} m; tie {self.theta_deg:+.2f} deg, x{self.scale:.3f}, "
+                f"({self.tx_m:+.2f}, {self.ty_m:+.2f}) m")
+
+
+@dataclass(frozen=True)
+class MapTieRefused(Event):
+    """S5 did not answer (or its answer was not believed): the tie is kept."""
+
+    kind: ClassVar[str] = "map_tie_refused"
+    reason: str
+
+    def summary(self) -> str:
+        return f"drone map not tied this time: {self.reason}"
+
+
+@dataclass(frozen=True)
 class CollisionReported(Event):
     """The simulator reports a contact beginning: robot ``a`` with ``b``, a robot or an obstacle
     (``what``: "robot", "obstacle" or "bounds", the world's edge)."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -152,10 +153,18 @@ class Group:
         """CAPT's synchronised lines (if any) have arrived."""
         return self.reform is not None and self.reform.finished(now)
 
-    def formation_slots(self, leader: RobotRecord, followers: list[RobotRecord], now: float) -> dict[str, Slot]:
-        """Keeping formation: each follower's slot around the leader's reported pose, moving with it."""
+    def formation_slots(self, leader: RobotRecord, followers: list[RobotRecord], now: float,
+                        reachable: Callable[[Point, Point, list[Point]], Point] | None = None) -> dict[str, Slot]:
+        """Keeping formation: each follower's slot around the leader's reported pose, moving with it;
+        ``reachable(slot, follower, other robots)`` (world m) moves a slot its follower cannot reach."""
         offsets = self.offsets(leader, followers, now)
         placed = self.formation.place(pose_of(leader), leader.state.v_mps, leader.state.omega_radps, offsets)
+        if reachable is not None:
+            where = {rec.robot_id: rec.xy for rec in followers}
+            everyone = {**where, leader.robot_id: leader.xy}
+            placed = {rid: (Pose(*reachable((pose.x, pose.y), where[rid],
+                                            [xy for r, xy in everyone.items() if r != rid]), pose.yaw), v, w)
+                      if rid in where else (pose, v, w) for rid, (pose, v, w) in placed.items()}
         slots = {rid: Slot(pose, v, w, self.cfg.follower_speed_mps) for rid, (pose, v, w) in placed.items()}
         self._record_errors(followers, slots)
         return slots

@@ -18,12 +18,12 @@ closure the SLAM drifts too, and the agent must weigh it so.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from agents.wire.messages import LidarScan, SlamFix
-from fleetd.slam.graph_slam import GraphSlam
+from fleetd.slam.graph_slam import GraphSlam, MapSnapshot
 from fleetd.slam.leader import LeaderSlamParams
 from fleetd.slam.log_odds import returns_near
 from fleetd.slam.se2 import Pose2, between, compose
@@ -53,6 +53,14 @@ class LeaderSlam:
     @property
     def pose(self) -> Pose2 | None:
         return None if self.slam is None else self.slam.pose
+
+    def local_map(self, keyframes: int) -> MapSnapshot | None:
+        """The SLAM's newest ``keyframes`` keyframes at their poses (world frame), with the 1-sigma of
+        its pose now, for S5: its map is drawn from it off the station's thread
+        (`MapSnapshot.occupancy`).  None before it has ten."""
+        if self.slam is None or len(self.slam.keyframes) < 10:
+            return None
+        return replace(self.slam.snapshot(last=keyframes), std_m=self._std())
 
     def on_scan(self, scan: LidarScan, believed: Pose2, robots_xy: list[tuple[float, float]],
                 believed_std_m: float = 0.0) -> SlamStep:

@@ -8,20 +8,30 @@ For each frame:
 2. **Working image.** The frame is resized to about the mosaic's resolution.
 3. **Registration (S1).** The mosaic is rendered through the prior into the working
    image's geometry and the frame registered against that view, with the rotation and
-   scale restricted around the prior.  The result corrects the prior.  A frame that
-   overlaps the mosaic too little is placed by its pose alone ("seeded"); one whose
+   scale restricted around the prior: Fourier–Mellin, cross-checked by ORB features with
+   RANSAC and falling back on them when its peak is weak (``mapping.registration =
+   "robust"``, `fleetd.mapping.feature_registration`), or Fourier–Mellin alone.  The
+   result corrects the prior.  A frame that overlaps the mosaic too little is placed by its pose alone ("seeded"); one whose
    registration fails, or corrects the prior by more than ``max_correction_m``, is
    rejected and counted, never blended.
 4. **Robots.** ArUco markers are detected in the full-resolution frame and located in the
    world through the corrected placement; their discs are cut out of the frame's weight.
 5. **Blend (S2)** into the tiled mosaic, and update the georeference fit.
 
+The georeference has two parts.  The fit (`fleetd.mapping.georeference`) takes the mosaic's
+plane to the *survey* frame: the world as the drone's telemetry sees it (its GNSS offset,
+its compass error).  The *tie* takes the survey frame to the world the robots localise in:
+S5's answer of the leader's SLAM map against this map (`fleetd.mapping.map_tie`), rotation,
+scale and shift; the identity until one is set (`set_tie`).  Priors are in the survey frame
+(telemetry), everything the builder gives out (placements, fixes, layers) in the world.
+
 `layers` derives obstacles (S3: colour model, contours, Douglas–Peucker) and the inflated
 occupancy grid from the current mosaic.
 
 Frames: a homography "A -> B" maps A's pixel (or metric) coordinates to B's.  ``plane``
-is the mosaic's own metric plane; ``world`` is ENU metres, ``plane -> world`` the
-georeference (`fleetd.mapping.georeference`).
+is the mosaic's own metric plane; ``survey`` is ENU metres as the drone's telemetry has
+them, ``world`` the robots' ENU metres; ``plane -> world`` (`plane_to_world`) is the
+georeference, the tie after the fit.
 """
 from __future__ import annotations
 
@@ -37,9 +47,11 @@ from fleetd.config import MappingConfig
 from fleetd.perception.camera_model import CameraModel, CameraPose, ground_homography
 from fleetd.mapping.frame import Frame
 from fleetd.mapping.douglas_peucker import simplify_closed
+from fleetd.mapping.feature_registration import register_robust
 from fleetd.mapping.georeference import GeoreferenceFit, Rigid2D
+from fleetd.mapping.map_matching import Similarity2D
 from fleetd.mapping.mosaic import Mosaic, MosaicGrid
-from fleetd.mapping.occupancy import OccupancyGrid, build_occupancy
+from fleetd.mapping.occupancy import OccupancyGrid, build_occupancy, rasterise, FREE, OCCUPIED, UNKNOWN
 from fleetd.mapping.registration import RegistrationFailed, register
 from fleetd.perception.markers import RobotFix, detect_markers, locate, robot_mask
 from fleetd.perception.obstacles import contours_px, obstacle_mask, polygon_area
@@ -73,6 +85,7 @@ class MapLayers:
     px_to_world: np.ndarray                # 3x3: image pixel (u, v, 1) -> world (x, y, 1)
     obstacles_m: tuple[np.ndarray, ...]    # polygons, world metres
     occupancy: OccupancyGrid | None
+    tie: Similarity2D = Similarity2D()     # survey -> world, as applied to the above
 
     def mosaic_bgra(self) -> np.ndarray:
         """The mosaic with an alpha channel: opaque where seen, transparent elsewhere."""
@@ -81,6 +94,21 @@ class MapLayers:
     def extent_m(self) -> tuple[float, float, float, float]:
         """x_min, y_min, x_max, y_max of the mosaic image in the world."""
         return _extent(self.seen.shape, self.px_to_world)
+
+    def obstacle_grid(self, box_m: tuple[float, float, float, float], res_m: float) -> OccupancyGrid:
+        """The obstacles, not inflated, over ``box_m`` (x0, y0, x1, y1, world metres) at ``res_m``:
+        occupied inside a polygon, free where the mosaic has seen, unknown elsewhere (S5's global map)."""
+        x0, y0, x1, y1 = box_m
+        rows, cols = max(1, int(math.ceil((y1 - y0) / res_m))), max(1, int(math.ceil((x1 - x0) / res_m)))
+        cell_to_world = np.array([[res_m, 0.0, x0 + res_m / 2], [0.0, res_m, y0 + res_m / 2], [0.0, 0.0, 1.0]])
+        cell_to_px = np.linalg.inv(self.px_to_world) @ cell_to_world
+        seen = cv2.warpAffine(self.seen.astype(np.uint8), cell_to_px[:2], (cols, rows),
+                              flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_CONSTANT,
+                              borderValue=0) > 0
+        cells = np.full((rows, cols), UNKNOWN, np.int8)
+        cells[seen] = FREE
+        cells[rasterise((rows, cols), res_m, x0, y0, list(self.obstacles_m)) > 0] = OCCUPIED
+        return OccupancyGrid(res_m, x0, y0, cells)
 
     def obstacle_records(self) -> list[dict]:
         """The obstacles as ``{"id", "polygon_m", "area_m2"}`` (millimetre rounding), for JSON."""
@@ -158,12 +186,22 @@ class MapBuilder:
         self.camera = camera
         self.unposed_m_per_px = unposed_m_per_px or cfg.res_m
         self.fit = GeoreferenceFit()
-        self.georef = Rigid2D()
+        self.georef = Rigid2D()              # plane -> survey (telemetry's world)
+        self.tie = Similarity2D()            # survey -> world (S5)
         self.stats = MapStats()
         self._prev_work_to_px: np.ndarray | None = None   # placement of the last unposed frame
         # Variance of the mosaic's placement against the world where the newest frame is (m², rad²).
         self._chain_var = cfg.pose_std_m ** 2
         self._chain_var_yaw = math.radians(cfg.yaw_std_deg) ** 2
+
+    # -- georeference ----------------------------------------------------------------------
+    def plane_to_world(self) -> np.ndarray:
+        """3x3: the mosaic's plane (metres) -> world (ENU metres), the tie after the fit."""
+        return self.tie.matrix() @ self.georef.matrix()
+
+    def set_tie(self, tie: Similarity2D) -> None:
+        """The survey -> world transform from now on (S5's answer); the next layers use it."""
+        self.tie = tie
 
     # -- frames --------------------------------------------------------------------------
     def add_frame(self, frame: Frame, robots_xy: Sequence[tuple[float, float]] = ()) -> FramePlacement:
@@ -213,7 +251,7 @@ class MapBuilder:
         else:
             self._prev_work_to_px = placed
         image_to_plane = px_to_plane @ placed @ np.linalg.inv(work_to_frame)
-        image_to_world = self.georef.matrix() @ image_to_plane
+        image_to_world = self.plane_to_world() @ image_to_plane
         # How well this frame is placed: the filter's variance, and its heading error acting at a lever arm.
         placement_std = math.sqrt(self._chain_var) if frame.has_pose else self.cfg.pose_std_m
         rotation_std = math.sqrt(self._chain_var_yaw + self.cfg.attitude_std_rad ** 2)
@@ -265,7 +303,7 @@ class MapBuilder:
             return None
         mask = robot_mask(shape, sightings, scale, self.cfg.robot_mask_sides)
         if robots_xy:
-            work_to_world = self.georef.matrix() @ self.grid.px_to_plane() @ predicted
+            work_to_world = self.plane_to_world() @ self.grid.px_to_plane() @ predicted
             world_to_work = np.linalg.inv(work_to_world)
             cx, cy = (shape[1] - 1) / 2.0, (shape[0] - 1) / 2.0
             gsd = math.dist(_apply(work_to_world, cx, cy), _apply(work_to_world, cx + 1.0, cy))
@@ -287,8 +325,12 @@ class MapBuilder:
             work = _fade_out(cv2.cvtColor(work, cv2.COLOR_BGR2GRAY).astype(np.float32), mask)
         tol_rot = self.cfg.rotation_tol_deg if posed else 3 * self.cfg.rotation_tol_deg
         tol_scale = self.cfg.scale_tol if posed else 2 * self.cfg.scale_tol
-        s = register(a, work, rotation_prior_deg=0.0, rotation_tol_deg=tol_rot, scale_prior=1.0, scale_tol=tol_scale,
+        prior = dict(rotation_prior_deg=0.0, rotation_tol_deg=tol_rot, scale_prior=1.0, scale_tol=tol_scale,
                      min_confidence=self.cfg.min_confidence)
+        if self.cfg.registration == "robust":   # a working image is small: 1000 keypoints cover it
+            s = register_robust(a, work, features=1000, **prior)
+        else:
+            s = register(a, work, **prior)
         h, w = a.shape
         m = np.vstack([s.matrix(((w - 1) / 2.0, (h - 1) / 2.0)), [0.0, 0.0, 1.0]])
         # The frame shows the view's content moved by m: a working pixel q shows what the view has at m^-1 q.
@@ -332,7 +374,7 @@ class MapBuilder:
         seen = weight > SEEN_WEIGHT
         res = self.cfg.res_m
         shift = np.array([[1.0, 0.0, u0], [0.0, 1.0, v0], [0.0, 0.0, 1.0]])
-        px_to_world = self.georef.matrix() @ self.grid.px_to_plane() @ shift
+        px_to_world = self.plane_to_world() @ self.grid.px_to_plane() @ shift
         mask = obstacle_mask(image, seen, res, self.cfg.obstacles.params())
         tol_px = self.cfg.simplify_tol_m / res
         polygons = []
@@ -344,7 +386,7 @@ class MapBuilder:
             if polygon_area(world) >= max(self.cfg.obstacles.min_area_m2, 1e-6):
                 polygons.append(world)
         occupancy = self._occupancy(seen, px_to_world, polygons)
-        return MapLayers(stamp_s, res, image, seen, px_to_world, tuple(polygons), occupancy)
+        return MapLayers(stamp_s, res, image, seen, px_to_world, tuple(polygons), occupancy, self.tie)
 
     def _occupancy(self, seen: np.ndarray, px_to_world: np.ndarray, polygons: list[np.ndarray]) -> OccupancyGrid:
         occ = self.cfg.occupancy

@@ -16,11 +16,14 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+import cv2
 import numpy as np
 
 from agents.geometry import Pose
 from fleetd.config import StationConfig
+from fleetd.formation.slot_clearance import reachable_place
 from fleetd.mapping.local_layer import LocalLayer
+from fleetd.mapping.occupancy import rasterise
 from fleetd.mapping.world_map import GoalRejected, WorldMap
 from fleetd.planning import PlanningError, make_planner
 from fleetd.planning.planner import PlanInfo
@@ -48,6 +51,7 @@ class LeaderRoute:
             self.layer = LocalLayer(g.blocked.shape, g.res_m, g.x0_m, g.y0_m, pc.inflate_m, pc.lidar_min_hits,
                                     pc.lidar_robot_clearance_m)
         self._layer_seen = 0          # the layer's version the route was last checked against
+        self._world_cells: np.ndarray | None = None   # the world map's obstacles on the layer's cells
         self.waypoints: list[Point] = []
         self.trajectory: Trajectory | None = None
         self._traj_tau = 0.0          # trajectory time reached (s), advanced slower when followers lag
@@ -89,12 +93,13 @@ class LeaderRoute:
                                             f"{' and '.join(layer.sources_near(r, c))}")
 
     # -- what the leader's lidar and the drone map saw ------------------------------------
-    def add_scan(self, leader: Pose, angle_min_rad: float, angle_increment_rad: float, ranges_m: np.ndarray,
-                 range_max_m: float, robots: list[Point]) -> None:
-        """A scan from the leader at ``leader``; returns near ``robots`` (the group) are not obstacles."""
+    def add_scan(self, pose: Pose, angle_min_rad: float, angle_increment_rad: float, ranges_m: np.ndarray,
+                 range_max_m: float, robots: list[Point], margins_m: list[float] | None = None) -> None:
+        """A scan taken at ``pose`` (the leader's, or a follower's); returns near ``robots`` (the rest
+        of the group, each ``margins_m`` more unsure) are not obstacles."""
         if self.layer is not None:
-            self.layer.add_scan((leader.x, leader.y, leader.yaw), angle_min_rad, angle_increment_rad, ranges_m,
-                                range_max_m, robots)
+            self.layer.add_scan((pose.x, pose.y, pose.yaw), angle_min_rad, angle_increment_rad, ranges_m,
+                                range_max_m, robots, margins_m)
 
     def set_drone_obstacles(self, polygons_m: list) -> None:
         if self.layer is not None and self.cfg.planning.drone_obstacles:
@@ -104,6 +109,29 @@ class LeaderRoute:
         """The obstacle cells the lidar and the drone map added (not inflated)."""
         layer = self.layer
         return [layer.lidar_mask(), layer.drone.astype(bool)] if layer is not None else []
+
+    def reachable_slot(self, slot_xy: Point, follower_xy: Point, others_xy: list[Point] = ()) -> Point:
+        """A follower's slot (world m) moved, when it must be, to the nearest place clear of every
+        obstacle the station knows by ``mission.slot_clearance_m`` and in the follower's straight
+        sight past the obstacles and the other robots (``others_xy``)
+        (`fleetd.formation.slot_clearance`); as it is without a grid or with the clearance 0."""
+        layer, m = self.layer, self.cfg.mission
+        if layer is None or m.slot_clearance_m <= 0:
+            return slot_xy
+        if self._world_cells is None:
+            self._world_cells = rasterise(layer.shape, layer.res_m, layer.x0_m, layer.y0_m,
+                                          [ob.polygon.array for ob in self.world.obstacles])
+        clear = layer.clearance(self._world_cells, m.slot_clearance_m)
+        solid = layer.clearance(self._world_cells, min(m.robot_radius_m, m.slot_clearance_m))
+        if others_xy:                  # a robot in the way blocks the sight as a rock does
+            solid = solid.copy()
+            r_px = max(1, int(round(2 * m.robot_radius_m / layer.res_m)))
+            for x, y in others_xy:
+                centre = (int((x - layer.x0_m) / layer.res_m), int((y - layer.y0_m) / layer.res_m))
+                cv2.circle(solid.view(np.uint8), centre, r_px, 1, -1)
+        got = reachable_place(slot_xy, follower_xy, clear, solid, layer.res_m, layer.x0_m, layer.y0_m,
+                              m.slot_max_shift_m)
+        return slot_xy if got is None else got
 
     def overlay(self):
         """The cells the lidar and the drone map blocked, over the planning grid (None without a grid)."""

@@ -19,7 +19,9 @@ What the group does in each coordinator state:
   success_p.
 * keep_formation: the leader is sent along its route to the current goal at a speed that
   drops while followers lag; followers are told ``movement`` towards their slots around the
-  leader (rigid, or along its trail).  With ``mission.formation_auto`` the shape is chosen
+  leader (rigid, or along its trail), each moved, when it must be, to a place clear of the
+  obstacles the station knows and in its follower's sight (``mission.slot_clearance_m``: a slot
+  in or behind a rock would stall the follower, and the leader waiting for it).  With ``mission.formation_auto`` the shape is chosen
   from the room ahead; a change fires ``transformation`` (back to reform).  At the last
   goal, once every robot holds its slot -> success_m, the mission is done.
 """
@@ -44,9 +46,11 @@ from agents.wire.messages import (
 )
 from fleetd.config import StationConfig
 from fleetd.coordinator import CoordinatorInput, CoordinatorState
+from fleetd.mapping.map_tie import TieOutcome
 from fleetd.mapping.world_map import GoalRejected
+from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, MapUpdated, OperatorCommand, goals_text
+from fleetd.station.events import EventLog, GoalRefused, MapTied, MapTieRefused, MapUpdated, OperatorCommand, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -55,6 +59,11 @@ from fleetd.station.route import LeaderRoute
 from fleetd.station.safety import Safety
 
 CS, CI = CoordinatorState, CoordinatorInput
+
+
+def _std_m(rec: RobotRecord) -> float:
+    """1-sigma of a robot's reported position (m), the larger axis; 0 before it reported."""
+    return math.sqrt(max(rec.state.var_x_m2, rec.state.var_y_m2)) if rec.state is not None else 0.0
 __all__ = ["CommandRefused", "Station", "StationOutput"]
 
 
@@ -194,23 +203,44 @@ class Station:
     def on_scan(self, scan: LidarScan, now: float) -> SlamFix | None:
         """The leader's lidar: the SLAM (S4) corrects the pose it was taken at, and returns that are not
         the group go into the planning layer (S7) at that pose.  Returns the SLAM fix for the leader's
-        agent, if any.  Dropped while a robot online has not reported where it is (its returns would
-        become an obstacle)."""
+        agent, if any.  A follower's scan goes into the planning layer at its own pose.  Dropped while a
+        robot online has not reported where it is (its returns would become an obstacle)."""
         leader = self.fleet.leader()
-        if leader is None or scan.robot_id != leader.robot_id or not self.fleet.all_reported():
+        if leader is None or not self.fleet.all_reported():
             return None
-        robots = [r.xy for r in self.fleet.robots.values() if r.state is not None and r.robot_id != leader.robot_id]
+        if scan.robot_id != leader.robot_id:
+            self._follower_scan(scan)
+            return None
         believed = pose_of(leader) if scan.pose is None else Pose(scan.pose.x_m, scan.pose.y_m, scan.pose.yaw_rad)
+        std = _std_m(leader)
         fix = None
         if self.slam is not None:
-            std = math.sqrt(max(leader.state.var_x_m2, leader.state.var_y_m2)) if leader.state is not None else 0.0
+            robots, _ = self._group_seen_by(leader.robot_id, 0.0)
             step = self.slam.on_scan(scan, (believed.x, believed.y, believed.yaw), robots, std)
             fix = step.fix
             if step.std_m < std:      # over open ground the SLAM only dead-reckons: the GPS-fused pose is surer
-                believed = Pose(*step.pose)
+                believed, std = Pose(*step.pose), step.std_m
+        robots, margins = self._group_seen_by(leader.robot_id, std)
         self.route.add_scan(believed, scan.angle_min_rad, scan.angle_increment_rad, np.asarray(scan.ranges_m),
-                            scan.range_max_m, robots)
+                            scan.range_max_m, robots, margins)
         return fix
+
+    def _follower_scan(self, scan: LidarScan) -> None:
+        """A follower's scan into the planning layer at the pose it was taken at (``planning.follower_scans``)."""
+        rec = self.fleet.robots.get(scan.robot_id)
+        if not self.cfg.planning.follower_scans or rec is None or rec.state is None:
+            return
+        pose = pose_of(rec) if scan.pose is None else Pose(scan.pose.x_m, scan.pose.y_m, scan.pose.yaw_rad)
+        robots, margins = self._group_seen_by(scan.robot_id, _std_m(rec))
+        self.route.add_scan(pose, scan.angle_min_rad, scan.angle_increment_rad, np.asarray(scan.ranges_m),
+                            scan.range_max_m, robots, margins)
+
+    def _group_seen_by(self, scanner_id: str, scanner_std_m: float) -> tuple[list[Point], list[float]]:
+        """The other robots' reported positions, and how much farther than the layer's clearance a
+        return off each may land: 2 sigma of its position and the scanner's together (a leader on a
+        poor GPS is not where a follower's scan expects it, and must not become an obstacle)."""
+        others = [r for r in self.fleet.robots.values() if r.state is not None and r.robot_id != scanner_id]
+        return [r.xy for r in others], [2.0 * math.hypot(_std_m(r), scanner_std_m) for r in others]
 
     def on_drone_obstacles(self, polygons_m: list) -> None:
         """The drone map's obstacles (world metres), each time fleetd re-derives them: into the planning
@@ -221,6 +251,20 @@ class Station:
         """The drone map re-derived its layers: its obstacles go into the planning layer, and it is logged."""
         self.on_drone_obstacles(obstacles_m)
         self.events.record(MapUpdated(version, len(obstacles_m), frames_used), now)
+
+    def slam_map(self, keyframes: int) -> MapSnapshot | None:
+        """The leader's recent SLAM keyframes (S4, world frame), to tie the drone map to (S5); None without."""
+        return None if self.slam is None else self.slam.local_map(keyframes)
+
+    def on_map_tie(self, outcome: TieOutcome, now: float) -> None:
+        """What became of an attempt to tie the drone map to the SLAM map: logged."""
+        t = outcome.tie
+        if outcome.tied:
+            self.events.record(MapTied(round(outcome.confidence, 3), outcome.pairs, round(outcome.correction_m, 3),
+                                       round(math.degrees(t.theta_rad), 3), round(t.scale, 4), round(t.tx_m, 3),
+                                       round(t.ty_m, 3)), now)
+        else:
+            self.events.record(MapTieRefused(outcome.reason), now)
 
     def camera_fixes(self, placement, drone_id: str) -> list[CameraFix]:
         """The camera fix (S11) of each robot a placed frame saw, by the marker its agent announced."""
@@ -283,7 +327,7 @@ class Station:
                 self._take_shape(pick, now, "auto")
                 return self._reform(leader, now)
 
-        slots = self.group.formation_slots(leader, followers, now)
+        slots = self.group.formation_slots(leader, followers, now, self.route.reachable_slot)
         factor = self.group.leader_speed_factor()
         at_goal = self.mission.on_last_goal and lp.distance_to(*goal) <= m.goal_tolerance_m
         if at_goal:   # arrived: hold here, facing as now (the bearing to a point this close is noise)

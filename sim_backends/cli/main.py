@@ -30,10 +30,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return 2
         scenario = scenario.model_copy(update={"world": scenario.world.model_copy(update={"prior": args.prior})})
+    if args.station_set and not args.headless:
+        print("fleet-sim run: --station-set is for --headless runs", file=sys.stderr)
+        return 2
     if args.headless:
         from sim_backends.runtime.inprocess import InProcessRuntime
 
-        metrics = InProcessRuntime(scenario, seed=args.seed).run(args.time_limit)
+        overrides = {}
+        for item in args.station_set:
+            key, sep, value = item.partition("=")
+            if not sep or not key:
+                print(f"fleet-sim run: --station-set {item!r}: expected KEY=VALUE", file=sys.stderr)
+                return 2
+            try:
+                overrides[key] = json.loads(value)
+            except json.JSONDecodeError:
+                overrides[key] = value          # a bare word is a string
+        try:
+            runtime = InProcessRuntime(scenario, seed=args.seed, station_overrides=overrides)
+        except ConfigError as exc:
+            print(f"fleet-sim run: {exc}", file=sys.stderr)
+            return 2
+        metrics = runtime.run(args.time_limit)
         print(json.dumps(metrics.as_dict()))
         return 0 if metrics.success else 1
     from sim_backends.runtime.launch import run_demo
@@ -141,6 +159,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--seed", type=int, help="override the scenario's seed")
     run.add_argument("--prior", choices=("none", "bounds", "full"),
                      help="override what the station is told beforehand (the scenario's world.prior; --headless)")
+    run.add_argument("--station-set", action="append", default=[], metavar="KEY=VALUE",
+                     help="set a station config key for a --headless run, dotted, the value JSON or a word "
+                          "(e.g. mapping.tie.enabled=false); repeatable")
     run.add_argument("--time-limit", type=float, help="override the scenario's time limit (simulated s)")
     run.add_argument("--speed", type=float, help="speed factor of the distributed run (default: the scenario's)")
     run.add_argument("--port", type=int, default=8080, help="fleetd API port of the distributed run")

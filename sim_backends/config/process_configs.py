@@ -8,13 +8,16 @@ from __future__ import annotations
 
 from agents.config.bus import BusConfig
 from agents.config import AgentConfig, ControlConfig, InitialPose, LimitsConfig
-from agents.config.loading import parse_config
+from agents.config.loading import ConfigError, parse_config
 from fleetd.config import CameraConfig, StationConfig
 from sim_backends.config.scenario import RobotSpec, Scenario
 
 
 def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: str = "sim",
-                       api_port: int = 8080, drone_url: str | None = None, speed_factor: float = 1.0) -> StationConfig:
+                       api_port: int = 8080, drone_url: str | None = None, speed_factor: float = 1.0,
+                       overrides: dict[str, object] | None = None) -> StationConfig:
+    """The station's config for a scenario; ``overrides`` set dotted keys on top
+    (``{"mapping.tie.enabled": False}``), checked like a config file's."""
     m = scenario.mission
     prior = scenario.prior_map()
     raw = {
@@ -33,6 +36,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
                     "follower_speed_mps": min(r.limits.v_max_mps for r in scenario.robots),
                     "formation_auto": m.formation_auto, "formation_preference": list(m.formation_preference),
                     "reform_mode": m.reform_mode, "formation_frame": m.formation_frame,
+                    "slot_clearance_m": m.slot_clearance_m,
                     "robot_radius_m": max(r.radius_m for r in scenario.robots)},
     }
     if drone_url and scenario.drone is not None:
@@ -44,11 +48,20 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
             "camera": cam.model_dump(include=set(CameraConfig.model_fields)),
         }
     if scenario.drone is not None:
-        # The simulated telemetry is exact; what the frames' unreported attitude jitter adds on the
-        # ground, at a typical 30 m, is what the map should expect of it.
+        # The simulated telemetry is exact but for its constant errors (drone.telemetry_*, which the
+        # S5 tie takes out); what the frames' unreported attitude jitter adds on the ground, at a
+        # typical 30 m, is what the map should expect of it.
         cam = scenario.drone.camera
         jitter_m = cam.jitter_rad * 30.0
         raw["mapping"] = {"pose_std_m": max(jitter_m, 0.05), "yaw_std_deg": 0.3, "attitude_std_rad": cam.jitter_rad}
+    for key, value in (overrides or {}).items():
+        *path, last = key.split(".")
+        node = raw
+        for part in path:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"scenario {scenario.scenario.name}: station override {key}: {part} is not a table")
+        node[last] = value
     return parse_config(raw, StationConfig, source=f"scenario {scenario.scenario.name}")
 
 

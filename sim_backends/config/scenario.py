@@ -29,6 +29,9 @@ class ObstacleSpec(FrozenConfig):
     polygon_m: Annotated[list[Point], Field(min_length=3)]
     # Simulated seconds at which the obstacle appears (0: there from the start).
     appear_at_s: float = Field(default=0.0, ge=0)
+    # False: the drone's camera does not show it (under a canopy, or too low and dull to tell from
+    # the ground); the lidar still does.
+    seen_from_air: bool = True
 
 
 class WorldSpec(FrozenConfig):
@@ -150,6 +153,11 @@ class DroneSpec(FrozenConfig):
     yaw_rad: float = 0.0
     limits: DroneLimitsSpec = DroneLimitsSpec()
     battery: BatterySpec = BatterySpec()
+    # The drone's telemetry errors, constant over a flight: its GNSS receiver's offset from the
+    # robots' frame (x, y, m) and its compass's heading error (deg).  Its frames' headers carry
+    # them; the station's tie of the drone map to the leader's SLAM map (S5) takes them out.
+    telemetry_offset_m: tuple[float, float] = (0.0, 0.0)
+    telemetry_yaw_deg: float = Field(default=0.0, ge=-30, le=30)
 
 
 class MissionSpec(FrozenConfig):
@@ -170,6 +178,8 @@ class MissionSpec(FrozenConfig):
     formation_preference: tuple[str, ...] = ("wedge", "column")
     # How followers move while re-forming (S12): direct, yield (the thesis's rule) or capt.
     reform_mode: Literal["direct", "yield", "capt"] = "direct"
+    # The station's mission.slot_clearance_m: slots a follower cannot reach give way (0: off).
+    slot_clearance_m: float = Field(default=0.0, ge=0)
 
 
 class Scenario(FrozenConfig):

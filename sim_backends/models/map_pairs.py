@@ -28,6 +28,7 @@ class MapPair:
     local: OccupancyGrid
     truth: Similarity2D           # local frame -> global (world) frame
     overlap: float
+    boxes: tuple[np.ndarray, ...] = ()   # the world's obstacles (4 x 2 corners each, world m)
 
 
 def random_boxes(rng: np.random.Generator, world_m: tuple[float, float], count: int) -> list[np.ndarray]:
@@ -93,7 +94,7 @@ def map_pair(rng: np.random.Generator, local_centre_x: float | None = None, worl
         lcells[ij[:, 1], ij[:, 0]] = OCCUPIED
     local = OccupancyGrid(lres, float(lo[0]), float(lo[1]), lcells)
     overlap = float((world_pts[:, 0] < global_width_m).mean()) if len(world_pts) else 0.0
-    return MapPair(glob, local, truth, overlap)
+    return MapPair(glob, local, truth, overlap, tuple(boxes))
 
 
 def _inside(box: np.ndarray, x: float, y: float) -> bool:

@@ -15,11 +15,12 @@ import numpy as np
 from agents.agent import Agent
 from agents.wire.messages import RobotRole
 from fleetd.coordinator import CoordinatorState
+from fleetd.mapping.occupancy import OCCUPIED, UNKNOWN, rasterise
 from fleetd.station import Station
-from fleetd.station.events import CoordinatorTransition
+from fleetd.station.events import CollisionReported, CoordinatorTransition
 from sim_backends.config.process_configs import agent_config_for, station_config_for
 from sim_backends.adapters.inprocess_driver import InProcessDriver
-from sim_backends.world.metrics import FormationErrorStats, time_in_states
+from sim_backends.world.metrics import FormationErrorStats, occupancy_iou, outline, time_in_states
 from sim_backends.config.scenario import Scenario
 from sim_backends.world import SimWorld
 
@@ -55,6 +56,13 @@ class MissionMetrics:
     estimator: str = "ekf"                   # the agents' localisation filter
     localisation_rms_m: float = 0.0          # every robot's estimate against the truth, RMS over the run
     localisation_heading_rms_deg: float = 0.0
+    # The maps against the world at the end (`metrics.occupancy_iou`, planning-grid cells, 1 cell of
+    # tolerance): the leader's lidar map against the obstacles' outlines, the drone's against the
+    # obstacles its camera shows.  None: no such map.
+    lidar_map_iou: float | None = None
+    drone_map_iou: float | None = None
+    map_ties: int = 0                        # S5 ties of the drone map to the SLAM map, and refusals
+    map_tie_refusals: int = 0
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -63,13 +71,15 @@ class MissionMetrics:
 
 class InProcessRuntime:
     def __init__(self, scenario: Scenario, seed: int | None = None, agent_hz: float = 25.0, station_hz: float = 20.0,
-                 with_drone: bool = True, estimator: str | None = None, camera_fixes: bool = True):
+                 with_drone: bool = True, estimator: str | None = None, camera_fixes: bool = True,
+                 station_overrides: dict[str, object] | None = None):
         """``estimator`` overrides every agent's (``fusion.estimator``); ``camera_fixes`` False keeps
-        the drone's sightings from the agents (the map is still built)."""
+        the drone's sightings from the agents (the map is still built); ``station_overrides`` set
+        dotted keys of the station's config (`station_config_for`)."""
         self.scenario = scenario
         self.seed = scenario.scenario.seed if seed is None else seed
         self.world = SimWorld(scenario, np.random.default_rng(self.seed))
-        cfg = station_config_for(scenario, clock="sim")
+        cfg = station_config_for(scenario, clock="sim", overrides=station_overrides)
         self.station = Station(cfg, stopwatch=time.perf_counter)
         self.drone = None
         if scenario.drone is not None and with_drone:
@@ -104,6 +114,8 @@ class InProcessRuntime:
         self._tick += 1
         out = self.world.step(self.dt)
         now = self.world.t
+        for ev in out.collisions:          # as the station records them from the bus
+            self.station.events.record(CollisionReported(ev.a, ev.b, ev.what), now)
         for rid, sensor, msg in out.sensors:
             self.drivers[rid].deliver(sensor, msg)
         if self.drone is not None and self.station.coordinator.state is not CoordinatorState.INITIAL:
@@ -199,4 +211,30 @@ class InProcessRuntime:
             estimator=next(iter(self.agents.values())).fusion.cfg.estimator,
             localisation_rms_m=math.sqrt(self._loc_sq_m2 / max(self._loc_n, 1)),
             localisation_heading_rms_deg=math.degrees(math.sqrt(self._loc_sq_rad2 / max(self._loc_n, 1))),
+            **self._map_agreement(),
         )
+
+    def _map_agreement(self) -> dict:
+        """The IoU figures of the leader's and the drone's maps, and the drone map's S5 ties."""
+        out: dict = {}
+        layer = self.station.route.layer
+        if layer is None:
+            return out
+        res, x0, y0 = layer.res_m, layer.x0_m, layer.y0_m
+
+        def truth(obstacles, shape):
+            return rasterise(shape, res, x0, y0, [poly.array for _, poly in obstacles]) > 0
+
+        lidar = layer.lidar
+        if lidar.scans:
+            out["lidar_map_iou"] = occupancy_iou(lidar.occupied(), ~lidar.unknown(),
+                                                 outline(truth(self.world.active_obstacles(), lidar.shape)))
+        if self.drone is not None:
+            out["map_ties"], out["map_tie_refusals"] = self.drone.map.tie.tied, self.drone.map.tie.refused
+            layers = self.drone.map.layers
+            if layers is not None:
+                rows, cols = layer.shape
+                grid = layers.obstacle_grid((x0, y0, x0 + cols * res, y0 + rows * res), res)
+                out["drone_map_iou"] = occupancy_iou(grid.cells == OCCUPIED, grid.cells != UNKNOWN,
+                                                     truth(self.world.obstacles_from_air(), grid.shape))
+        return out

@@ -100,7 +100,7 @@ class InProcessDrone:
             log.debug("drone: %s", exc)
 
     def _frame(self, now: float, world: SimWorld, station: Station) -> list[CameraFix]:
-        obstacles = [(name, poly.array) for name, poly in world.active_obstacles()]
+        obstacles = [(name, poly.array) for name, poly in world.obstacles_from_air()]
         robots = [(rid, r.state.x, r.state.y, r.state.yaw) for rid, r in world.robots.items()]
         header, jpeg = self.camera.frame(now, self.autopilot.state, obstacles, robots)
         image = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
@@ -112,4 +112,7 @@ class InProcessDrone:
         if self.map.version != self._version and self.map.layers is not None:
             self._version = self.map.version
             station.on_map_layers(list(self.map.layers.obstacles_m), self.map.version, self.map.frames_used, now)
+            outcome = self.map.tie_to_slam(self.map.layers, station.slam_map)
+            if outcome is not None:
+                station.on_map_tie(outcome, now)
         return station.camera_fixes(placement, header.drone_id)

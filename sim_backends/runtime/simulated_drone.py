@@ -35,7 +35,7 @@ class SimulatedDrone:
         if now + 1e-9 < self._next_frame:
             return None
         self._next_frame = max(self._next_frame + 1.0 / self.camera.spec.rate_hz, now)
-        obstacles = [(name, poly.array) for name, poly in world.active_obstacles()]
+        obstacles = [(name, poly.array) for name, poly in world.obstacles_from_air()]
         robots = [(rid, r.state.x, r.state.y, r.state.yaw) for rid, r in world.robots.items()]
         header, jpeg = self.camera.frame(now, self.autopilot.state, obstacles, robots)
         return pack_frame(header, jpeg)

@@ -1,6 +1,8 @@
 """`CameraFeed`: the simulated drone camera as a sensor of the world, producing JPEG frames with headers."""
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
@@ -19,6 +21,9 @@ class CameraFeed:
         spec = scenario.drone.camera
         self.spec = spec
         self.drone_id = scenario.drone.id
+        # what the headers report is the drone's telemetry: the truth plus its constant errors
+        self.telemetry_offset_m = scenario.drone.telemetry_offset_m
+        self.telemetry_yaw_rad = math.radians(scenario.drone.telemetry_yaw_deg)
         self.model = CameraModel(spec.width_px, spec.height_px, spec.fx_px, spec.fy_px)
         x0, y0, x1, y1 = scenario.world.bounds_m
         p = TEXTURE_PAD_M
@@ -47,7 +52,8 @@ class CameraFeed:
         image, _ = self.camera.render(pose, self._ground, marks, self.rng, exposure)
         ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, self.spec.jpeg_quality])
         self.seq += 1
-        header = CameraFrameHeader(stamp_s=now, drone_id=self.drone_id, seq=self.seq, x_m=drone.x, y_m=drone.y,
-                                   z_m=height, yaw_rad=drone.yaw, roll_rad=drone.roll, pitch_rad=drone.pitch,
-                                   intrinsics=self.intrinsics)
+        ox, oy = self.telemetry_offset_m
+        header = CameraFrameHeader(stamp_s=now, drone_id=self.drone_id, seq=self.seq, x_m=drone.x + ox,
+                                   y_m=drone.y + oy, z_m=height, yaw_rad=drone.yaw + self.telemetry_yaw_rad,
+                                   roll_rad=drone.roll, pitch_rad=drone.pitch, intrinsics=self.intrinsics)
         return header, jpeg.tobytes()

@@ -4,6 +4,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
+import numpy as np
+
 from agents.geometry import Pose
 from agents.wire.messages import SimTruth
 from fleetd.formation.trail import Trail
@@ -63,3 +66,27 @@ def time_in_states(transitions, t_end_s: float, initial: str = "initial") -> dic
         end = nxt[0] if nxt is not None else t_end_s
         out[target] = round(out.get(target, 0.0) + max(0.0, end - t0), 3)
     return out
+
+
+def occupancy_iou(occupied: np.ndarray, known: np.ndarray, truth: np.ndarray, tolerance_cells: int = 1) -> float | None:
+    """How well a map's occupied cells agree with the true ones: intersection over union, judged
+    where the map knows something (``known``, grown by the tolerance), a cell counting as right
+    when it lies within ``tolerance_cells`` of the other side's (a lidar return falls in the cell
+    just outside a wall as often as in the wall's).  True positives are the map's occupied cells
+    near a true one; false positives the others; false negatives the true cells in the judged area
+    with no occupied cell near them.  All three boolean grids share their cells.  None when there
+    is nothing to judge (no occupied cell on either side)."""
+    k = np.ones((2 * tolerance_cells + 1,) * 2, np.uint8)
+    grow = (lambda m: cv2.dilate(m.astype(np.uint8), k) > 0) if tolerance_cells > 0 else (lambda m: m.astype(bool))
+    judged = grow(known)
+    truth = truth & judged
+    tp = int(np.count_nonzero(occupied & grow(truth)))
+    fp = int(np.count_nonzero(occupied)) - tp
+    fn = int(np.count_nonzero(truth & ~grow(occupied)))
+    return tp / (tp + fp + fn) if tp + fp + fn else None
+
+
+def outline(cells: np.ndarray) -> np.ndarray:
+    """The boundary cells of a filled mask (those with a 4-neighbour outside it): what a lidar can hit."""
+    m = cells.astype(np.uint8)
+    return (m > 0) & ~(cv2.erode(m, np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8), borderValue=0) > 0)

@@ -85,6 +85,10 @@ class SimWorld:
     def active_obstacles(self) -> list[tuple[str, Polygon]]:
         return [(spec.name, poly) for spec, poly in self._obstacles if spec.appear_at_s <= self.t]
 
+    def obstacles_from_air(self) -> list[tuple[str, Polygon]]:
+        """The obstacles present now that the drone's camera shows."""
+        return [(spec.name, poly) for spec, poly in self._obstacles if spec.appear_at_s <= self.t and spec.seen_from_air]
+
     # -- stepping --
     def step(self, dt: float) -> StepOutput:
         self.t += dt

@@ -152,3 +152,26 @@ def test_obstacles_the_drone_maps_block_planning(bus_mesh, flight):
     finally:
         client.close()
         rt.close()
+
+
+def test_the_map_to_map_transform_is_served(station):
+    """GET /map/transform: the identity until S5 ties the map, then the tie with its confidence."""
+    from tests.unit.fleetd.test_map_tie import drone_layers
+    from fleetd.mapping.map_matching import Similarity2D
+    from sim_backends.models.map_pairs import map_pair
+
+    client, rt, _ = station
+    before = client.get("/api/v1/map/transform").json()
+    assert before["enabled"] and not before["tied"] and before["confidence"] is None
+    assert before["transform"] == {"theta_deg": 0.0, "scale": 1.0, "tx_m": 0.0, "ty_m": 0.0}
+    pair = map_pair(np.random.default_rng(3), local_centre_x=25.0, max_rotation_deg=0.0, max_shift_m=0.0,
+                    max_scale=0.0)
+    survey = Similarity2D(np.radians(-1.5), -1.0, 0.8, 1.0)
+    outcome = rt.map.tie_to_slam(drone_layers(pair.boxes, survey), lambda keyframes: pair.local)
+    assert outcome is not None and outcome.tied, outcome.reason if outcome else None
+    after = client.get("/api/v1/map/transform").json()
+    assert after["tied"] and after["last_tied"] and after["ties"] == 1 and after["confidence"] >= 0.75
+    assert after["transform"]["theta_deg"] == pytest.approx(1.5, abs=0.5)
+    assert rt.map.builder.tie == outcome.tie                       # the map's next layers use it
+    # not due again before mapping.tie.period_s of frame time
+    assert rt.map.tie_to_slam(drone_layers(pair.boxes, survey), lambda keyframes: pair.local) is None

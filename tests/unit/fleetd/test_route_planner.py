@@ -41,6 +41,18 @@ def test_the_two_grid_planners_agree_on_the_length():
     assert j == pytest.approx(a, rel=0.05)
 
 
+@pytest.mark.parametrize("name", ["astar", "jump_point"])
+def test_a_fresh_route_from_inside_an_inflation_is_not_blocked(name):
+    """The leader stands within the inflation of the wall (0.6 m): the plan starts from the nearest
+    free cell, and the route just planned must not count as blocked, or every re-plan would be
+    (a re-plan storm: hundreds a minute, the group crawling)."""
+    planner = make_planner(name)
+    start = (8.6, 0.0)                                 # 0.4 m from the wall's west face
+    route = planner.plan(WORLD, start, (20.0, 0.0))
+    assert not planner.route_blocked(WORLD, start, route, None)
+    assert planner.route_blocked(WORLD, (0.0, 0.0), [(20.0, 0.0)], None)    # straight through the wall
+
+
 def test_goals_in_obstacles_or_enclosed_are_planning_errors():
     planner = make_planner("jump_point")
     with pytest.raises(Occupied, match="goal"):

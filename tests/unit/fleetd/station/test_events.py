@@ -57,6 +57,8 @@ def test_every_kind_has_a_name_a_summary_and_plain_data():
         "estop": ev.EStop(True, "operator stop"),
         "drone_mode": ev.DroneModeChanged("up", "GUIDED", True, "escort"),
         "map_updated": ev.MapUpdated(3, 2, 40),
+        "map_tied": ev.MapTied(0.9, 12, 1.4, 2.1, 1.02, -1.0, 0.5),
+        "map_tie_refused": ev.MapTieRefused("confidence 0.4 is below 0.75"),
         "collision": ev.CollisionReported("r1", "r2", "robot"),
     }
     assert set(samples) == set(EVENT_KINDS)   # a new kind gets a sample here
