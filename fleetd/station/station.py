@@ -220,9 +220,9 @@ class Station:
             fix = step.fix
             if step.std_m < std:      # over open ground the SLAM only dead-reckons: the GPS-fused pose is surer
                 believed, std = Pose(*step.pose), step.std_m
-        robots, margins = self._group_seen_by(leader.robot_id, std)
+        robots, _ = self._group_seen_by(leader.robot_id, std)
         self.route.add_scan(believed, scan.angle_min_rad, scan.angle_increment_rad, np.asarray(scan.ranges_m),
-                            scan.range_max_m, robots, margins)
+                            scan.range_max_m, robots)
         return fix
 
     def _follower_scan(self, scan: LidarScan) -> None:
@@ -238,7 +238,9 @@ class Station:
     def _group_seen_by(self, scanner_id: str, scanner_std_m: float) -> tuple[list[Point], list[float]]:
         """The other robots' reported positions, and how much farther than the layer's clearance a
         return off each may land: 2 sigma of its position and the scanner's together (a leader on a
-        poor GPS is not where a follower's scan expects it, and must not become an obstacle)."""
+        poor GPS is not where a follower's scan expects it, and must not become an obstacle).  The
+        leader's own scans keep the plain clearance: with the margins, returns off the walls of
+        reform_gap's gap were skipped as the group passed, and the shapes flipped (e2e)."""
         others = [r for r in self.fleet.robots.values() if r.state is not None and r.robot_id != scanner_id]
         return [r.xy for r in others], [2.0 * math.hypot(_std_m(r), scanner_std_m) for r in others]
 
