@@ -21,8 +21,8 @@ What the group does in each coordinator state:
   drops while followers lag; followers are told ``movement`` towards their slots around the
   leader (rigid, or along its trail), each moved, when it must be, to a place clear of the
   obstacles the station knows and in its follower's sight (``mission.slot_clearance_m``: a slot
-  in or behind a rock would stall the follower, and the leader waiting for it).  With ``mission.formation_auto`` the shape is chosen
-  from the room ahead; a change fires ``transformation`` (back to reform).  At the last
+  in or behind a rock would stall the follower, and the leader waiting for it).  With
+  ``mission.formation_auto`` the shape is chosen from the room ahead; a change fires ``transformation`` (back to reform).  At the last
   goal, once every robot holds its slot -> success_m, the mission is done.
 """
 from __future__ import annotations
@@ -59,12 +59,12 @@ from fleetd.station.route import LeaderRoute
 from fleetd.station.safety import Safety
 
 CS, CI = CoordinatorState, CoordinatorInput
+__all__ = ["CommandRefused", "Station", "StationOutput"]
 
 
 def _std_m(rec: RobotRecord) -> float:
     """1-sigma of a robot's reported position (m), the larger axis; 0 before it reported."""
     return math.sqrt(max(rec.state.var_x_m2, rec.state.var_y_m2)) if rec.state is not None else 0.0
-__all__ = ["CommandRefused", "Station", "StationOutput"]
 
 
 @dataclass
@@ -213,14 +213,13 @@ class Station:
             return None
         believed = pose_of(leader) if scan.pose is None else Pose(scan.pose.x_m, scan.pose.y_m, scan.pose.yaw_rad)
         std = _std_m(leader)
+        robots, _ = self._group_seen_by(leader.robot_id, std)     # the leader's scans: the plain clearance
         fix = None
         if self.slam is not None:
-            robots, _ = self._group_seen_by(leader.robot_id, 0.0)
             step = self.slam.on_scan(scan, (believed.x, believed.y, believed.yaw), robots, std)
             fix = step.fix
             if step.std_m < std:      # over open ground the SLAM only dead-reckons: the GPS-fused pose is surer
-                believed, std = Pose(*step.pose), step.std_m
-        robots, _ = self._group_seen_by(leader.robot_id, std)
+                believed = Pose(*step.pose)
         self.route.add_scan(believed, scan.angle_min_rad, scan.angle_increment_rad, np.asarray(scan.ranges_m),
                             scan.range_max_m, robots)
         return fix
