@@ -201,7 +201,12 @@ class Agent:
         if scan is None or now - scan.stamp_s > SCAN_STALE_S:
             return desired
         returns = scan_points(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges_m, scan.range_max_m)
-        e_x, e_y, _ = tracking_errors(pose, ref.pose)
+        # Aimed at where the slot will be at the end of the window's arcs, not where it is now:
+        # aimed at a moving slot's present place, the arcs at the slot's own speed end past it and
+        # score low, and the robot settled about 1 m behind its slot (rock_field's wings).
+        ahead = ref.v_ref_mps * self._dwa.horizon_s
+        yaw = ref.pose.yaw
+        e_x, e_y, _ = tracking_errors(pose, Pose(ref.pose.x + ahead * math.cos(yaw), ref.pose.y + ahead * math.sin(yaw), yaw))
         choice = dwa_choose(desired, (self._v, self._omega), (e_x, e_y), returns, (limits.v_min_mps, limits.v_max_mps),
                             limits.omega_max_radps, self._dwa)
         self.dwa_blocked += choice.blocked

@@ -15,7 +15,10 @@ inadmissible.  Among the rest the score prefers, with weights:
   obstacle instead of waiting in front of it.
 
 When no pair is admissible the robot stops (v = 0) and turns toward the reference in place
-if that is safe.  Returns are points in the robot's frame (x ahead, y left), metres.
+if that is safe.  Inside the margin (pushed, or a return seen late) the heading term faces away
+from the nearest return and along it toward the reference instead (`_escape_point`), and the
+tracking term is dropped, until it is out: facing the reference there, every arc forward may
+come closer, and it would turn on the spot for good.  Returns are points in the robot's frame (x ahead, y left), metres.
 """
 from __future__ import annotations
 
@@ -75,8 +78,11 @@ def choose(desired: tuple[float, float], current: tuple[float, float], target_xy
     vs = np.unique(np.append(np.linspace(v_lo, v_hi, cfg.v_samples), np.clip(v_d, v_lo, v_hi)))
     ws = np.unique(np.append(np.linspace(w_lo, w_hi, cfg.omega_samples), np.clip(w_d, w_lo, w_hi)))
     pts = np.asarray(returns_xy, float).reshape(-1, 2)
-    near = pts[np.hypot(pts[:, 0], pts[:, 1]) < (max(abs(v_limits[1]), 0.1) * cfg.horizon_s + 2.0)]
     safe_r = cfg.robot_radius_m + cfg.margin_m
+    # Only returns within an arc's reach (the window's top speed over the horizon) plus the
+    # margin can stop one; the rest cannot change the choice and are not measured.
+    reach = max(abs(v_lo), abs(v_hi)) * cfg.horizon_s + safe_r + 1e-6
+    near = pts[pts[:, 0] ** 2 + pts[:, 1] ** 2 < reach * reach]
     n = max(8, int(cfg.horizon_s / 0.1))
     # every (v, omega) pair of the window at once: P pairs, n points along each arc
     V, W = (a.ravel() for a in np.meshgrid(vs, ws, indexing="ij"))
@@ -91,16 +97,20 @@ def choose(desired: tuple[float, float], current: tuple[float, float], target_xy
     limit_r = safe_r if d_now >= safe_r else d_now - 1e-3
     free = np.full(len(V), cfg.clearance_cap_m)
     if len(near):
-        d = np.hypot(ax[..., None] - near[:, 0], ay[..., None] - near[:, 1]).min(axis=2)   # (P, n)
-        hit = d < limit_r
+        d2 = ((ax[..., None] - near[:, 0]) ** 2 + (ay[..., None] - near[:, 1]) ** 2).min(axis=2)   # (P, n)
+        hit = d2 < limit_r * limit_r if limit_r > 0 else np.zeros_like(d2, bool)
         first = np.where(hit.any(axis=1), hit.argmax(axis=1), -1)
         free = np.where((first >= 0) & (np.abs(V) > 1e-9), np.abs(V) * t[np.maximum(first, 0)], free)
     ok = V * V <= 2.0 * cfg.a_max_mps2 * np.maximum(free - 0.05, 0.0)
     admissible = int(ok.sum())
+    escaping = admissible and d_now < safe_r
+    if escaping:          # the tracking law's wish is what brought it here: not followed
+        target_xy = _escape_point(near, target_xy)
     if admissible:
         v_span, w_span = max(v_hi - v_lo, 1e-3), max(w_hi - w_lo, 1e-3)
         bearing = np.arctan2(target_xy[1] - ay[:, -1], target_xy[0] - ax[:, -1])
-        score = (-cfg.w_tracking * (np.abs(V - v_d) / v_span + np.abs(W - w_d) / w_span)
+        w_tracking = 0.0 if escaping else cfg.w_tracking
+        score = (-w_tracking * (np.abs(V - v_d) / v_span + np.abs(W - w_d) / w_span)
                  + cfg.w_heading * 0.5 * (1.0 + np.cos(bearing - W * cfg.horizon_s))
                  + cfg.w_clearance * np.minimum(free, cfg.clearance_cap_m) / cfg.clearance_cap_m
                  + cfg.w_velocity * V / max(abs(v_limits[1]), 1e-3))
@@ -116,6 +126,20 @@ def choose(desired: tuple[float, float], current: tuple[float, float], target_xy
         w = float(np.clip(2.0 * turn, w_lo, w_hi)) if clear else 0.0
         return DwaChoice(max(0.0, v0 - dv) if v0 > 0 else min(0.0, v0 + dv), w, 0.0, 0, True)
     return DwaChoice(best[0], best[1], best_clear, admissible, False)
+
+
+def _escape_point(near: np.ndarray, target_xy: tuple[float, float]) -> tuple[float, float]:
+    """Where to face inside the margin: away from the nearest return and along it toward the
+    target, 45 degrees between (robot frame, 1 m out)."""
+    p = near[int(np.argmin(near[:, 0] ** 2 + near[:, 1] ** 2))]
+    away = -p / max(float(np.hypot(*p)), 1e-9)
+    t = np.asarray(target_xy, float) / max(float(np.hypot(*target_xy)), 1e-9)
+    along = t - float(t @ away) * away
+    if float(np.hypot(*along)) < 1e-6:             # the target straight behind the return: either way
+        along = np.array([-away[1], away[0]])
+    e = away + along / float(np.hypot(*along))
+    e /= float(np.hypot(*e))
+    return float(e[0]), float(e[1])
 
 
 def scan_points(angle_min: float, increment: float, ranges, range_max: float) -> np.ndarray:

@@ -8,7 +8,10 @@ obstacle once about ``min_hits`` returns fell in it (one stray return is noise),
 being one when the lidar has seen through it a few times: a false return, or an obstacle that
 moved, no longer blocks the route for good.  Returns within ``robot_clearance_m`` of a
 robot's reported position are the group itself: their beams clear the cells up to the robot
-but mark nothing.
+but mark nothing.  In the followers' scans (those given per-robot margins), a robot-sized run of
+returns (at most ``ROBOT_SIZE_M`` end to end) within ``ROBOT_SEARCH_EXTRA_M`` more is the group
+too: a leader on a poor GPS was 1.1 m from its report at a 1-sigma of 0.2 m, the followers' scans
+wrote it into the map on its own goal, and the group waited there for good (`rock_field`).
 The drone's map (S3) comes as obstacle polygons in world metres, each time fleetd re-derives
 it; they replace the previous set (`set_drone_obstacles`).  `overlay` is the union of both,
 inflated like the configured map's, for the planner; ``version`` grows whenever the blocked
@@ -23,7 +26,11 @@ import cv2
 import numpy as np
 
 from fleetd.mapping.occupancy import inflation_disk, rasterise
-from fleetd.slam.log_odds import LogOddsGrid, LogOddsParams, returns_near
+from fleetd.slam.log_odds import LogOddsGrid, LogOddsParams, returns_near, robot_sized_near
+
+
+ROBOT_SIZE_M = 0.8             # a robot (0.6 m across) seen end to end, with a little spare
+ROBOT_SEARCH_EXTRA_M = 1.0     # how much farther from its report than the margins it may be
 
 
 def layer_params(min_hits: int) -> LogOddsParams:
@@ -63,6 +70,11 @@ class LocalLayer:
         radius = self.robot_clearance_m if robots_margin_m is None else \
             [self.robot_clearance_m + m for m in robots_margin_m]
         group = returns_near(pose, angles, r, robots_xy, radius)
+        if robots_margin_m is not None:
+            # a robot farther off its report than its 1-sigma says (a drifting leader) is still
+            # the group's: a robot-sized run of returns within a metre more is skipped too
+            group |= robot_sized_near(pose, angles, r, robots_xy, self.robot_clearance_m + ROBOT_SEARCH_EXTRA_M
+                                      + max(robots_margin_m, default=0.0), ROBOT_SIZE_M)
         if not self.lidar.integrate(pose, angles, r, range_max * 0.999, group):
             return 0
         mask = self.lidar.occupied()

@@ -40,6 +40,37 @@ def returns_near(pose: tuple[float, float, float], angles_rad: np.ndarray, range
     return near
 
 
+def robot_sized_near(pose: tuple[float, float, float], angles_rad: np.ndarray, ranges_m: np.ndarray,
+                     points_xy: list[tuple[float, float]], search_m: float, size_m: float,
+                     jump_m: float = 0.2) -> np.ndarray:
+    """Which beams of a scan taken at ``pose`` returned off something robot-sized near one of
+    ``points_xy`` (world m): a run of neighbouring returns (no range step over ``jump_m``) at
+    most ``size_m`` from end to end, whose middle lies within ``search_m`` of a point.  A robot
+    whose reported position is farther off than its 1-sigma says is still one of the group's,
+    not an obstacle; a rock shows a longer face."""
+    r = np.asarray(ranges_m, float)
+    out = np.zeros(len(r), bool)
+    if not points_xy or len(r) == 0:
+        return out
+    ok = np.isfinite(r)
+    a = pose[2] + np.asarray(angles_rad, float)
+    px, py = pose[0] + np.where(ok, r, 0) * np.cos(a), pose[1] + np.where(ok, r, 0) * np.sin(a)
+    # runs of neighbouring returns: a new run at every gap or range step
+    step = np.ones(len(r), bool)
+    step[1:] = ~ok[1:] | ~ok[:-1] | (np.abs(np.diff(np.where(ok, r, 0))) > jump_m)
+    run = np.cumsum(step)
+    pts = np.asarray(points_xy, float)
+    for k in np.unique(run[ok]):
+        idx = np.flatnonzero((run == k) & ok)
+        i, j = idx[0], idx[-1]
+        if math.hypot(px[j] - px[i], py[j] - py[i]) > size_m:
+            continue
+        mx, my = px[idx].mean(), py[idx].mean()
+        if (np.hypot(pts[:, 0] - mx, pts[:, 1] - my) <= search_m).any():
+            out[idx] = True
+    return out
+
+
 def logit(p: float) -> float:
     return math.log(p / (1.0 - p))
 

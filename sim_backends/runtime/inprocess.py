@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -167,8 +168,10 @@ class InProcessRuntime:
             self._loc_sq_rad2 += math.remainder(est.yaw - true.yaw, 2 * math.pi) ** 2
             self._loc_n += 1
 
-    def run(self, time_limit_s: float | None = None) -> MissionMetrics:
-        """Run the scenario's mission to completion or the time limit."""
+    def run(self, time_limit_s: float | None = None,
+            until: Callable[[InProcessRuntime], bool] | None = None) -> MissionMetrics:
+        """Run the scenario's mission to completion, the time limit (simulated s), or the first
+        physics step after which ``until(self)`` is true."""
         limit = self.scenario.scenario.time_limit_s if time_limit_s is None else time_limit_s
         wall0 = time.perf_counter()
         for rid in self.agents:
@@ -183,7 +186,7 @@ class InProcessRuntime:
             self.step()
             state = self.station.coordinator.state
             started = started or state is not CoordinatorState.INITIAL
-            if started and state is CoordinatorState.INITIAL:
+            if started and state is CoordinatorState.INITIAL or until is not None and until(self):
                 break
         wall = time.perf_counter() - wall0
         mission = self.station.mission

@@ -47,11 +47,11 @@ class Observer:
         self.bus.close()
 
 
-def start_stack(scenario: str, tmp_path, with_drone: bool = False) -> Stack:
+def start_stack(scenario: str, tmp_path, with_drone: bool = False, speed: float = E2E_SPEED) -> Stack:
     """A scenario's processes on fresh loopback ports and a fleet name of their own, started
-    (at `E2E_SPEED`); the caller stops them."""
+    (at ``speed`` times real time); the caller stops them."""
     base = free_port_range(9)
-    s = Stack(scenario, tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=E2E_SPEED,
+    s = Stack(scenario, tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=speed,
               fleet=f"e2e{base}", with_drone=with_drone)
     s.start()
     return s

@@ -5,13 +5,19 @@ import threading
 import pytest
 
 from tests.conftest import wait_for
-from tests.e2e.conftest import E2E_SPEED, Observer, start_stack
+from tests.e2e.conftest import Observer, start_stack
 
 pytestmark = pytest.mark.e2e
 
 
+# Half the other e2e runs' speed: the agents stop when the station is silent for 0.5 s of
+# simulated time, which at 4x is 125 ms of wall time, and on a loaded 2-core machine the
+# station's process was starved that long often enough to stop the group again and again.
+SPEED = 2.0
+
+
 def test_reform_gap_through_the_api(tmp_path):
-    stack = start_stack("reform_gap", tmp_path)
+    stack = start_stack("reform_gap", tmp_path, speed=SPEED)
     obs = Observer(stack)
     shapes_seen: list[str] = []
     stop = threading.Event()
@@ -33,7 +39,7 @@ def test_reform_gap_through_the_api(tmp_path):
         assert formations["auto"] is True and formations["current"] == "wedge"
         watcher.start()
         stack.start_mission()
-        limit = stack.scenario.scenario.time_limit_s / E2E_SPEED + 60
+        limit = stack.scenario.scenario.time_limit_s / SPEED + 60
 
         def done():
             _, fleet = stack.request("GET", "/fleet")

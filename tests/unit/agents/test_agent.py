@@ -156,3 +156,25 @@ def test_a_law_without_neighbours_ignores_peer_reports():
     a.on_heartbeat(hb(0.0), 0.0)
     a.on_command(slot(0.0, 1), 0.0)
     assert a.step(0.04, odo(0.04)).state.neighbours == 0
+
+
+def test_the_dynamic_window_aims_where_the_moving_slot_will_be(monkeypatch):
+    """The dynamic window is given the slot where it will be at the end of its arcs (the slot's
+    speed times the horizon ahead, along its heading), not where it is now."""
+    import math
+
+    import agents.agent.agent as agent_module
+    from agents.wire.messages import LidarScan
+
+    seen = []
+    real = agent_module.dwa_choose
+    monkeypatch.setattr(agent_module, "dwa_choose", lambda *a: seen.append(a[2]) or real(*a))
+    a = Agent(AgentConfig(robot_id="r2", control={"local_planner": "dwa"}))
+    a.on_heartbeat(hb(0.0), 0.0)
+    a.on_command(SlotCommand(stamp_s=0.0, deadline_s=0.5, seq=1, robot_id="r2", mode=AutomatonInput.MOVEMENT,
+                             target=Pose2D(x_m=1.0, y_m=0.0, yaw_rad=math.pi / 2), v_ref_mps=0.5), 0.0)
+    scan = LidarScan(stamp_s=0.0, robot_id="r2", angle_min_rad=-math.pi, angle_increment_rad=math.pi / 90,
+                     range_max_m=8.0, ranges_m=(math.inf,) * 180)
+    a.step(0.04, SensorReadings(odometry=odo(0.04).odometry, scan=scan))
+    horizon = CFG.control.dwa.horizon_s
+    assert seen and seen[-1] == pytest.approx((1.0, 0.5 * horizon), abs=0.02)   # robot frame: x ahead, y left

@@ -78,3 +78,43 @@ def test_round_an_unknown_box_to_the_goal():
     assert reached and clear >= 0.3, clear            # the robot's radius: no contact
     _, clear_plain = _drive(use_dwa=False)
     assert clear_plain < 0.3                           # the tracking law alone drives into it
+
+
+def test_inside_the_margin_at_a_corner_it_backs_off_and_goes_round():
+    """Pushed 0.12 m from a rock's corner (inside its margin), facing along the rock's face toward
+    the goal beyond: every arc forward comes closer, so it may only turn; turning to face the goal
+    again and again it would stay there for good.  It turns away, leaves the margin, and drives
+    round to the goal without touching the rock."""
+    box = np.array([(0.0, -2.0), (2.0, -2.0), (2.0, 0.0), (0.0, 0.0)])
+    segments = np.hstack([box, np.roll(box, -1, axis=0)])
+    goal = (-1.5, 0.8)
+    law = make_controller("slot_pursuit")
+    pose, v, w, dt = Pose(2.3, 0.3, math.pi), 0.0, 0.0, 0.04
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    closest = math.inf
+    for _ in range(1500):
+        dv, dw = law.compute(pose, SlotReference(Pose(goal[0], goal[1], math.pi), 0.0, 0.0), MotionLimits(0.6, 1.5))
+        r = cast_rays((pose.x, pose.y), angles + pose.yaw, 8.0, segments, np.zeros((0, 3)))
+        pts = scan_points(-math.pi, 2 * math.pi / 360, r, 8.0)
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        tgt = (c * (goal[0] - pose.x) + s * (goal[1] - pose.y), -s * (goal[0] - pose.x) + c * (goal[1] - pose.y))
+        ch = choose((dv, dw), (v, w), tgt, pts, (0.0, 0.6), 1.5, CFG)
+        v, w = ch.v, ch.omega
+        pose = Pose(pose.x + v * dt * math.cos(pose.yaw), pose.y + v * dt * math.sin(pose.yaw), pose.yaw + w * dt)
+        dx, dy = max(0.0 - pose.x, 0.0, pose.x - 2.0), max(-2.0 - pose.y, 0.0, pose.y - 0.0)
+        closest = min(closest, math.hypot(dx, dy))
+        if math.hypot(pose.x - goal[0], pose.y - goal[1]) < 0.3:
+            break
+    assert math.hypot(pose.x - goal[0], pose.y - goal[1]) < 0.3, pose
+    assert closest >= CFG.robot_radius_m, closest
+
+
+def test_a_target_its_arcs_overshoot_holds_the_robot_back():
+    """Why the agent aims the window at where a moving slot will be: 1 m behind its slot and
+    wanting to catch up, a robot at 0.48 m/s does not speed up past the 0.5 m/s at which its arcs
+    (2 s) end at the slot's present place (faster arcs end past it, facing away from it); aimed
+    at where the slot will be, it does."""
+    now = choose((1.0, 0.0), (0.48, 0.0), (1.0, 0.0), np.empty((0, 2)), (0.0, 1.0), 1.5, CFG)
+    ahead = choose((1.0, 0.0), (0.48, 0.0), (1.0 + 0.5 * CFG.horizon_s, 0.0), np.empty((0, 2)), (0.0, 1.0), 1.5, CFG)
+    assert now.v <= 0.5 + 1e-9
+    assert ahead.v > 0.5

@@ -59,3 +59,28 @@ def test_a_false_return_clears_once_the_lidar_sees_through_it():
         assert passes <= 6, "the false return never cleared"
     assert layer.version > v and layer.overlay()[row, col] == 0
     assert layer.lidar_mask()[row, int(9.5 / 0.25)]                   # the wall it sees now is an obstacle
+
+
+def test_a_robot_farther_off_its_report_than_its_margin_is_still_not_an_obstacle():
+    """A follower's scan (margins given) sees the leader 1.5 m from where it reports itself, with a
+    margin of 0.4 m: its disc is robot-sized, so it is the group's; a rock's face as far off is kept."""
+    from sim_backends.models.lidar import cast_rays
+
+    n = 360
+    angles = -math.pi + np.arange(n) * 2 * math.pi / n
+
+    def seen(segments, discs):
+        layer = LocalLayer((40, 40), 0.25, -5.0, -5.0, inflate_m=0.5, min_hits=1, robot_clearance_m=1.0)
+        r = cast_rays((0.0, 0.0), angles, 12.0, np.asarray(segments, float).reshape(-1, 4),
+                      np.asarray(discs, float).reshape(-1, 3))
+        layer.add_scan((0.0, 0.0, 0.0), -math.pi, 2 * math.pi / n, r, 12.0, [(3.0, 1.5)], [0.4])
+        return layer.lidar_mask()
+
+    leader = seen([], [(3.0, 0.0, 0.3)])                   # truly at (3, 0), reported at (3, 1.5)
+    assert not leader.any()
+    rock = seen([(2.7, -0.8, 2.7, 0.8)], [])               # a 1.6 m face where the leader truly is
+    assert rock[int(5.0 / 0.25), int(7.7 / 0.25)]
+    layer = LocalLayer((40, 40), 0.25, -5.0, -5.0, inflate_m=0.5, min_hits=1, robot_clearance_m=1.0)
+    r = cast_rays((0.0, 0.0), angles, 12.0, np.empty((0, 4)), np.array([(3.0, 0.0, 0.3)]))
+    layer.add_scan((0.0, 0.0, 0.0), -math.pi, 2 * math.pi / n, r, 12.0, [(3.0, 1.5)])   # the leader's own scan
+    assert layer.lidar_mask().any()                        # no margins: the plain clearance only

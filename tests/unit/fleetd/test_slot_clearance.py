@@ -87,3 +87,33 @@ def test_the_station_moves_a_followers_slot_off_a_rock_it_knows():
     # off (the default), the slot is where the shape puts it
     st2 = Station(cfg.model_copy(update={"mission": cfg.mission.model_copy(update={"slot_clearance_m": 0.0})}))
     assert st2.route.reachable_slot(nominal, (-1.4, -1.4)) == nominal
+
+
+def test_a_follower_in_front_of_a_thin_rock_is_led_round_it():
+    """A thin rock, tall across the way (a log): the follower in front of the middle of its face
+    sees no place beyond, and every place it sees on its side is farther from the slot, just
+    beyond, than where it stands.  The way points, followed one after the other, take it round."""
+    solid = np.zeros((40, 40), bool)           # 0.25 m cells from (0, 0)
+    solid[7:25, 15:21] = True                  # the rock x 4..5, y 2..6, grown by 0.25 m
+    clear = np.zeros_like(solid)
+    clear[6:26, 14:22] = True                  # its 0.5 m margin
+    slot, at = (5.9, 4.0), (3.4, 4.0)
+    for _ in range(20):
+        nxt = reachable_place(slot, at, clear, solid, 0.25, 0.0, 0.0, 3.0)
+        assert nxt is not None
+        if nxt == slot:
+            break
+        assert math.dist(nxt, at) <= 3.0 + 0.18 and not clear[int(nxt[1] / 0.25), int(nxt[0] / 0.25)]
+        assert math.dist(nxt, at) > 0.2, "stuck"
+        at = nxt
+    assert nxt == slot
+
+
+def test_the_way_round_a_rock_counts_cells_past_it():
+    from fleetd.formation.slot_clearance import way_round
+
+    _, rock = grids()
+    d = way_round(rock, (15, 32), (15, 8), 6)          # slot east of the rock, a follower west of it
+    assert d[15, 32] == 0 and math.isinf(d[15, 20])     # inside the rock: no way
+    assert d[15, 8] > 24 + 2                            # farther than straight across (24 cells)
+    assert d[15, 8] < 40 and math.isinf(d[39, 0])       # round one end; the far corner is outside the box
