@@ -82,7 +82,7 @@ class MissionOut(BaseModel):
     planner: str
     planning_ms: float | None = Field(default=None, description="wall time of the last plan (GET /plan for more)")
     replan_ms: list[float] = Field(default_factory=list,
-                                   description="wall time of each re-plan for a blocked route, oldest first (last 100)")
+                                   description="wall time of each re-plan for a blocked route, found or not, oldest first (last 100)")
     transitions: list[TransitionOut]
 
 

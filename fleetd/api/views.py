@@ -17,7 +17,7 @@ from fleetd.api.schemas import (
     RobotOut,
     TransitionOut,
 )
-from fleetd.station.events import CoordinatorTransition, Logged, RoutePlanned
+from fleetd.station.events import CoordinatorTransition, Logged
 from fleetd.station.fleet import RobotRecord
 from fleetd.runtime.station_runtime import StationRuntime
 
@@ -55,8 +55,7 @@ def mission_view(rt: StationRuntime) -> MissionOut:
         route=[Point(x_m=x, y_m=y) for x, y in st.route.waypoints],
         formation=st.formation,
         planner=st.route.plan_info.planner, planning_ms=st.route.plan_info.planning_ms,
-        replan_ms=[round(e.event.planning_ms, 3) for e in st.events.of(RoutePlanned)
-                   if e.event.replan and e.event.planning_ms is not None][-100:],
+        replan_ms=[round(ms, 3) for ms in st.route.replan_ms],
         transitions=[TransitionOut(stamp_s=e.stamp_s, source=e.event.source, input=e.event.input,
                                    target=e.event.target, output=e.event.output)
                      for e in st.events.of(CoordinatorTransition)[-1000:]],

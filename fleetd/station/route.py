@@ -14,6 +14,7 @@ World ENU metres and seconds; planning times (ms) come from the runtime's stopwa
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Callable
 
 import cv2
@@ -57,8 +58,9 @@ class LeaderRoute:
         self._traj_tau = 0.0          # trajectory time reached (s), advanced slower when followers lag
         self._traj_at: float | None = None
         self.plan_info = PlanInfo(cfg.planner)
-        self.replans = 0              # re-plans because the layer blocked the route
+        self.replans = 0              # re-plans because the layer blocked the route, found or not
         self.replan_ms_max: float | None = None
+        self.replan_ms: deque[float] = deque(maxlen=100)   # each one's wall time (ms), oldest first
 
     # -- goals --------------------------------------------------------------------------
     def check_goals(self, goals: list[Point], start: Point | None, appended: bool) -> None:
@@ -179,6 +181,7 @@ class LeaderRoute:
             self.replans += 1
             if ms is not None:
                 self.replan_ms_max = ms if self.replan_ms_max is None else max(self.replan_ms_max, ms)
+                self.replan_ms.append(ms)
         expansions = getattr(self.planner, "last_expansions", None)
         if error is None:
             pts = [start] + list(route)

@@ -43,40 +43,44 @@ def test_hemmed_in_it_does_not_move():
 GOAL = (10.0, 2.2)   # the straight line from the start clips the box's upper corner
 
 
-def _drive(use_dwa: bool):
-    """A robot drives to GOAL past a box it was not told about; kinematic, lidar by ray casting.
-    (With the goal straight behind the box DWA alone stops in front of it, the local minimum that
-    the station's re-plan on the lidar layer resolves; here the route only grazes the box.)"""
-    box = np.array([(4.0, -1.0), (5.0, -1.0), (5.0, 1.0), (4.0, 1.0)])
+def _drive(use_dwa: bool, box=((4.0, -1.0), (5.0, -1.0), (5.0, 1.0), (4.0, 1.0)), start=Pose(0.0, 0.0, 0.0),
+           goal=GOAL, beams: int = 180, steps: int = 1000):
+    """A robot drives from ``start`` to ``goal`` past a box (x0 < x1, y0 < y1 corners, in order)
+    it was not told about; kinematic, lidar by ray casting.  Returns whether it got within
+    0.3 m, the least distance to the box, and where it ended.  (With the goal straight behind
+    the box DWA alone stops in front of it, the local minimum that the station's re-plan on
+    the lidar layer resolves; by default the route only grazes the box.)"""
+    box = np.array(box)
+    (bx0, by0), (bx1, by1) = box.min(axis=0), box.max(axis=0)
     segments = np.hstack([box, np.roll(box, -1, axis=0)])
     law = make_controller("slot_pursuit")
-    pose, v, w = Pose(0.0, 0.0, 0.0), 0.0, 0.0
-    angles = np.linspace(-math.pi, math.pi, 180, endpoint=False)
+    pose, v, w = start, 0.0, 0.0
+    angles = np.linspace(-math.pi, math.pi, beams, endpoint=False)
     min_clear, dt = math.inf, 0.04
-    for _ in range(1000):
-        ref = SlotReference(Pose(GOAL[0], GOAL[1], 0.0), 0.0, 0.0)
+    for _ in range(steps):
+        ref = SlotReference(Pose(goal[0], goal[1], start.yaw), 0.0, 0.0)
         dv, dw = law.compute(pose, ref, MotionLimits(0.6, 1.5))
         if use_dwa:
             r = cast_rays((pose.x, pose.y), angles + pose.yaw, 8.0, segments, np.zeros((0, 3)))
-            pts = scan_points(-math.pi, 2 * math.pi / 180, r, 8.0)
+            pts = scan_points(-math.pi, 2 * math.pi / beams, r, 8.0)
             c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-            tgt = (c * (GOAL[0] - pose.x) + s * (GOAL[1] - pose.y), -s * (GOAL[0] - pose.x) + c * (GOAL[1] - pose.y))
+            tgt = (c * (goal[0] - pose.x) + s * (goal[1] - pose.y), -s * (goal[0] - pose.x) + c * (goal[1] - pose.y))
             ch = choose((dv, dw), (v, w), tgt, pts, (0.0, 0.6), 1.5, CFG)
             dv, dw = ch.v, ch.omega
         v, w = dv, dw
         pose = Pose(pose.x + v * dt * math.cos(pose.yaw), pose.y + v * dt * math.sin(pose.yaw), pose.yaw + w * dt)
-        dx = max(4.0 - pose.x, 0.0, pose.x - 5.0)
-        dy = max(-1.0 - pose.y, 0.0, pose.y - 1.0)
+        dx = max(bx0 - pose.x, 0.0, pose.x - bx1)
+        dy = max(by0 - pose.y, 0.0, pose.y - by1)
         min_clear = min(min_clear, math.hypot(dx, dy))
-        if math.hypot(pose.x - GOAL[0], pose.y - GOAL[1]) < 0.3:
-            return True, min_clear
-    return False, min_clear
+        if math.hypot(pose.x - goal[0], pose.y - goal[1]) < 0.3:
+            return True, min_clear, pose
+    return False, min_clear, pose
 
 
 def test_round_an_unknown_box_to_the_goal():
-    reached, clear = _drive(use_dwa=True)
+    reached, clear, _ = _drive(use_dwa=True)
     assert reached and clear >= 0.3, clear            # the robot's radius: no contact
-    _, clear_plain = _drive(use_dwa=False)
+    _, clear_plain, _ = _drive(use_dwa=False)
     assert clear_plain < 0.3                           # the tracking law alone drives into it
 
 
@@ -85,27 +89,9 @@ def test_inside_the_margin_at_a_corner_it_backs_off_and_goes_round():
     the goal beyond: every arc forward comes closer, so it may only turn; turning to face the goal
     again and again it would stay there for good.  It turns away, leaves the margin, and drives
     round to the goal without touching the rock."""
-    box = np.array([(0.0, -2.0), (2.0, -2.0), (2.0, 0.0), (0.0, 0.0)])
-    segments = np.hstack([box, np.roll(box, -1, axis=0)])
-    goal = (-1.5, 0.8)
-    law = make_controller("slot_pursuit")
-    pose, v, w, dt = Pose(2.3, 0.3, math.pi), 0.0, 0.0, 0.04
-    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
-    closest = math.inf
-    for _ in range(1500):
-        dv, dw = law.compute(pose, SlotReference(Pose(goal[0], goal[1], math.pi), 0.0, 0.0), MotionLimits(0.6, 1.5))
-        r = cast_rays((pose.x, pose.y), angles + pose.yaw, 8.0, segments, np.zeros((0, 3)))
-        pts = scan_points(-math.pi, 2 * math.pi / 360, r, 8.0)
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        tgt = (c * (goal[0] - pose.x) + s * (goal[1] - pose.y), -s * (goal[0] - pose.x) + c * (goal[1] - pose.y))
-        ch = choose((dv, dw), (v, w), tgt, pts, (0.0, 0.6), 1.5, CFG)
-        v, w = ch.v, ch.omega
-        pose = Pose(pose.x + v * dt * math.cos(pose.yaw), pose.y + v * dt * math.sin(pose.yaw), pose.yaw + w * dt)
-        dx, dy = max(0.0 - pose.x, 0.0, pose.x - 2.0), max(-2.0 - pose.y, 0.0, pose.y - 0.0)
-        closest = min(closest, math.hypot(dx, dy))
-        if math.hypot(pose.x - goal[0], pose.y - goal[1]) < 0.3:
-            break
-    assert math.hypot(pose.x - goal[0], pose.y - goal[1]) < 0.3, pose
+    reached, closest, pose = _drive(True, box=((0.0, -2.0), (2.0, -2.0), (2.0, 0.0), (0.0, 0.0)),
+                                    start=Pose(2.3, 0.3, math.pi), goal=(-1.5, 0.8), beams=360, steps=1500)
+    assert reached, pose
     assert closest >= CFG.robot_radius_m, closest
 
 

@@ -53,3 +53,17 @@ def test_an_unreachable_goal_fails_once_in_the_log_and_is_retried():
     assert route.plan_info.count == 2 and route.waypoints == []
     failed = [e.event for e in log.of(PlanFailed)]
     assert len(failed) == 1 and failed[0].reason == "new goal" and failed[0].error.startswith("no_path")
+
+
+def test_every_re_plan_is_counted_and_timed_found_or_not():
+    """`replans` and the list of their times (GET /mission's replan_ms) agree: a re-plan that finds
+    no way counts and is timed too (the e2e run under load once saw 6 counted and 5 timed)."""
+    route, log = route_and_log()
+    route.ensure(HERE, 0.0, (10.0, 0.0), 0.0)
+    # a wall right across the field: the route is blocked and no way is left
+    route.set_drone_obstacles([np.array([[4.0, -20.0], [6.0, -20.0], [6.0, 20.0], [4.0, 20.0]])])
+    assert not route.ensure(HERE, 0.0, (10.0, 0.0), 0.5)
+    route.set_drone_obstacles([np.array([[4.0, -2.0], [6.0, -2.0], [6.0, 2.0], [4.0, 2.0]])])
+    assert route.ensure(HERE, 0.0, (10.0, 0.0), 0.5 + PLAN_RETRY_S + 0.1)
+    assert route.replans == len(route.replan_ms) == 1
+    assert not [e for e in log.of(RoutePlanned) if e.event.replan]   # the found route was a retry, not a re-plan
