@@ -18,7 +18,8 @@ When no pair is admissible the robot stops (v = 0) and turns toward the referenc
 if that is safe.  Inside the margin (pushed, or a return seen late) the heading term faces away
 from the nearest return and along it toward the reference instead (`_escape_point`), and the
 tracking term is dropped, until it is out: facing the reference there, every arc forward may
-come closer, and it would turn on the spot for good.  Returns are points in the robot's frame (x ahead, y left), metres.
+come closer, and it would turn on the spot for good.  Returns are points in the robot's frame
+(x ahead, y left), metres.
 """
 from __future__ import annotations
 
@@ -135,7 +136,7 @@ def _escape_point(near: np.ndarray, target_xy: tuple[float, float]) -> tuple[flo
     away = -p / max(float(np.hypot(*p)), 1e-9)
     t = np.asarray(target_xy, float) / max(float(np.hypot(*target_xy)), 1e-9)
     along = t - float(t @ away) * away
-    if float(np.hypot(*along)) < 1e-6:             # the target straight behind the return: either way
+    if float(np.hypot(*along)) < 1e-6:             # the target in line with the return: either side
         along = np.array([-away[1], away[0]])
     e = away + along / float(np.hypot(*along))
     e /= float(np.hypot(*e))

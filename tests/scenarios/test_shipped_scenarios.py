@@ -11,9 +11,10 @@ from sim_backends.config.scenario import load_scenario, shipped_scenarios
 
 UNMAPPED = {"default", "waypoints_ae", "reform_gap", "reform_gap_8"}   # S16 and the demo: issue 12
 
-# Not in the suite: rock_field (issue 12, part 7) finishes in most runs but not all (a run is not
-# repeatable to the last digit; in one of the runs measured the leader's localisation diverged
-# and the group stopped short of its last goal: docs/slam.md).
+# Not in the suite: rock_field (issue 12, part 7) finished in 6 of 8 runs (a run is not repeatable
+# to the last digit); in the other two the leader's localisation diverged.  Both succeed since
+# the SLAM fixes are fused as correlated, but it has not been run over many seeds since
+# (docs/slam.md).
 NOT_YET = {"rock_field"}
 SHIPPED = [p for p in shipped_scenarios() if p.stem not in NOT_YET]
 
