@@ -73,7 +73,7 @@ class PoseEkf(LateFixes):
         """A GPS fix (world frame) of the present; ``camera`` (x, y, std) of the same instant, if any."""
         ok, self.x, self.P = self._update(self.x, self.P, np.array([x_m, y_m]), std_m, None, None)
         self.gps_refused += not ok
-        self._record(self._now, "fix", (x_m, y_m, std_m, None, None, False))
+        self._record(self._now, "fix", (x_m, y_m, std_m, None, None))
         if camera is not None:
             self.on_camera_fix(self._now if self._now is not None else 0.0, camera[0], camera[1], camera[2])
 
@@ -90,11 +90,8 @@ class PoseEkf(LateFixes):
         Q = G @ np.diag([var_ds, var_dth]) @ G.T
         return nx, F @ P @ F.T + Q
 
-    def _update(self, x, P, xy: np.ndarray, std_m: float, yaw: float | None, yaw_std: float | None,
-                correlated: bool = False):
-        """One measurement of (x, y) and, with ``yaw``, the heading; (accepted, x, P).  A
-        ``correlated`` one (the SLAM's: its error drifts slowly, the same in fix after fix) leaves
-        the estimate no surer than it is itself (`floor_to`)."""
+    def _update(self, x, P, xy: np.ndarray, std_m: float, yaw: float | None, yaw_std: float | None):
+        """One measurement of (x, y) and, with ``yaw``, the heading; (accepted, x, P)."""
         if yaw is not None and yaw_std is not None:
             H = np.eye(3)
             z_minus = np.array([xy[0] - x[0], xy[1] - x[1], wrap_angle(yaw - x[2])])
@@ -114,21 +111,17 @@ class PoseEkf(LateFixes):
         nx[2] = wrap_angle(float(nx[2]))
         IKH = np.eye(3) - K @ H
         nP = IKH @ P @ IKH.T + K @ R @ K.T          # Joseph form: stays symmetric positive
-        if correlated:
-            nP = floor_to(nP, std_m ** 2, yaw_std ** 2 if yaw is not None and yaw_std is not None else 0.0)
         return True, nx, nP
 
-    def _late_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad, yaw_std_rad,
-                  correlated: bool = False) -> bool:
-        data = (x_m, y_m, std_m, yaw_rad, yaw_std_rad, correlated)
+    def _late_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad, yaw_std_rad) -> bool:
+        data = (x_m, y_m, std_m, yaw_rad, yaw_std_rad)
         h = self._history
         # the last input at or before the fix's time: the state the fix saw
         k = len(h)
         while k > 0 and h[k - 1].stamp_s > stamp_s:
             k -= 1
         if k == len(h):
-            ok, self.x, self.P = self._update(self.x, self.P, np.array([x_m, y_m]), std_m, yaw_rad, yaw_std_rad,
-                                              correlated)
+            ok, self.x, self.P = self._update(self.x, self.P, np.array([x_m, y_m]), std_m, yaw_rad, yaw_std_rad)
             if ok:
                 self._record(stamp_s, "fix", data)
             return ok
@@ -137,7 +130,7 @@ class PoseEkf(LateFixes):
         else:
             x, P = h[0].x, h[0].P                  # older than the history: at its start
             k = 1
-        ok, x, P = self._update(x, P, np.array([x_m, y_m]), std_m, yaw_rad, yaw_std_rad, correlated)
+        ok, x, P = self._update(x, P, np.array([x_m, y_m]), std_m, yaw_rad, yaw_std_rad)
         if not ok:
             return False
         later = list(h)[k:]
@@ -148,7 +141,7 @@ class PoseEkf(LateFixes):
             if e.kind == "odometry":
                 x, P = self._predict(x, P, *e.data)
             else:
-                _, x, P = self._update(x, P, np.array(e.data[:2]), *e.data[2:])
+                _, x, P = self._update(x, P, np.array(e.data[:2]), e.data[2], e.data[3], e.data[4])
             h.append(_Entry(e.stamp_s, e.kind, e.data, x, P))
         self.x, self.P = x, P
         return True
@@ -161,18 +154,3 @@ class PoseEkf(LateFixes):
         h.append(_Entry(stamp_s, kind, data, self.x.copy(), self.P.copy()))
         while h and h[0].stamp_s < stamp_s - self.cfg.camera_history_s:
             h.popleft()
-
-
-def floor_to(P: np.ndarray, var_xy_m2: float, var_yaw_rad2: float) -> np.ndarray:
-    """``P`` (x, y, yaw) with its position spread raised to at least ``var_xy_m2`` (mean of the x and
-    y variances) and its heading variance to at least ``var_yaw_rad2``, by scaling rows and columns
-    (so it stays symmetric positive).  Fix after fix from one slowly drifting source, the filter
-    would otherwise average its error away as if each were new, grow sure of a pose that follows
-    the drift, and then gate out the GPS that disagrees (rock_field: 4.6 m off at a 1-sigma of 0.1 m)."""
-    v = 0.5 * (P[0, 0] + P[1, 1])
-    kx = var_xy_m2 / v if 0 < v < var_xy_m2 else 1.0
-    ky = var_yaw_rad2 / P[2, 2] if 0 < P[2, 2] < var_yaw_rad2 else 1.0
-    if kx == 1.0 and ky == 1.0:
-        return P
-    d = np.sqrt(np.array([kx, kx, ky]))
-    return P * np.outer(d, d)

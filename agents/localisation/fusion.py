@@ -64,7 +64,7 @@ class PoseEstimate:
 
 class LateFixes:
     """The late fixes' entry points and counters, shared by the estimators: each implements
-    ``_late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad, correlated=False) -> accepted``."""
+    ``_late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad) -> accepted``."""
 
     camera_fixes = camera_refused = slam_fixes = slam_refused = 0
 
@@ -78,10 +78,8 @@ class LateFixes:
 
     def on_slam_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float,
                     yaw_std_rad: float) -> bool:
-        """The station's lidar SLAM pose of the robot as it was at ``stamp_s``: fused like a camera fix,
-        but as a correlated one (its error drifts, the same from fix to fix): it leaves the
-        estimate no surer than the fix itself."""
-        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad, correlated=True)
+        """The station's lidar SLAM pose of the robot as it was at ``stamp_s``: fused like a camera fix."""
+        ok = self._late_fix(stamp_s, x_m, y_m, std_m, yaw_rad, yaw_std_rad)
         self.slam_fixes += ok
         self.slam_refused += not ok
         return ok
@@ -153,7 +151,7 @@ class PoseFusion(LateFixes):
         self._dist_since_fix = 0.0
 
     def _late_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad: float | None,
-                  yaw_std_rad: float | None, correlated: bool = False) -> bool:
+                  yaw_std_rad: float | None) -> bool:
         then = self._pose_at(stamp_s)
         var = self._var_xy
         dx, dy = x_m - then.x, y_m - then.y
@@ -166,14 +164,12 @@ class PoseFusion(LateFixes):
             if innovation * innovation <= self.cfg.camera_gate_sigma ** 2 * (self._var_yaw + yaw_std_rad ** 2):
                 (d_yaw,), self._var_yaw = fuse([(0.0,), (innovation,)], [self._var_yaw, yaw_std_rad ** 2])
                 d_yaw = float(d_yaw)
-                if correlated:
-                    self._var_yaw = max(self._var_yaw, yaw_std_rad ** 2)
         p = self._pose
         self._pose = Pose(p.x + float(cx), p.y + float(cy), wrap_angle(p.yaw + d_yaw))
         # Shift the history the same way, so that the next late fix compares against corrected poses.
         self._history = deque((t, Pose(q.x + float(cx), q.y + float(cy), wrap_angle(q.yaw + d_yaw)))
                               for t, q in self._history)
-        self._var_xy_at_fix = max(new_var, std_m * std_m) if correlated else new_var
+        self._var_xy_at_fix = new_var
         self._dist_since_fix = 0.0
         return True
 

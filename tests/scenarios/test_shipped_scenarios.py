@@ -12,9 +12,7 @@ from sim_backends.config.scenario import load_scenario, shipped_scenarios
 UNMAPPED = {"default", "waypoints_ae", "reform_gap", "reform_gap_8"}   # S16 and the demo: issue 12
 
 # Not in the suite: rock_field (issue 12, part 7) finished in 6 of 8 runs (a run is not repeatable
-# to the last digit); in the other two the leader's localisation diverged.  Both succeed since
-# the SLAM fixes are fused as correlated, but it has not been run over many seeds since
-# (docs/slam.md).
+# to the last digit); in the other two the leader's localisation diverged (docs/slam.md).
 NOT_YET = {"rock_field"}
 SHIPPED = [p for p in shipped_scenarios() if p.stem not in NOT_YET]
 
@@ -59,9 +57,7 @@ def test_scenario_succeeds(path):
 def test_in_process_runs_are_deterministic_for_a_seed():
     """Without the drone, a seed gives the same run to the last digit.  With it, the map's image
     arithmetic differs between runs by ~1e-12 m (floating-point sums that depend on memory layout),
-    and the closed loop carries that on (the leader's filter, no surer than its SLAM fixes, follows
-    the GPS more, and the formation error of 20 s differed by a quarter between two runs): the
-    outcome must still agree."""
+    and the closed loop carries that into the figures: the outcome must still agree."""
     sc = load_scenario("default")
     a = InProcessRuntime(sc, seed=11, with_drone=False).run(time_limit_s=20).as_dict()
     b = InProcessRuntime(sc, seed=11, with_drone=False).run(time_limit_s=20).as_dict()
@@ -75,7 +71,7 @@ def test_in_process_runs_are_deterministic_for_a_seed():
     d2 = InProcessRuntime(sc, seed=11).run(time_limit_s=20)
     assert (d1.goals_reached, d1.collisions, d1.formations) == (d2.goals_reached, d2.collisions, d2.formations)
     assert d1.map_frames_placed > 20 and abs(d1.map_frames_placed - d2.map_frames_placed) <= 1
-    assert d1.formation_error_rms_m == pytest.approx(d2.formation_error_rms_m, rel=0.5)
+    assert d1.formation_error_rms_m == pytest.approx(d2.formation_error_rms_m, rel=0.1)
 
 
 @pytest.mark.timeout(MISSIONS_TIMEOUT_S)

@@ -107,26 +107,3 @@ def test_the_agent_config_chooses_the_estimator():
     assert isinstance(agent.fusion, PoseEkf)
     with pytest.raises(ConfigError, match="estimator 'kalman' is not one of inverse_variance, ekf"):
         parse_config({**base, "fusion": {"estimator": "kalman"}}, AgentConfig, source="agent.toml")
-
-
-@pytest.mark.parametrize("estimator", ["ekf", "inverse_variance"])
-def test_slam_fixes_from_one_drifting_frame_do_not_make_it_surer_than_they_are(estimator):
-    """Fifty SLAM fixes of a robot standing still, all 0.6 m off (one drifting map frame, 1-sigma
-    0.7 m): taken as independent the filter would be sure within centimetres of the wrong place
-    and refuse the GPS that says otherwise; it stays no surer than the fixes, and the GPS,
-    repeated, brings it back."""
-    from agents.localisation.fusion import PoseFusion
-
-    f = (PoseEkf if estimator == "ekf" else PoseFusion)(Pose(0.0, 0.0, 0.0), FusionParams(estimator=estimator))
-    f.on_odometry(0.0, 0.0, 0.0, 0.0)
-    for k in range(50):
-        t = 0.1 * (k + 1)
-        f.on_odometry(0.0, 0.0, 0.0, t)
-        assert f.on_slam_fix(t, 0.6, 0.0, 0.7, 0.0, 0.02)
-    assert f.estimate.var_xy_m2 >= 0.7 ** 2 - 1e-9 and f.estimate.var_yaw_rad2 >= 0.02 ** 2 - 1e-12
-    for k in range(20):
-        t = 5.0 + 0.5 * (k + 1)
-        f.on_odometry(0.0, 0.0, 0.0, t)
-        f.on_position_fix(0.0, 0.0, 0.5)
-        f.on_slam_fix(t, 0.6, 0.0, 0.7, 0.0, 0.02)
-    assert abs(f.estimate.pose.x) < 0.4, f.estimate
