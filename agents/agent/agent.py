@@ -24,6 +24,7 @@ from agents.logic.watchdog import LinkTimes, halt_reason
 from agents.wire.messages import (
     AutomatonInput,
     CameraFix,
+    GnssPosition,
     GroupCommand,
     HaltReason,
     RobotAutomatonState,
@@ -74,6 +75,7 @@ class Agent:
         self._v = 0.0
         self._omega = 0.0
         self._scan: LidarScan | None = None
+        self._gnss_unsent: GnssPosition | None = None    # the last GPS fix, until a scan carries it
         self.dwa_blocked = 0     # ticks on which the local planner found nothing safe
         # The other robots' last reported positions (world m) and when they arrived (agent clock),
         # kept only when a law reads its neighbours (S14's formation keeping).
@@ -135,6 +137,7 @@ class Agent:
             self._odometry_at = now
         for fix in readings.gps:
             self.fusion.on_position_fix(fix.x_m, fix.y_m, fix.std_m)
+            self._gnss_unsent = GnssPosition(stamp_s=fix.stamp_s, x_m=fix.x_m, y_m=fix.y_m, std_m=fix.std_m)
         if readings.odometry:
             last = readings.odometry[-1]
             self._v, self._omega = last.v_mps, last.omega_radps
@@ -191,7 +194,9 @@ class Agent:
         forward = None
         if readings.scan is not None:
             # The station's SLAM takes the odometry's increments; its map, the pose it was taken at.
-            forward = readings.scan.model_copy(update={"pose": state.pose, "odom": self._odom})
+            forward = readings.scan.model_copy(update={"pose": state.pose, "odom": self._odom,
+                                                       "gnss": self._gnss_unsent})
+            self._gnss_unsent = None
         return AgentOutput(velocity, state, forward)
 
     def _local_plan(self, now: float, pose: Pose, ref: SlotReference, desired: tuple[float, float],

@@ -9,7 +9,11 @@ The state is the robot's world pose (ENU metres, radians) with its 3 x 3 covaria
   the model's Jacobians, so P's cross terms carry how a heading error moves the position.
 * **Measurements**: GPS fixes (x, y), and the late ones, camera fixes and the leader's SLAM
   fixes (x, y and yaw), each with its 1-sigma; an innovation whose Mahalanobis distance is
-  beyond ``camera_gate_sigma`` (same parameter as S11's gate) is refused.
+  beyond ``camera_gate_sigma`` (same parameter as S11's gate) is refused.  After
+  ``gps_relock_after`` GPS fixes refused in a row the filter relocks: its position covariance
+  grows by the last fix's innovation (and its heading's to the initial one) and the fix is taken,
+  so a filter that grew sure of a wrong pose (a drifting SLAM frame, a misread marker taken
+  early) comes back to its GPS instead of refusing it for good.
 * **Late measurements at their own time.**  The filter keeps ``camera_history_s`` of its inputs
   with the state after each.  A fix stamped t is applied to the state as it was at t, and the
   inputs since are replayed on top, so a fix that went through the drone and the station
@@ -33,7 +37,7 @@ from agents.localisation.fusion import FusionParams, LateFixes, PoseEstimate
 @dataclass
 class _Entry:
     stamp_s: float
-    kind: str                  # "odometry" or "fix"
+    kind: str                  # "odometry", "fix" or "relock" (a GPS fix taken past the gate)
     data: tuple
     x: np.ndarray              # the state after this input
     P: np.ndarray
@@ -48,6 +52,8 @@ class PoseEkf(LateFixes):
         self._history: deque[_Entry] = deque()
         self._now: float | None = None
         self.gps_refused = 0
+        self.gps_relocks = 0
+        self._gps_refused_run = 0
 
     @property
     def estimate(self) -> PoseEstimate:
@@ -71,9 +77,17 @@ class PoseEkf(LateFixes):
 
     def on_position_fix(self, x_m: float, y_m: float, std_m: float, camera=None) -> None:
         """A GPS fix (world frame) of the present; ``camera`` (x, y, std) of the same instant, if any."""
-        ok, self.x, self.P = self._update(self.x, self.P, np.array([x_m, y_m]), std_m, None, None)
+        xy = np.array([x_m, y_m])
+        ok, self.x, self.P = self._update(self.x, self.P, xy, std_m, None, None)
+        kind = "fix"
+        self._gps_refused_run = 0 if ok else self._gps_refused_run + 1
+        if self._gps_refused_run >= self.cfg.gps_relock_after:
+            ok, self.x, self.P = self._relock(self.x, self.P, xy, std_m)
+            self.gps_relocks += ok
+            self._gps_refused_run = 0
+            kind = "relock"
         self.gps_refused += not ok
-        self._record(self._now, "fix", (x_m, y_m, std_m, None, None))
+        self._record(self._now, kind, (x_m, y_m, std_m, None, None))
         if camera is not None:
             self.on_camera_fix(self._now if self._now is not None else 0.0, camera[0], camera[1], camera[2])
 
@@ -113,6 +127,14 @@ class PoseEkf(LateFixes):
         nP = IKH @ P @ IKH.T + K @ R @ K.T          # Joseph form: stays symmetric positive
         return True, nx, nP
 
+    def _relock(self, x, P, xy: np.ndarray, std_m: float):
+        """Take a GPS fix the gate refused: the position's covariance grown by its innovation."""
+        innovation = xy - x[:2]
+        P = P.copy()
+        P[:2, :2] += np.outer(innovation, innovation) + np.eye(2) * std_m ** 2
+        P[2, 2] = max(P[2, 2], self.cfg.initial_yaw_std_rad ** 2)
+        return self._update(x, P, xy, std_m, None, None)
+
     def _late_fix(self, stamp_s: float, x_m: float, y_m: float, std_m: float, yaw_rad, yaw_std_rad) -> bool:
         data = (x_m, y_m, std_m, yaw_rad, yaw_std_rad)
         h = self._history
@@ -140,6 +162,8 @@ class PoseEkf(LateFixes):
         for e in later:                            # replay what came after, on the corrected past
             if e.kind == "odometry":
                 x, P = self._predict(x, P, *e.data)
+            elif e.kind == "relock":
+                _, x, P = self._relock(x, P, np.array(e.data[:2]), e.data[2])
             else:
                 _, x, P = self._update(x, P, np.array(e.data[:2]), e.data[2], e.data[3], e.data[4])
             h.append(_Entry(e.stamp_s, e.kind, e.data, x, P))

@@ -46,11 +46,16 @@ class FusionParams:
     # Camera fixes: how far back the pose history reaches (s) and the innovation gate (sigmas).
     camera_history_s: float = 3.0
     camera_gate_sigma: float = 4.0
+    # The EKF gates GPS fixes too; after this many refused in a row it relocks onto them: a filter
+    # that grew sure of a wrong pose must have a way back to the GPS.
+    gps_relock_after: int = 5
     # Which estimator the agent runs: "ekf" (`agents.localisation.ekf.PoseEkf`, the default: it
     # measured better, docs/localisation.md) or S11's "inverse_variance" fusion (`PoseFusion`).
     estimator: str = "ekf"
 
     def __post_init__(self) -> None:
+        if self.gps_relock_after < 1:
+            raise ValueError(f"gps_relock_after must be >= 1, got {self.gps_relock_after}")
         if self.estimator not in ESTIMATORS:
             raise ValueError(f"estimator {self.estimator!r} is not one of {', '.join(ESTIMATORS)}")
 

@@ -196,6 +196,17 @@ class GpsFix(WireModel):
     std_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
 
+class GnssPosition(BaseModel):
+    """A GPS fix as the robot got it: local ENU world frame (m), its 1-sigma, and its time (s)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    stamp_s: Finite
+    x_m: Finite
+    y_m: Finite
+    std_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
 class LidarScan(WireModel):
     """A 2D scan in the robot's ``base`` frame: beam k points at angle_min + k*increment."""
 
@@ -210,9 +221,11 @@ class LidarScan(WireModel):
     ranges_m: tuple[float, ...]
     # Set by the agent that forwards the scan to the station (the simulator and drivers leave
     # them out): its fused world pose, and its wheel odometry's pose (in the odometry's own
-    # drifting frame, for the SLAM's increments), both at the scan.
+    # drifting frame, for the SLAM's increments), both at the scan; and the GPS fix it received
+    # since the last scan it forwarded, if any (each fix goes once: the SLAM anchors its map with it).
     pose: Pose2D | None = None
     odom: Pose2D | None = None
+    gnss: GnssPosition | None = None
 
     @field_validator("ranges_m")
     @classmethod

@@ -14,7 +14,11 @@
    correction is plausible for the drift since then becomes a robust edge; the graph is
    optimised (`PoseGraph`), and a closure whose χ² after optimisation exceeds ``loop_chi2_max``
    is refused: its edge is removed and the poses restored;
-4. **maps**: `occupancy` renders every keyframe's scan at its optimised pose into a log-odds
+4. **anchors** (optional): a GNSS position given with a scan becomes a robust prior on its
+   node's position (`PoseGraph.add_prior`), the first one with a weak prior on the start's
+   whole pose; every ``gnss_optimise_every`` priors the graph is optimised, so the map frame
+   cannot drift away from the GNSS between loop closures, nor stay where a wrong start put it;
+5. **maps**: `occupancy` renders every keyframe's scan at its optimised pose into a log-odds
    grid (`LogOddsGrid`), free space along each beam.
 
 Poses are (x, y, yaw) of the lidar in the map frame (the first pose given, or the origin),
@@ -69,6 +73,11 @@ class SlamParams:
     loop_min_score: float = field(default=0.55, metadata={"gt": 0, "le": 1})
     loop_max_ambiguity: float = field(default=0.9, metadata={"gt": 0, "le": 1})  # runner-up / best, at most
     loop_chi2_max: float = field(default=25.0, metadata={"gt": 0})
+    gnss_optimise_every: int = field(default=5, metadata={"ge": 1})     # GNSS priors between optimisations
+    gnss_iterations: int = field(default=5, metadata={"ge": 1})
+    # The start's weak prior, once GNSS priors exist (they alone leave a standing robot's yaw free).
+    gnss_start_std_m: float = field(default=10.0, metadata={"gt": 0})
+    gnss_start_std_rad: float = field(default=1.0, metadata={"gt": 0})
     map: LogOddsParams = LogOddsParams()
 
 
@@ -99,6 +108,7 @@ class GraphSlam:
         self._scan_refs: list[tuple[int, Pose2]] = []  # every scan: (node, its pose seen from the node)
         self.loops_accepted = 0
         self.loops_refused = 0
+        self._gnss_since_optimise = 0
         self._coarse = replace(params.track, window_m=params.loop_window_m, window_rad=params.loop_window_rad,
                                coarse_m=0.15, coarse_rad=math.radians(2.5), sigma_m=0.2, max_points=90)
         self._refine = replace(params.track, window_m=0.15, window_rad=math.radians(3),
@@ -114,8 +124,10 @@ class GraphSlam:
         return [compose(tuple(self.graph.poses[n]), off) if n >= 0 else off for n, off in self._scan_refs]
 
     # -- one scan -------------------------------------------------------------------------
-    def add(self, odometry: Pose2, angles_rad: np.ndarray, ranges_m: np.ndarray, range_max_m: float) -> SlamUpdate:
-        """Add a scan taken after moving ``odometry`` (dx, dy, dyaw in the previous scan's frame)."""
+    def add(self, odometry: Pose2, angles_rad: np.ndarray, ranges_m: np.ndarray, range_max_m: float,
+            gnss: tuple[float, float, float] | None = None) -> SlamUpdate:
+        """Add a scan taken after moving ``odometry`` (dx, dy, dyaw in the previous scan's frame),
+        with, if known, a GNSS position (x, y, 1-sigma; map frame, m) of the lidar at the scan."""
         p = self.params
         r = np.asarray(ranges_m, float)
         ranges = np.where(np.isnan(r) | (r <= p.use_range_m), r, np.inf)     # NaN (no beam) stays NaN
@@ -133,8 +145,34 @@ class GraphSlam:
         if keyframe:
             loop = self._add_node(pose, cov, points, angles_rad, ranges)
         node = len(self.keyframes) - 1
-        self._scan_refs.append((node, between(tuple(self.graph.poses[node]), self._pose)))
+        offset = between(tuple(self.graph.poses[node]), self._pose)
+        self._scan_refs.append((node, offset))
+        if gnss is not None:
+            self._anchor(node, offset, gnss)
         return SlamUpdate(self._pose, cov, matched, keyframe, loop)
+
+    @property
+    def gnss_priors(self) -> int:
+        return max(0, self.graph.prior_count - 1)
+
+    def _anchor(self, node: int, offset: Pose2, gnss: tuple[float, float, float]) -> None:
+        """The GNSS position of a scan ``offset`` from ``node`` as a prior on the node's position."""
+        p = self.params
+        x, y, std = gnss
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(std) and std > 0):
+            return
+        if self.graph.prior_count == 0:
+            sm, sr = p.gnss_start_std_m, p.gnss_start_std_rad
+            self.graph.add_prior(0, tuple(self.graph.poses[0]), np.diag([1 / sm ** 2, 1 / sm ** 2, 1 / sr ** 2]))
+        yaw = self.graph.poses[node, 2]
+        c, s = math.cos(yaw), math.sin(yaw)
+        at_node = (x - (c * offset[0] - s * offset[1]), y - (s * offset[0] + c * offset[1]), 0.0)
+        self.graph.add_prior(node, at_node, np.diag([1 / std ** 2, 1 / std ** 2, 0.0]))
+        self._gnss_since_optimise += 1
+        if self._gnss_since_optimise >= p.gnss_optimise_every and len(self.keyframes) > 1:
+            self._gnss_since_optimise = 0
+            self.graph.optimise(iterations=p.gnss_iterations)
+            self._pose = compose(tuple(self.graph.poses[node]), offset)
 
     def _track(self, points, angles_rad, ranges, range_max_m, guess: Pose2) -> Match | None:
         if not self.keyframes or len(points) < 10:

@@ -14,6 +14,7 @@ class LeaderSlamParams:
 
     enabled: bool = True
     send_fixes: bool = True                   # the SLAM pose goes back to the leader's agent
+    gnss_priors: bool = True                  # the leader's GPS fixes anchor the SLAM's map frame
     min_step_m: float = field(default=0.3, metadata={"gt": 0})
     min_step_rad: float = field(default=math.radians(10), metadata={"gt": 0})
     max_interval_s: float = field(default=2.0, metadata={"gt": 0})   # a scan at least this often, even standing

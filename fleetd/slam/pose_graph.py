@@ -9,6 +9,9 @@ matrix and solved by scipy's sparse LU (SuperLU).  The first node is held fixed 
 Edges flagged ``robust`` (loop closures) are weighted by the Cauchy kernel, w = 1 / (1 + χ²/c²),
 so one wrong closure pulls with bounded force while the others win; `chi2` gives each edge's
 χ² = eᵀΩe so a caller can refuse closures that do not fit (a 3-dof χ² test).
+
+A prior (node, z, Ω) says node's pose is z in the world (a GNSS position: Ω zero on yaw); its
+error is x − z.  A graph with priors has no gauge node: the priors place it in the world.
 Why not g2o or GTSAM: a 2D graph of a few thousand nodes solves in milliseconds with scipy,
 which the station already has, and the solver stays readable in one page.
 """
@@ -32,6 +35,9 @@ class PoseGraph:
         self._info: list[np.ndarray] = []
         self._robust: list[bool] = []
         self._alive: list[bool] = []
+        self._prior_node: list[int] = []
+        self._prior_z: list[np.ndarray] = []
+        self._prior_info: list[np.ndarray] = []
         self.cauchy_c = cauchy_c
 
     # -- building -------------------------------------------------------------------------
@@ -51,6 +57,20 @@ class PoseGraph:
         self._robust.append(robust)
         self._alive.append(True)
         return len(self._i) - 1
+
+    def add_prior(self, node: int, z: Pose2, information: np.ndarray) -> None:
+        """Add the robust constraint "node's pose is z (world frame)", information 3 x 3 (a zero
+        row and column leave that part free, e.g. the yaw of a GNSS position)."""
+        if not 0 <= node < len(self.poses):
+            raise ValueError(f"prior on node {node}, which does not exist (have {len(self.poses)})")
+        info = np.asarray(information, float).reshape(3, 3)
+        self._prior_node.append(node)
+        self._prior_z.append(np.asarray(z, float))
+        self._prior_info.append(0.5 * (info + info.T))
+
+    @property
+    def prior_count(self) -> int:
+        return len(self._prior_node)
 
     def remove_edge(self, edge: int) -> None:
         self._alive[edge] = False
@@ -100,20 +120,37 @@ class PoseGraph:
         return float(self._robust_cost(self.poses, *self._arrays()[1:]))
 
     def _robust_cost(self, poses, i, j, z, info, robust) -> float:
-        if len(i) == 0:
-            return 0.0
-        e, _ = self._errors(poses, i, j, z)
-        c2 = np.einsum("mi,mij,mj->m", e, info, e)
         cc = self.cauchy_c ** 2
-        c2 = np.where(robust, cc * np.log1p(c2 / cc), c2)
-        return float(c2.sum())
+        total = 0.0
+        if len(i):
+            e, _ = self._errors(poses, i, j, z)
+            c2 = np.einsum("mi,mij,mj->m", e, info, e)
+            total += float(np.where(robust, cc * np.log1p(c2 / cc), c2).sum())
+        if self._prior_node:
+            total += float((cc * np.log1p(self._prior_chi2(poses) / cc)).sum())
+        return total
+
+    def _prior_arrays(self):
+        return (np.asarray(self._prior_node, int), np.asarray(self._prior_z, float).reshape(-1, 3),
+                np.asarray(self._prior_info, float).reshape(-1, 3, 3))
+
+    def _prior_errors(self, poses: np.ndarray) -> np.ndarray:
+        node, z, _ = self._prior_arrays()
+        e = poses[node] - z
+        e[:, 2] = (e[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        return e
+
+    def _prior_chi2(self, poses: np.ndarray) -> np.ndarray:
+        e = self._prior_errors(poses)
+        return np.einsum("mi,mij,mj->m", e, self._prior_arrays()[2], e)
 
     # -- optimisation ---------------------------------------------------------------------
     def optimise(self, iterations: int = 20, tolerance: float = 1e-6) -> float:
         """Levenberg–Marquardt from the current poses; returns the final (robust) cost."""
         _, i, j, z, info, robust = self._arrays()
         n = len(self.poses)
-        if len(i) == 0 or n < 2:
+        free = 0 if self._prior_node else 1          # without priors, node 0 is the gauge
+        if n - free < 1 or (len(i) == 0 and not self._prior_node):
             return 0.0
         lam = 1e-4
         cost = self._robust_cost(self.poses, i, j, z, info, robust)
@@ -124,9 +161,9 @@ class PoseGraph:
             step_found = False
             for _ in range(10):
                 A = H + sp.diags(lam * (diag + 1e-9), format="csc")
-                dx = spla.spsolve(A[3:, 3:], -b[3:])           # node 0 is the gauge
+                dx = spla.spsolve(A[3 * free:, 3 * free:], -b[3 * free:])
                 trial = self.poses.copy()
-                trial[1:] += dx.reshape(-1, 3)
+                trial[free:] += dx.reshape(-1, 3)
                 trial[:, 2] = (trial[:, 2] + math.pi) % (2 * math.pi) - math.pi
                 new_cost = self._robust_cost(trial, i, j, z, info, robust)
                 if new_cost <= cost:
@@ -178,4 +215,13 @@ class PoseGraph:
         b = np.zeros(n3)
         np.add.at(b, (3 * i)[:, None] + np.arange(3), bi)
         np.add.at(b, (3 * j)[:, None] + np.arange(3), bj)
+        if self._prior_node:                       # ∂e/∂x = I; Cauchy-weighted like the closures
+            node, _, pinfo = self._prior_arrays()
+            pe = self._prior_errors(poses)
+            c2 = np.einsum("mi,mij,mj->m", pe, pinfo, pe)
+            pinfo = pinfo * (1.0 / (1.0 + c2 / self.cauchy_c ** 2))[:, None, None]
+            pr = ((3 * node)[:, None, None] + r3).ravel()
+            pc = ((3 * node)[:, None, None] + c3).ravel()
+            H = H + sp.coo_matrix((pinfo.ravel(), (pr, pc)), shape=(n3, n3))
+            np.add.at(b, (3 * node)[:, None] + np.arange(3), np.einsum("mij,mj->mi", pinfo, pe))
         return H, b

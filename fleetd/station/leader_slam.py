@@ -14,6 +14,15 @@ for each scan the SLAM processed and matched, a `SlamFix` for the leader's agent
 1-sigma is the match's own, plus ``drift_frac`` of the path since the last loop closure (or
 the start), plus the 1-sigma of the leader's pose the map frame started at: without a
 closure the SLAM drifts too, and the agent must weigh it so.
+
+The GPS fixes the scans carry (`LidarScan.gnss`) anchor the map frame to the world: each goes
+to the SLAM with the next scan it takes, moved on by the odometry between the two, as a prior
+on that scan's position (`GraphSlam.add`).  Once anchored, the start's term is replaced by
+what averaging the fixes leaves: over a stretch of L metres with ρ fixes per metre, the drift
+(``drift_frac`` L) and the fixes' mean error (σ_gps / √(ρL)) balance at
+L = (σ_gps / (drift_frac √ρ))^(2/3); the bound b = ``drift_frac`` L is the anchor's 1-sigma, and
+the drift since the last closure counts up to b more (1 m GPS at one fix per metre, 2 % drift:
+b = 0.27 m).
 """
 from __future__ import annotations
 
@@ -48,6 +57,10 @@ class LeaderSlam:
         self._path_m = 0.0                         # odometry path since the last loop closure
         self._anchor_std_m = 0.0
         self._match_var = 0.0
+        self._gnss: tuple[float, float, float, Pose2] | None = None   # x, y, std; the odometry pose then
+        self._gnss_std_m = math.inf                 # the widest 1-sigma of the fixes used (inf: none yet)
+        self._gnss_fixes = 0
+        self._gnss_path_m = 0.0                     # odometry path since the first fix
         self.scans_used = 0
 
     @property
@@ -71,6 +84,8 @@ class LeaderSlam:
         if scan.odom is None:
             return SlamStep(believed, math.inf, None)
         odom = (scan.odom.x_m, scan.odom.y_m, scan.odom.yaw_rad)
+        if scan.gnss is not None and p.gnss_priors:
+            self._gnss = (scan.gnss.x_m, scan.gnss.y_m, scan.gnss.std_m, odom)
         if self.slam is None:
             self.slam = GraphSlam(p.graph, start=believed)
             self._anchor_std_m = believed_std_m          # the map frame is only as right as its start
@@ -88,7 +103,10 @@ class LeaderSlam:
         guess = compose(self.slam.pose, step)
         ranges = np.where(returns_near(guess, angles, ranges, robots_xy, GROUP_RADIUS_M), np.nan, ranges)
         before = self.slam.loops_accepted
-        update = self.slam.add(step, angles, ranges, scan.range_max_m * 0.999)
+        gnss = self._take_gnss(odom, guess)
+        if self._gnss_fixes:
+            self._gnss_path_m += math.hypot(step[0], step[1])
+        update = self.slam.add(step, angles, ranges, scan.range_max_m * 0.999, gnss=gnss)
         self._odom_fed = odom
         self._fed_at = scan.stamp_s
         self.scans_used += 1
@@ -104,7 +122,27 @@ class LeaderSlam:
                           keyframes=len(self.slam.keyframes), loop_closures=self.slam.loops_accepted)
         return SlamStep(update.pose, std_m, fix)
 
+    def _take_gnss(self, odom: Pose2, guess: Pose2) -> tuple[float, float, float] | None:
+        """The pending GPS fix moved on to the scan at ``odom`` (guessed at ``guess`` in the map):
+        the odometry's step since the fix, turned into the map frame at the SLAM's heading."""
+        if self._gnss is None:
+            return None
+        gx, gy, gstd, odom_then = self._gnss
+        self._gnss = None
+        self._gnss_std_m = max(gstd, 0.0 if math.isinf(self._gnss_std_m) else self._gnss_std_m)
+        self._gnss_fixes += 1
+        dx, dy = odom[0] - odom_then[0], odom[1] - odom_then[1]
+        c, s = math.cos(guess[2] - odom[2]), math.sin(guess[2] - odom[2])
+        return gx + c * dx - s * dy, gy + s * dx + c * dy, gstd
+
     def _std(self, extra_path_m: float = 0.0) -> float:
-        """1-sigma of the SLAM's position: the last match's, the drift since the last closure, the start's."""
-        drift = self.params.drift_frac * (self._path_m + extra_path_m)
+        """1-sigma of the SLAM's position: the last match's, the drift since the last closure, the
+        start's; anchored by GPS, the drift at most the GPS's 1-sigma and no start term."""
+        d = self.params.drift_frac
+        drift = d * (self._path_m + extra_path_m)
+        if self._gnss_fixes and d > 0:
+            per_m = self._gnss_fixes / max(self._gnss_path_m, 1.0)
+            stretch_m = (self._gnss_std_m / (d * math.sqrt(per_m))) ** (2.0 / 3.0)
+            bound = d * stretch_m          # the fixes' mean error, and the most drift can add to it
+            return math.sqrt(self._match_var + bound ** 2 + min(drift, bound) ** 2)
         return math.sqrt(self._match_var + drift * drift + self._anchor_std_m ** 2)

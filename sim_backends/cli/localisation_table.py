@@ -11,7 +11,7 @@ import json
 from concurrent.futures import ProcessPoolExecutor
 from itertools import product
 
-SCENARIOS = ("default", "waypoints_ae", "reform_gap", "reform_gap_8")
+SCENARIOS = ("default", "waypoints_ae", "reform_gap", "reform_gap_8", "rock_field")
 ESTIMATORS = ("inverse_variance", "ekf")
 
 

@@ -18,6 +18,7 @@ import threading
 
 from agents.config.loading import ConfigError
 from agents.runtime.shutdown import on_stop_signals, shutting_down
+from sim_backends.cli.localisation_table import SCENARIOS as LOCALISATION_SCENARIOS
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -210,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
 
     loc = sub.add_parser("compare-localisation",
                          help="S11's fusion beside the EKF in the scenarios, camera fixes on and off")
-    loc.add_argument("--scenarios", nargs="+", default=["default", "waypoints_ae", "reform_gap", "reform_gap_8"])
+    loc.add_argument("--scenarios", nargs="+", default=list(LOCALISATION_SCENARIOS))
     loc.add_argument("--workers", type=int, default=2, help="parallel processes")
     loc.set_defaults(func=_cmd_compare_localisation)
 

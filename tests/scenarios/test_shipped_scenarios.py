@@ -11,10 +11,7 @@ from sim_backends.config.scenario import load_scenario, shipped_scenarios
 
 UNMAPPED = {"default", "waypoints_ae", "reform_gap", "reform_gap_8"}   # S16 and the demo: issue 12
 
-# Not in the suite: rock_field (issue 12, part 7) finished in 6 of 8 runs (a run is not repeatable
-# to the last digit); in the other two the leader's localisation diverged (docs/slam.md).
-NOT_YET = {"rock_field"}
-SHIPPED = [p for p in shipped_scenarios() if p.stem not in NOT_YET]
+SHIPPED = list(shipped_scenarios())
 
 
 def _run(name: str) -> MissionMetrics:
@@ -24,8 +21,9 @@ def _run(name: str) -> MissionMetrics:
 @functools.cache
 def _missions() -> dict[str, MissionMetrics]:
     """Every shipped scenario's run, once, two at a time (the machines have two cores; each run is
-    one process's pure computation).  The longest, waypoints_ae, goes first."""
-    names = sorted((p.stem for p in SHIPPED), key=lambda n: n != "waypoints_ae")
+    one process's pure computation).  The longest, rock_field and waypoints_ae, go first."""
+    longest = ["rock_field", "waypoints_ae"]
+    names = sorted((p.stem for p in SHIPPED), key=lambda n: longest.index(n) if n in longest else len(longest))
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
         return dict(zip(names, pool.map(_run, names)))
 
@@ -114,3 +112,18 @@ def test_reform_gap_goes_column_for_the_gap_and_back_to_the_wedge(name):
     assert m.min_robot_clearance_m > 0.2, d
     assert set(m.time_in_state_s) >= {"reform", "keep_formation"} and m.formation_error_rms_m > 0, d
 
+
+@pytest.mark.timeout(MISSIONS_TIMEOUT_S)
+def test_rock_field_crosses_unmapped_ground_and_maps_it():
+    """Issue 12, part 7: out and back across rocks nobody mapped, the leader's odometry drifting,
+    a log only the lidars see and a boulder rolling onto the return leg.  The group reaches every
+    goal without touching anything; the leader's SLAM map and the drone map, tied to it by S5,
+    agree with the world (IoU of occupied cells; untied, the drone map's biased telemetry gives
+    about 0.3); the leader's localisation stays on the world (it once diverged 4.6 m: docs/slam.md)."""
+    m = mission("rock_field")
+    d = m.as_dict()
+    assert m.success and m.collisions == 0 and m.goals_reached == m.goals_total == 5, d
+    assert m.prior == "bounds" and m.replans >= 1, d
+    assert m.lidar_map_iou is not None and m.lidar_map_iou > 0.4, d
+    assert m.map_ties >= 1 and m.drone_map_iou is not None and m.drone_map_iou > 0.5, d
+    assert m.localisation_rms_m is not None and m.localisation_rms_m < 1.0, d

@@ -178,3 +178,18 @@ def test_the_dynamic_window_aims_where_the_moving_slot_will_be(monkeypatch):
     a.step(0.04, SensorReadings(odometry=odo(0.04).odometry, scan=scan))
     horizon = CFG.control.dwa.horizon_s
     assert seen and seen[-1] == pytest.approx((1.0, 0.5 * horizon), abs=0.02)   # robot frame: x ahead, y left
+
+
+def test_a_forwarded_scan_carries_the_last_gps_fix_once():
+    import math
+
+    from agents.wire.messages import GpsFix, LidarScan
+
+    a = Agent(CFG)
+    scan = LidarScan(stamp_s=0.0, robot_id="r2", angle_min_rad=0.0, angle_increment_rad=math.radians(1),
+                     range_max_m=8.0, ranges_m=(math.inf,) * 10)
+    fixes = [GpsFix(stamp_s=0.1 * k, robot_id="r2", x_m=0.1 * k, y_m=0.0, std_m=0.5) for k in (1, 2)]
+    first = a.step(0.2, SensorReadings(odometry=odo(0.2).odometry, gps=fixes, scan=scan)).scan_to_forward
+    again = a.step(0.3, SensorReadings(odometry=odo(0.3).odometry, scan=scan)).scan_to_forward
+    assert first.gnss is not None and (first.gnss.stamp_s, first.gnss.x_m, first.gnss.std_m) == (0.2, 0.2, 0.5)
+    assert first.odom is not None and again.gnss is None          # each fix goes to the station once

@@ -83,6 +83,32 @@ def test_a_fix_far_outside_the_gate_is_refused():
     assert ekf.slam_refused == 1 and ekf.estimate == before
 
 
+def test_a_filter_sure_of_a_wrong_pose_relocks_onto_its_gps():
+    """A tight fix 5 m off (a drifting SLAM frame) taken while unsure makes the filter sure of a wrong
+    place; GPS at the truth is refused ``gps_relock_after`` times, then taken; a late fix replayed
+    over the relock keeps it."""
+    cfg = FusionParams(estimator="ekf", gps_relock_after=5, initial_std_m=10.0)
+    ekf = PoseEkf(Pose(0.0, 0.0, 0.0), cfg)
+    ekf.on_odometry(0.0, 0.0, 0.0, 0.0)
+    t = 0.1
+    ekf.on_odometry(0.0, 0.0, 0.0, t)
+    assert ekf.on_slam_fix(t, 0.0, 5.0, 0.05, 0.0, 0.01)
+    assert ekf.estimate.pose.y > 4.9 and ekf.estimate.var_xy_m2 < 0.01
+    for n in range(1, 6):
+        t += 0.1
+        ekf.on_odometry(0.0, 0.0, 0.0, t)
+        ekf.on_position_fix(0.0, 0.0, 0.3)
+        assert (ekf.gps_relocks == 1) == (n == 5)
+    assert ekf.gps_refused == 4
+    assert math.hypot(ekf.estimate.pose.x, ekf.estimate.pose.y) < 0.5
+    ekf.on_odometry(0.0, 0.0, 0.0, t + 0.1)
+    # a late fix from before the relock, of the wrong place it then believed: the relock is replayed over it
+    assert ekf.on_camera_fix(t - 0.3, 0.0, 5.0, 0.3)
+    assert math.hypot(ekf.estimate.pose.x, ekf.estimate.pose.y) < 0.5
+    with pytest.raises(ValueError, match="gps_relock_after"):
+        FusionParams(gps_relock_after=0)
+
+
 def test_gps_makes_the_heading_observable():
     """Driving straight with a heading 0.2 rad off: GPS fixes alone turn the heading right (the
     cross terms of P), which S11 does only through its course-over-ground rule."""

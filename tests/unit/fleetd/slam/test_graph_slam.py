@@ -98,3 +98,44 @@ def test_a_false_loop_is_refused_and_a_true_one_accepted(ring_run):
     assert slam.loops_refused == refused + 1
     assert np.array_equal(slam.graph.poses, before)
     assert slam.propose_loop(a, b, truth, np.diag([0.02 ** 2, 0.02 ** 2, math.radians(0.5) ** 2]))
+
+
+def test_pose_graph_priors_place_it_in_the_world_without_a_gauge():
+    g = PoseGraph()
+    g.add_node((0.0, 0.0, 0.0))
+    g.add_node((1.0, 0.0, 0.0))
+    g.add_edge(0, 1, (1.0, 0.0, 0.0), np.eye(3) * 1e4)
+    # both nodes 3 m east of where they are; yaw left free by the priors' information
+    for k in range(2):
+        g.add_prior(k, (3.0 + k, 0.0, 0.0), np.diag([1.0, 1.0, 0.0]))
+    g.add_prior(0, (0.0, 0.0, 0.0), np.diag([1e-4, 1e-4, 1.0]))     # weak: holds the yaw
+    g.optimise()
+    assert np.allclose(g.poses[:, :2], [[3.0, 0.0], [4.0, 0.0]], atol=0.01)   # node 0 moved: no gauge
+    assert abs(g.poses[0, 2]) < 1e-3
+    with pytest.raises(ValueError, match="node 5"):
+        g.add_prior(5, (0.0, 0.0, 0.0), np.eye(3))
+
+
+def _drive(gnss_std_m: float | None, start_error=(2.0, -1.5, math.radians(6))):
+    poses = ring_world.drive()[:120]                  # the first lap's three sides
+    rng = np.random.default_rng(4)
+    increments = noisy_increments(poses, OdometryNoise(), rng)
+    slam = GraphSlam(start=compose(poses[0], start_error))
+    for k, p in enumerate(poses):
+        gnss = None
+        if gnss_std_m is not None:
+            gnss = (p[0] + rng.normal(0, gnss_std_m), p[1] + rng.normal(0, gnss_std_m), gnss_std_m)
+        slam.add(increments[k - 1] if k else (0.0, 0.0, 0.0), ring_world.ANGLES, ring_world.scan(p, rng),
+                 ring_world.RANGE_MAX, gnss=gnss)
+    estimate = np.asarray(slam.trajectory())[:, :2]
+    error = np.hypot(*(estimate - np.asarray(poses)[:, :2]).T)
+    return slam, error
+
+
+def test_gnss_priors_take_the_map_frame_from_a_wrong_start_to_the_world():
+    alone, error_alone = _drive(None)
+    anchored, error = _drive(1.0)
+    assert alone.gnss_priors == 0 and alone.graph.prior_count == 0
+    assert anchored.gnss_priors == 120
+    assert error_alone[-30:].mean() > 2.0                    # the start's error, carried along
+    assert error[-30:].mean() < 0.4 and error.max() < 1.5     # 1 m GNSS, averaged by the graph
