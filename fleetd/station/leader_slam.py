@@ -61,6 +61,7 @@ class LeaderSlam:
         self._gnss_std_m = math.inf                 # the widest 1-sigma of the fixes used (inf: none yet)
         self._gnss_fixes = 0
         self._gnss_path_m = 0.0                     # odometry path since the first fix
+        self._fix_path_m = math.inf                 # odometry path since the last SlamFix sent
         self.scans_used = 0
 
     @property
@@ -113,14 +114,28 @@ class LeaderSlam:
         self._path_m = 0.0 if self.slam.loops_accepted > before else self._path_m + math.hypot(step[0], step[1])
         self._match_var = max(update.covariance[0, 0], update.covariance[1, 1])
         std_m = self._std()
+        self._fix_path_m += math.hypot(step[0], step[1])
+        stretch = self._anchor_stretch_m()
+        # Anchored, the fixes' errors are the anchor's, the same over a stretch: one fix a stretch
+        # (and one after each closure) is what the agent can take as independent.
+        independent = stretch is None or self._fix_path_m >= stretch or self.slam.loops_accepted > before
         fix = None
-        if p.send_fixes and update.matched:
+        if p.send_fixes and update.matched and independent:
+            self._fix_path_m = 0.0
             yaw_std = math.sqrt(update.covariance[2, 2] + (p.drift_frac * self._path_m / 10.0) ** 2)
             x, y, yaw = update.pose
             fix = SlamFix(stamp_s=scan.stamp_s, robot_id=scan.robot_id, x_m=x, y_m=y, std_m=max(std_m, 0.02),
                           yaw_rad=yaw, yaw_std_rad=max(yaw_std, math.radians(0.2)),
                           keyframes=len(self.slam.keyframes), loop_closures=self.slam.loops_accepted)
         return SlamStep(update.pose, std_m, fix)
+
+    def _anchor_stretch_m(self) -> float | None:
+        """The stretch L (m) over which the GPS fixes' mean balances the drift; None unanchored."""
+        d = self.params.drift_frac
+        if not self._gnss_fixes or d <= 0:
+            return None
+        per_m = self._gnss_fixes / max(self._gnss_path_m, 1.0)
+        return (self._gnss_std_m / (d * math.sqrt(per_m))) ** (2.0 / 3.0)
 
     def _take_gnss(self, odom: Pose2, guess: Pose2) -> tuple[float, float, float] | None:
         """The pending GPS fix moved on to the scan at ``odom`` (guessed at ``guess`` in the map):
@@ -140,9 +155,8 @@ class LeaderSlam:
         start's; anchored by GPS, the drift at most the GPS's 1-sigma and no start term."""
         d = self.params.drift_frac
         drift = d * (self._path_m + extra_path_m)
-        if self._gnss_fixes and d > 0:
-            per_m = self._gnss_fixes / max(self._gnss_path_m, 1.0)
-            stretch_m = (self._gnss_std_m / (d * math.sqrt(per_m))) ** (2.0 / 3.0)
-            bound = d * stretch_m          # the fixes' mean error, and the most drift can add to it
+        stretch = self._anchor_stretch_m()
+        if stretch is not None:
+            bound = d * stretch            # the fixes' mean error, and the most drift can add to it
             return math.sqrt(self._match_var + bound ** 2 + min(drift, bound) ** 2)
         return math.sqrt(self._match_var + drift * drift + self._anchor_std_m ** 2)

@@ -1,5 +1,6 @@
 """The station's SLAM of the leader (`LeaderSlam`) fed with forwarded scans: the GPS fixes they
-carry anchor its map frame to the world, and its stated 1-sigma stays bounded."""
+carry anchor its map frame to the world, its stated 1-sigma stays bounded, and it sends a fix
+per stretch over which its error is one (not two a second of the same error)."""
 import math
 
 import numpy as np
@@ -47,4 +48,7 @@ def test_forwarded_gps_fixes_anchor_the_map_frame_and_bound_its_sigma():
     assert max(s.std_m for s in steps[20:]) < 0.6
     sigma = np.array([s.std_m for s in steps[20:]])
     assert np.mean((error[20:] / sigma) ** 2) < 4.0          # 2-D error: 2 on average if the sigma is right
-    assert steps[-1].fix is not None and steps[-1].fix.std_m == steps[-1].std_m
+    # anchored, its errors are the anchor's over a stretch: a fix a stretch (~15 m here) or after a closure
+    fixes = [s.fix for s in steps if s.fix is not None]
+    assert len([s for s in steps_alone if s.fix is not None]) > 100 and 3 <= len(fixes) <= 20
+    assert all(f.std_m == s.std_m for f, s in zip(fixes, [s for s in steps if s.fix is not None]))
