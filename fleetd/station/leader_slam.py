@@ -22,7 +22,9 @@ what averaging the fixes leaves: over a stretch of L metres with ρ fixes per me
 (``drift_frac`` L) and the fixes' mean error (σ_gps / √(ρL)) balance at
 L = (σ_gps / (drift_frac √ρ))^(2/3); the bound b = ``drift_frac`` L is the anchor's 1-sigma, and
 the drift since the last closure counts up to b more (1 m GPS at one fix per metre, 2 % drift:
-b = 0.27 m).
+b = 0.27 m).  Anchored, the fix's error is the anchor's over a stretch L: a `SlamFix` goes out
+once per L of path (and after each loop closure), not for every matched scan, so that the
+agent, which takes each fix as independent, does not average one error as if it were many.
 """
 from __future__ import annotations
 
