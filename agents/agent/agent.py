@@ -72,6 +72,7 @@ class Agent:
         self._estop = False
         self._group_stamp = -math.inf
         self.rejected_commands = 0
+        self.future_stamps_refused = 0     # commands and group commands stamped or expiring too far ahead
         self._v = 0.0
         self._omega = 0.0
         self._scan: LidarScan | None = None
@@ -84,9 +85,15 @@ class Agent:
 
     # -- inbox: called by the runtime when a message arrives (in the agent's clock) --
     def on_command(self, cmd: SlotCommand, now: float) -> bool:
-        """Accept a command for this robot that is newer than the last and not expired."""
+        """Accept a command for this robot that is newer than the last and not expired, stamped no
+        further ahead of this clock than ``max_clock_skew_s`` and expiring within the allowed TTL."""
         if cmd.robot_id != self.cfg.robot_id or now > cmd.deadline_s:
             self.rejected_commands += 1
+            return False
+        wd = self.cfg.watchdog
+        if cmd.stamp_s > now + wd.max_clock_skew_s or cmd.deadline_s > now + wd.max_clock_skew_s + wd.max_command_ttl_s:
+            self.rejected_commands += 1
+            self.future_stamps_refused += 1
             return False
         if self._command is not None and cmd.seq <= self._command.seq and cmd.stamp_s <= self._command.stamp_s:
             self.rejected_commands += 1
@@ -125,9 +132,17 @@ class Agent:
         """An e-stop is always taken; a release only when newer than the last group command.
 
         Ordered by stamp, not seq, so that a restarted station (whose seq starts again at 0)
-        can still release the latch it finds."""
-        if cmd.estop or cmd.stamp_s > self._group_stamp:
-            self._group_stamp = max(cmd.stamp_s, self._group_stamp)
+        can still release the latch it finds.  A stamp further ahead of this clock than
+        ``max_clock_skew_s`` is not believed: a release so stamped is refused, and an e-stop so
+        stamped is taken as of now, so that neither can outrank the station's next release."""
+        ahead = now + self.cfg.watchdog.max_clock_skew_s
+        if cmd.stamp_s > ahead:
+            self.future_stamps_refused += 1
+            if not cmd.estop:
+                return
+        stamp = min(cmd.stamp_s, ahead)
+        if cmd.estop or stamp > self._group_stamp:
+            self._group_stamp = max(stamp, self._group_stamp)
             self._estop = cmd.estop
 
     # -- the loop --

@@ -32,6 +32,11 @@ class WatchdogConfig(FrozenConfig):
     timeout_s: float = Field(default=0.5, gt=0)
     # No odometry for this long -> zero velocity (driver fault).
     sensor_timeout_s: float = Field(default=0.5, gt=0)
+    # A command or group command stamped further ahead of the agent's clock than this is refused
+    # (a forged future stamp must not outrank the station's next commands), and so is a command
+    # whose deadline is further ahead than max_command_ttl_s plus this.
+    max_clock_skew_s: float = Field(default=1.0, gt=0)
+    max_command_ttl_s: float = Field(default=2.0, gt=0)
 
 
 class ControlConfig(FrozenConfig):

@@ -193,3 +193,33 @@ def test_a_forwarded_scan_carries_the_last_gps_fix_once():
     again = a.step(0.3, SensorReadings(odometry=odo(0.3).odometry, scan=scan)).scan_to_forward
     assert first.gnss is not None and (first.gnss.stamp_s, first.gnss.x_m, first.gnss.std_m) == (0.2, 0.2, 0.5)
     assert first.odom is not None and again.gnss is None          # each fix goes to the station once
+
+
+def test_a_forged_future_command_is_refused_and_locks_nobody_out():
+    """Issue 13's attack: a SlotCommand with seq 2**62 and a stamp far in the future had locked the
+    robot out of the station's commands.  Stamped beyond the allowed skew, or expiring beyond the
+    allowed TTL, it is refused and counted; the station's next command is taken."""
+    a = Agent(CFG)
+    a.on_heartbeat(hb(10.0), 10.0)
+    forged = SlotCommand(stamp_s=1e6, deadline_s=1e6 + 0.5, seq=2 ** 62, robot_id="r2",
+                         mode=AutomatonInput.MOVEMENT, target=Pose2D(x_m=50.0, y_m=0.0, yaw_rad=0.0))
+    long_lived = SlotCommand(stamp_s=10.0, deadline_s=10.0 + 3600.0, seq=2 ** 62, robot_id="r2",
+                             mode=AutomatonInput.MOVEMENT, target=Pose2D(x_m=50.0, y_m=0.0, yaw_rad=0.0))
+    assert not a.on_command(forged, 10.0) and not a.on_command(long_lived, 10.0)
+    assert a.future_stamps_refused == 2 and a.rejected_commands == 2
+    assert a.on_command(slot(10.04, seq=5), 10.05)                  # the station's own, a little ahead: fine
+    assert a.on_command(slot(10.1, seq=6), 10.1)
+
+
+def test_a_forged_future_release_cannot_outrank_the_station():
+    """A release stamped far ahead is refused; an e-stop stamped far ahead is taken as of now, so
+    the station's next release still works."""
+    a = Agent(CFG)
+    a.on_group(GroupCommand(stamp_s=1.0, seq=1, estop=True), 1.0)
+    a.on_group(GroupCommand(stamp_s=1e6, seq=2, estop=False), 1.1)          # forged release
+    assert a.step(1.2, odo(1.2)).state.halt is HaltReason.ESTOP
+    a.on_group(GroupCommand(stamp_s=1e6, seq=3, estop=True), 1.3)           # forged e-stop: taken
+    assert a.future_stamps_refused == 2
+    a.on_group(GroupCommand(stamp_s=3.0, seq=4, estop=False), 3.0)          # the station's release
+    a.on_heartbeat(hb(3.0), 3.0)
+    assert a.step(3.02, odo(3.02)).state.halt is not HaltReason.ESTOP
