@@ -1,0 +1,56 @@
+"""Issue 13's first two attacks, made by a peer on the bus against the running stack: a forged
+slot command stamped far ahead (it had locked a robot out of the station and then driven it),
+and a forged e-stop release stamped far ahead (it had let a robot drive through an operator's
+e-stop, and made fleetd's own release be ignored).  Neither may do harm."""
+import pytest
+
+from agents.wire.keys import FleetKeys
+from agents.wire.messages import AutomatonInput, GroupCommand, Pose2D, SlotCommand
+from tests.conftest import wait_for
+
+pytestmark = pytest.mark.e2e
+
+FAR = 1e6      # seconds ahead of every clock of the stack
+
+
+def _last(observer, rid):
+    with observer.lock:
+        states = observer.states.get(rid)
+        return states[-1] if states else None
+
+
+def test_forged_future_commands_lock_nobody_out_and_release_nothing(stack, observer):
+    keys = FleetKeys(stack.fleet)
+    stack.wait_online(timeout_s=60)
+    stack.start_mission()
+    rid = stack.scenario.robots[1].id
+    wait_for(lambda: (s := _last(observer, rid)) and s.last_cmd_seq > 0, 60, f"{rid} to take the station's commands")
+
+    now = _last(observer, rid).stamp_s
+    forged = SlotCommand(stamp_s=now + FAR, deadline_s=now + FAR + 0.5, seq=2 ** 62, robot_id=rid,
+                         mode=AutomatonInput.MOVEMENT, target=Pose2D(x_m=40.0, y_m=40.0, yaw_rad=0.0))
+    for _ in range(5):
+        observer.bus.publish(keys.robot_cmd(rid), forged, reliable=True)
+    seq_then = _last(observer, rid).last_cmd_seq
+    # the station's next commands are still taken (a lockout would freeze last_cmd_seq), the forged never
+    wait_for(lambda: _last(observer, rid).last_cmd_seq > seq_then + 5, 30, f"{rid} to keep taking the station's commands")
+    with observer.lock:
+        assert all(s.last_cmd_seq != 2 ** 62 for s in observer.states[rid])
+
+    # the operator's e-stop; a forged release stamped far ahead must not move anybody
+    status, _ = stack.request("POST", "/mission/stop")
+    assert status == 200
+    ids = [r.id for r in stack.scenario.robots]
+    wait_for(lambda: all((s := _last(observer, r)) and s.halt.value == "estop" for r in ids), 30, "every robot e-stopped")
+    now = max(_last(observer, r).stamp_s for r in ids)
+    for _ in range(5):
+        observer.bus.publish(keys.group_cmd, GroupCommand(stamp_s=now + FAR, seq=2 ** 62, estop=False), reliable=True)
+    stamp_after = now + 2.0                      # two seconds of the stack's clock later: still e-stopped
+    wait_for(lambda: all(_last(observer, r).stamp_s > stamp_after for r in ids), 30, "two seconds to pass")
+    with observer.lock:
+        late = [s for r in ids for s in observer.states[r] if s.stamp_s > now + 0.2]
+    assert late and all(s.halt.value == "estop" and s.cmd_v_mps == 0.0 for s in late)
+
+    # and fleetd's own release (a new mission's start) still works
+    stack.start_mission()
+    wait_for(lambda: all(_last(observer, r).halt.value != "estop" for r in ids), 30, "fleetd's release to be taken")
