@@ -7,6 +7,7 @@ from pydantic import Field, field_validator, model_validator
 
 from agents.config.bus import BusConfig
 from agents.config.loading import FrozenConfig
+from agents.wire.messages import RobotRole
 from fleetd.mapping.polygon import Polygon
 from fleetd.mapping.world_map import Obstacle, WorldMap
 from fleetd.perception.obstacles import ObstacleModel
@@ -234,6 +235,35 @@ class MappingConfig(FrozenConfig):
     occupancy: OccupancyConfig = OccupancyConfig()
 
 
+class FleetMember(FrozenConfig):
+    id: str = Field(pattern=r"^[A-Za-z0-9_\-]+$")
+    role: RobotRole
+
+
+class FleetConfig(FrozenConfig):
+    """The robots of the fleet (``[[fleet.robots]]``, each ``id`` and ``role``): only these are
+    listed and commanded, with these roles, never the role a robot claims.  Empty: every robot
+    that reports is taken with the role it reports (for a bench, not a shared network)."""
+
+    robots: tuple[FleetMember, ...] = ()
+    # A robot gone from the bus this long drops out of the live view (its events stay in the log).
+    forget_after_s: float = Field(default=60.0, gt=0)
+
+    @model_validator(mode="after")
+    def _one_leader(self) -> "FleetConfig":
+        ids = [r.id for r in self.robots]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"fleet.robots: ids must be unique, got {', '.join(ids)}")
+        leaders = [r.id for r in self.robots if r.role is RobotRole.LEADER]
+        if self.robots and len(leaders) != 1:
+            raise ValueError(f"fleet.robots: exactly one leader, got {len(leaders)} ({', '.join(leaders) or 'none'})")
+        return self
+
+    def members(self) -> dict[str, RobotRole] | None:
+        """Robot id -> role, or None when the membership is open."""
+        return {r.id: r.role for r in self.robots} if self.robots else None
+
+
 class StationConfig(FrozenConfig):
     station_id: str = "station"
     loop_hz: float = Field(default=20.0, gt=0, le=200)
@@ -249,6 +279,7 @@ class StationConfig(FrozenConfig):
     planning: PlanningConfig = PlanningConfig()
     # The leader's lidar SLAM (S4) on the station: docs/slam.md.
     slam: config_model(LeaderSlamParams) = config_model(LeaderSlamParams)()
+    fleet: FleetConfig = FleetConfig()
 
     @model_validator(mode="after")
     def _video_needs_drone(self) -> "StationConfig":

@@ -190,6 +190,16 @@ class RobotJoined(Event):
 
 
 @dataclass(frozen=True)
+class RobotRefused(Event):
+    kind: ClassVar[str] = "robot_refused"
+    level: ClassVar[str] = "warning"
+    robot_id: str
+
+    def summary(self) -> str:
+        return f"robot {self.robot_id} is not in the fleet's config (fleet.robots): refused, not listed"
+
+
+@dataclass(frozen=True)
 class RobotLost(Event):
     kind: ClassVar[str] = "robot_lost"
     level: ClassVar[str] = "warning"

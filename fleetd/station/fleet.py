@@ -3,15 +3,22 @@
 Presence comes from the bus's liveliness tokens (the runtime passes it in); states from the
 robots' reports.  It records a robot joining, being lost and coming back, and a robot
 reporting that it stopped itself (its watchdog, an e-stop, a driver fault) and moving again.
+
+With a membership (``fleet.robots`` in the station's config) only its robots are admitted, with
+its roles: a robot id not in it is refused, counted and reported once (`RobotRefused`), never
+listed, and no robot becomes the leader by claiming it.  A robot gone from the bus for
+``forget_after_s`` drops out of the registry (`expire`), so ids that came and went do not pile up.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from agents.wire.messages import HaltReason, RobotRole, RobotState
-from fleetd.station.events import EventLog, RobotBack, RobotJoined, RobotLost, WatchdogClear, WatchdogStop
+from fleetd.station.events import (EventLog, RobotBack, RobotJoined, RobotLost, RobotRefused, WatchdogClear,
+                                   WatchdogStop)
 
 Point = tuple[float, float]
+REFUSED_IDS_KEPT = 100          # ids reported as refused, at most (beyond, only counted)
 
 
 @dataclass
@@ -21,9 +28,12 @@ class RobotRecord:
     state: RobotState | None = None
     last_seen_s: float | None = None
     went_offline_s: float | None = None
+    configured_role: RobotRole | None = None     # the membership's; None when it is open
 
     @property
     def role(self) -> RobotRole | None:
+        if self.configured_role is not None:
+            return self.configured_role
         return self.state.role if self.state else None
 
     @property
@@ -33,17 +43,41 @@ class RobotRecord:
 
 
 class Fleet:
-    def __init__(self, events: EventLog) -> None:
+    def __init__(self, events: EventLog, members: dict[str, RobotRole] | None = None,
+                 forget_after_s: float = 60.0) -> None:
+        """``members``: robot id -> role (None: any robot, with the role it reports)."""
         self.robots: dict[str, RobotRecord] = {}
         self._events = events
+        self._members = members
+        self.forget_after_s = forget_after_s
+        self.refused = 0                         # messages from robots not in the membership
+        self._refused_ids: set[str] = set()
+
+    def _admitted(self, robot_id: str, now: float) -> bool:
+        if self._members is None or robot_id in self._members:
+            return True
+        self.refused += 1
+        if robot_id not in self._refused_ids and len(self._refused_ids) < REFUSED_IDS_KEPT:
+            self._refused_ids.add(robot_id)
+            self._events.record(RobotRefused(robot_id), now)
+        return False
 
     def _record(self, robot_id: str) -> RobotRecord:
         rec = self.robots.get(robot_id)
         if rec is None:
-            rec = self.robots[robot_id] = RobotRecord(robot_id)
+            role = self._members.get(robot_id) if self._members is not None else None
+            rec = self.robots[robot_id] = RobotRecord(robot_id, configured_role=role)
         return rec
 
+    def expire(self, now: float) -> None:
+        """Drop the robots off the bus for ``forget_after_s`` (or never on it and silent that long)."""
+        for rid in [r.robot_id for r in self.robots.values() if not r.online
+                    and now - max(r.went_offline_s or -1e18, r.last_seen_s or -1e18) > self.forget_after_s]:
+            del self.robots[rid]
+
     def on_presence(self, robot_id: str, online: bool, now: float) -> None:
+        if not self._admitted(robot_id, now):
+            return
         known = robot_id in self.robots
         rec = self._record(robot_id)
         if rec.online and not online:
@@ -57,6 +91,8 @@ class Fleet:
         rec.online = online
 
     def on_state(self, state: RobotState, now: float) -> None:
+        if not self._admitted(state.robot_id, now):
+            return
         rec = self._record(state.robot_id)
         if rec.state is None or state.stamp_s >= rec.state.stamp_s:
             was = rec.state.halt if rec.state is not None else HaltReason.NONE

@@ -80,7 +80,7 @@ class Station:
         self.cfg = cfg
         self.world = cfg.map.world_map()
         self.events = EventLog()
-        self.fleet = Fleet(self.events)
+        self.fleet = Fleet(self.events, cfg.fleet.members(), cfg.fleet.forget_after_s)
         self.mission = Mission(self.events)
         self.route = LeaderRoute(cfg, self.world, self.events, stopwatch)
         self.group = Group(cfg.mission, cfg.planning, self.world, self.events)
@@ -283,6 +283,7 @@ class Station:
     # ---------------------------------------------------------------- the loop
     def step(self, now: float) -> StationOutput:
         self.now = now
+        self.fleet.expire(now)
         slots = self._slots(now)
         ordered = {rec.robot_id: slots.get(rec.robot_id) or hold(rec) for rec in self.fleet.active()}
         return StationOutput(self.safety.slot_commands(now, ordered, self.coordinator.robot_input),

@@ -26,6 +26,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
         "planning": {"inflate_m": m.planner_inflate_m},
         "bus": (bus or BusConfig()).model_dump(),
         "api": {"port": api_port},
+        "fleet": {"robots": [{"id": r.id, "role": r.role.value} for r in scenario.robots]},
         "map": {
             "bounds_m": [prior.x_min, prior.y_min, prior.x_max, prior.y_max],
             "origin": scenario.world.origin.model_dump(),

@@ -54,3 +54,37 @@ def test_forged_future_commands_lock_nobody_out_and_release_nothing(stack, obser
     # and fleetd's own release (a new mission's start) still works
     stack.start_mission()
     wait_for(lambda: all(_last(observer, r).halt.value != "estop" for r in ids), 30, "fleetd's release to be taken")
+
+
+def test_a_forged_robot_claiming_the_lead_is_refused(stack, observer):
+    """A peer declares a robot's presence token and a leader state with an id that sorts before
+    the real leader's: it had become the leader, and the followers formed round it.  fleetd takes
+    its fleet from its config: the fake is refused (a `robot_refused` event), never listed, and the
+    real leader stays the one commanded."""
+    from agents.wire.messages import RobotAutomatonState, RobotRole, RobotState
+
+    keys = FleetKeys(stack.fleet)
+    stack.wait_online(timeout_s=60)
+    token = observer.bus.declare_presence(keys.alive_agent("a0"))
+    try:
+        now = _last(observer, stack.scenario.leader.id).stamp_s
+        for k in range(20):
+            fake = RobotState(stamp_s=now + 0.05 * k, robot_id="a0", role=RobotRole.LEADER,
+                              pose=Pose2D(x_m=5.0, y_m=5.0, yaw_rad=0.0), v_mps=0.0, omega_radps=0.0,
+                              var_x_m2=0.01, var_y_m2=0.01, var_yaw_rad2=0.001,
+                              automaton=RobotAutomatonState.STATIONARY)
+            observer.bus.publish(keys.robot_state("a0"), fake, reliable=True)
+
+        def refused():
+            status, body = stack.request("GET", "/events?kind=robot_refused")
+            return status == 200 and [e for e in body["events"] if e["data"]["robot_id"] == "a0"]
+        events = wait_for(refused, 30, "fleetd to refuse robot a0")
+        assert len(events) == 1
+        stack.start_mission()
+        status, fleet = stack.request("GET", "/fleet")
+        assert status == 200
+        assert sorted(r["robot_id"] for r in fleet["robots"]) == sorted(r.id for r in stack.scenario.robots)
+        leaders = [r["robot_id"] for r in fleet["robots"] if r["role"] == "leader"]
+        assert leaders == [stack.scenario.leader.id]
+    finally:
+        token.undeclare()

@@ -51,6 +51,7 @@ def test_every_kind_has_a_name_a_summary_and_plain_data():
         "robots_assigned": ev.RobotsAssigned("wedge", (("r2", -2.0, 2.0),)),
         "robot_joined": ev.RobotJoined("r1"),
         "robot_lost": ev.RobotLost("r1"),
+        "robot_refused": ev.RobotRefused("r9"),
         "robot_back": ev.RobotBack("r1", 3.0),
         "watchdog_stop": ev.WatchdogStop("r1", "station_lost"),
         "watchdog_clear": ev.WatchdogClear("r1", "station_lost"),

@@ -50,3 +50,61 @@ def test_roles_and_who_reported():
     assert [r.robot_id for r in fleet.followers()] == ["r2", "r3"]
     fleet.on_presence("r3", False, 1.0)
     assert [r.robot_id for r in fleet.active()] == ["r1", "r2"] and len(fleet.positions()) == 3
+
+
+MEMBERS = {"r1": RobotRole.LEADER, "r2": RobotRole.FOLLOWER, "r3": RobotRole.FOLLOWER}
+
+
+def test_a_forged_robot_claiming_the_lead_is_refused_once_and_never_listed():
+    """Issue 13's attack: a robot "a0" (it sorts before r1) that declares presence and a leader
+    state became the leader.  With the membership it is refused, reported once, and not listed."""
+    log = EventLog()
+    fleet = Fleet(log, MEMBERS)
+    for rid in MEMBERS:
+        fleet.on_presence(rid, True, 0.0)
+        fleet.on_state(state(rid, 0.0, role=MEMBERS[rid]), 0.0)
+    for k in range(50):
+        fleet.on_presence("a0", True, 0.1 * k)
+        fleet.on_state(state("a0", 0.1 * k, role=RobotRole.LEADER), 0.1 * k)
+    assert "a0" not in fleet.robots and fleet.refused == 100
+    assert [r.robot_id for r in fleet.active()] == ["r1", "r2", "r3"] and fleet.leader().robot_id == "r1"
+    assert [k for k in kinds(log) if k[1] == "a0"] == [("robot_refused", "a0")]
+
+
+def test_roles_come_from_the_membership_not_the_robots_claim():
+    fleet = Fleet(EventLog(), MEMBERS)
+    fleet.on_presence("r2", True, 0.0)
+    fleet.on_state(state("r2", 0.0, role=RobotRole.LEADER), 0.0)          # a follower's board claims the lead
+    assert fleet.leader() is None and [r.robot_id for r in fleet.followers()] == ["r2"]
+
+
+def test_robots_gone_from_the_bus_expire_and_a_ghost_flood_does_not_pile_up():
+    log = EventLog()
+    fleet = Fleet(log, forget_after_s=60.0)                # open membership: any id is taken
+    fleet.on_presence("r1", True, 0.0)
+    fleet.on_state(state("r1", 0.0), 0.0)
+    for k in range(3000):                                  # forged states, no presence
+        fleet.on_state(state(f"ghost{k}", 1.0), 1.0)
+    fleet.on_presence("r2", True, 0.0)
+    fleet.on_presence("r2", False, 5.0)
+    fleet.expire(30.0)
+    assert len(fleet.robots) == 3002
+    fleet.expire(70.0)
+    assert sorted(fleet.robots) == ["r1"]                  # online robots stay
+    assert ("robot_lost", "r2") in kinds(log)              # the history keeps what left
+
+
+def test_the_membership_is_checked():
+    import pytest
+
+    from fleetd.config.station import FleetConfig
+
+    assert FleetConfig().members() is None
+    ok = FleetConfig(robots=[{"id": "r1", "role": "leader"}, {"id": "r2", "role": "follower"}])
+    assert ok.members() == {"r1": RobotRole.LEADER, "r2": RobotRole.FOLLOWER}
+    with pytest.raises(ValueError, match="exactly one leader, got 2"):
+        FleetConfig(robots=[{"id": "r1", "role": "leader"}, {"id": "r2", "role": "leader"}])
+    with pytest.raises(ValueError, match="exactly one leader, got 0"):
+        FleetConfig(robots=[{"id": "r2", "role": "follower"}])
+    with pytest.raises(ValueError, match="unique"):
+        FleetConfig(robots=[{"id": "r1", "role": "leader"}, {"id": "r1", "role": "follower"}])
