@@ -11,6 +11,7 @@ listed, and no robot becomes the leader by claiming it.  A robot gone from the b
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from agents.wire.messages import HaltReason, RobotRole, RobotState
@@ -71,8 +72,10 @@ class Fleet:
 
     def expire(self, now: float) -> None:
         """Drop the robots off the bus for ``forget_after_s`` (or never on it and silent that long)."""
-        for rid in [r.robot_id for r in self.robots.values() if not r.online
-                    and now - max(r.went_offline_s or -1e18, r.last_seen_s or -1e18) > self.forget_after_s]:
+        def heard_s(r: RobotRecord) -> float:
+            return max((t for t in (r.went_offline_s, r.last_seen_s) if t is not None), default=-math.inf)
+        for rid in [r.robot_id for r in self.robots.values()
+                    if not r.online and now - heard_s(r) > self.forget_after_s]:
             del self.robots[rid]
 
     def on_presence(self, robot_id: str, online: bool, now: float) -> None:

@@ -86,7 +86,7 @@ def test_robots_gone_from_the_bus_expire_and_a_ghost_flood_does_not_pile_up():
     for k in range(3000):                                  # forged states, no presence
         fleet.on_state(state(f"ghost{k}", 1.0), 1.0)
     fleet.on_presence("r2", True, 0.0)
-    fleet.on_presence("r2", False, 5.0)
+    fleet.on_presence("r2", False, 0.0)                    # gone at t = 0: kept for forget_after_s
     fleet.expire(30.0)
     assert len(fleet.robots) == 3002
     fleet.expire(70.0)
