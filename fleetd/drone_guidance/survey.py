@@ -25,8 +25,13 @@ class Survey:
     heading_rad: float
 
 
+MAX_LINES = 200      # a survey of more lines is refused before it is built (400 waypoints: an autopilot's mission fits it)
+
+
 def lawnmower(area: list[tuple[float, float]], alt_m: float, camera: CameraModel, side_overlap: float = 0.6,
-              front_overlap: float = 0.7, heading_rad: float | None = None, margin_m: float = 0.0) -> Survey:
+              front_overlap: float = 0.7, heading_rad: float | None = None, margin_m: float = 0.0,
+              max_lines: int = MAX_LINES) -> Survey:
+    """The survey; ValueError (saying why) for a bad area or one needing more than ``max_lines`` lines."""
     if len(area) < 3:
         raise ValueError("a survey area needs at least 3 corners")
     if not (0.0 <= side_overlap < 1.0 and 0.0 <= front_overlap < 1.0):
@@ -43,6 +48,11 @@ def lawnmower(area: list[tuple[float, float]], alt_m: float, camera: CameraModel
     u = pts[:, 0] * c + pts[:, 1] * s
     v = -pts[:, 0] * s + pts[:, 1] * c
     v_lo, v_hi = v.min() + spacing / 2 - margin_m, v.max() - spacing / 2 + margin_m
+    lines_needed = (v_hi - v_lo) / spacing + 1 if v_hi > v_lo else 1
+    if not math.isfinite(lines_needed) or lines_needed > max_lines:
+        raise ValueError(f"the area is {v.max() - v.min():.0f} m across its lines: {lines_needed:.0f} lines "
+                         f"{spacing:.1f} m apart at {alt_m:g} m, more than the {max_lines} a survey may have; "
+                         f"survey a smaller area, or fly higher")
     n_lines = max(1, int(math.ceil((v_hi - v_lo) / spacing - 1e-9)) + 1) if v_hi > v_lo else 1
     vs = np.linspace(v_lo, v_hi, n_lines) if n_lines > 1 else np.array([(v.min() + v.max()) / 2])
     waypoints = []

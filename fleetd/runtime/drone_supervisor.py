@@ -66,11 +66,11 @@ class DroneSupervisor:
     def start_survey(self, area: list[tuple[float, float]], alt_m: float, side_overlap: float, front_overlap: float,
                      arm_and_takeoff: bool = False) -> Survey:
         t = self._require_link("survey")
-        survey = lawnmower(area, alt_m, self.camera, side_overlap, front_overlap)
-        on_ground = t.landed or not t.armed
+        on_ground = t.landed or not t.armed          # the vehicle's state first, then the (bounded) plan
         if on_ground and not arm_and_takeoff:
             raise CommandDenied("survey", "REFUSED", "the vehicle is on the ground; pass arm_and_takeoff to let "
                                                      "fleetd arm it and take off")
+        survey = lawnmower(area, alt_m, self.camera, side_overlap, front_overlap)
         with self._lock:
             self.behaviour = "idle"   # no escort setpoints while the mission goes up
         self.link.upload_mission(survey.waypoints, takeoff_alt_m=alt_m if on_ground else None, end="rtl")

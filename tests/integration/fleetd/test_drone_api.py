@@ -55,6 +55,11 @@ def test_survey_needs_consent_to_arm_then_flies_the_lanes(drone_api):
     assert not drone.autopilot.armed                      # never armed unasked
     r = client.post("/api/v1/drone/survey", json={"area": area[:2], "alt_m": 15})
     assert r.status_code == 422 and r.json()["field"] == "body.area"
+    # issue 13: a huge area is refused before anything is built (it had taken fleetd to 3.9 GB)
+    huge = [{"x_m": 0, "y_m": 0}, {"x_m": 1e7, "y_m": 0}, {"x_m": 1e7, "y_m": 1e7}, {"x_m": 0, "y_m": 1e7}]
+    r = client.post("/api/v1/drone/survey", json={"area": huge, "alt_m": 15, "arm_and_takeoff": True})
+    assert r.status_code == 422 and r.json()["field"] == "body.area" and "more than the 200" in r.json()["message"]
+    assert not drone.autopilot.armed
     r = client.post("/api/v1/drone/survey", json={"area": area, "alt_m": 15, "arm_and_takeoff": True})
     assert r.status_code == 200, r.json()
     body = r.json()

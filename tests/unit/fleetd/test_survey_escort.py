@@ -71,3 +71,12 @@ def test_escort_altitude_is_held_constant_within_a_band():
     assert hold_altitude(20.0, 18.0) == 20.0     # could come down a little: stays
     assert hold_altitude(20.0, 23.0) == 23.0     # the view needs more: climbs
     assert hold_altitude(23.0, 17.5) == 17.5     # 5.5 m lower is enough: comes down
+
+
+def test_a_survey_of_too_many_lines_is_refused_before_it_is_built():
+    huge = [(0.0, 0.0), (1e7, 0.0), (1e7, 1e7), (0.0, 1e7)]
+    with pytest.raises(ValueError, match="more than the 200 a survey may have"):
+        lawnmower(huge, 20.0, CAM)
+    with pytest.raises(ValueError, match="more than the 3"):
+        lawnmower([(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)], 20.0, CAM, max_lines=3)
+    assert len(lawnmower([(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)], 20.0, CAM).waypoints) <= 400
