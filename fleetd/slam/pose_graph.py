@@ -38,6 +38,7 @@ class PoseGraph:
         self._prior_node: list[int] = []
         self._prior_z: list[np.ndarray] = []
         self._prior_info: list[np.ndarray] = []
+        self._prior_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None   # the lists as arrays
         self.cauchy_c = cauchy_c
 
     # -- building -------------------------------------------------------------------------
@@ -67,6 +68,7 @@ class PoseGraph:
         self._prior_node.append(node)
         self._prior_z.append(np.asarray(z, float))
         self._prior_info.append(0.5 * (info + info.T))
+        self._prior_cache = None
 
     @property
     def prior_count(self) -> int:
@@ -130,13 +132,16 @@ class PoseGraph:
             total += float((cc * np.log1p(self._prior_chi2(poses) / cc)).sum())
         return total
 
-    def _prior_arrays(self):
-        return (np.asarray(self._prior_node, int), np.asarray(self._prior_z, float).reshape(-1, 3),
-                np.asarray(self._prior_info, float).reshape(-1, 3, 3))
+    def _prior_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The priors' (nodes, z (m x 3), information (m x 3 x 3)), built once per change, not per cost."""
+        if self._prior_cache is None:
+            self._prior_cache = (np.asarray(self._prior_node, int), np.asarray(self._prior_z, float).reshape(-1, 3),
+                                 np.asarray(self._prior_info, float).reshape(-1, 3, 3))
+        return self._prior_cache
 
     def _prior_errors(self, poses: np.ndarray) -> np.ndarray:
         node, z, _ = self._prior_arrays()
-        e = poses[node] - z
+        e = poses[node] - z          # a new array: the cached z is never written
         e[:, 2] = (e[:, 2] + math.pi) % (2 * math.pi) - math.pi
         return e
 

@@ -60,7 +60,7 @@ class LeaderSlam:
         self._anchor_std_m = 0.0
         self._match_var = 0.0
         self._gnss: tuple[float, float, float, Pose2] | None = None   # x, y, std; the odometry pose then
-        self._gnss_std_m = math.inf                 # the widest 1-sigma of the fixes used (inf: none yet)
+        self._gnss_std_m = 0.0                      # the widest 1-sigma of the fixes used
         self._gnss_fixes = 0
         self._gnss_path_m = 0.0                     # odometry path since the first fix
         self._fix_path_m = math.inf                 # odometry path since the last SlamFix sent
@@ -146,7 +146,7 @@ class LeaderSlam:
             return None
         gx, gy, gstd, odom_then = self._gnss
         self._gnss = None
-        self._gnss_std_m = max(gstd, 0.0 if math.isinf(self._gnss_std_m) else self._gnss_std_m)
+        self._gnss_std_m = max(self._gnss_std_m, gstd)
         self._gnss_fixes += 1
         dx, dy = odom[0] - odom_then[0], odom[1] - odom_then[1]
         c, s = math.cos(guess[2] - odom[2]), math.sin(guess[2] - odom[2])
