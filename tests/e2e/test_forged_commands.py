@@ -67,7 +67,8 @@ def test_a_forged_robot_claiming_the_lead_is_refused(stack, observer):
     stack.wait_online(timeout_s=60)
     token = observer.bus.declare_presence(keys.alive_agent("a0"))
     try:
-        now = _last(observer, stack.scenario.leader.id).stamp_s
+        leader = stack.scenario.leader.id
+        now = wait_for(lambda: _last(observer, leader), 60, f"the observer to hear {leader}").stamp_s
         for k in range(20):
             fake = RobotState(stamp_s=now + 0.05 * k, robot_id="a0", role=RobotRole.LEADER,
                               pose=Pose2D(x_m=5.0, y_m=5.0, yaw_rad=0.0), v_mps=0.0, omega_radps=0.0,
