@@ -20,7 +20,7 @@ from agents.geometry import Pose, wrap_angle
 from agents.localisation.ekf import PoseEkf
 from agents.localisation.fusion import PoseFusion
 from agents.logic.watchdog import HaltReason as Halt
-from agents.logic.watchdog import LinkTimes, halt_reason
+from agents.logic.watchdog import LinkTimes, halt_reason, link_timeout_s, stop_time_s
 from agents.wire.messages import (
     AutomatonInput,
     CameraFix,
@@ -71,6 +71,9 @@ class Agent:
         self._odom: Pose2D | None = None          # the last odometry reading's pose
         self._estop = False
         self._group_stamp = -math.inf
+        # After a loss longer than watchdog.latch_after_s: the last heartbeat's arrival before it;
+        # the robot is held until a release made later than that (None: not latched).
+        self._lost_since: float | None = None
         self.rejected_commands = 0
         self.future_stamps_refused = 0     # commands and group commands stamped or expiring too far ahead
         self._v = 0.0
@@ -144,6 +147,21 @@ class Agent:
         if cmd.estop or stamp > self._group_stamp:
             self._group_stamp = max(stamp, self._group_stamp)
             self._estop = cmd.estop
+        # The operator's release after the loss (never one stamped after the command carrying it).
+        if (not cmd.estop and self._lost_since is not None
+                and self._lost_since < cmd.released_at_s <= min(cmd.stamp_s, ahead)):
+            self._lost_since = None
+
+    @property
+    def awaiting_release(self) -> bool:
+        """Held after a long loss of the station until the operator releases the group again."""
+        return self._lost_since is not None
+
+    def station_timeout_s(self) -> float:
+        """How long the heartbeat may be missing at the present speed (see `link_timeout_s`)."""
+        lim, wd = self.cfg.limits, self.cfg.watchdog
+        stop = stop_time_s(self._v, self._omega, lim.brake_mps2, lim.brake_alpha_radps2)
+        return link_timeout_s(wd.standstill_s, stop, 1.0 / self.cfg.loop_hz, wd.timeout_s)
 
     # -- the loop --
     def step(self, now: float, readings: SensorReadings, dropped: int = 0) -> AgentOutput:
@@ -161,10 +179,14 @@ class Agent:
             self._scan = readings.scan
 
         cmd = self._command
+        wd = self.cfg.watchdog
+        if (self._lost_since is None and self._heartbeat_at is not None
+                and now - self._heartbeat_at > wd.latch_after_s):
+            self._lost_since = self._heartbeat_at
         halt = halt_reason(
             now,
             LinkTimes(self._heartbeat_at, self._command_at, cmd.deadline_s if cmd else None, self._odometry_at),
-            self._estop, self.cfg.watchdog.timeout_s, self.cfg.watchdog.sensor_timeout_s,
+            self._estop, wd.timeout_s, wd.sensor_timeout_s, self.awaiting_release, self.station_timeout_s(),
         )
         if halt is Halt.ESTOP:
             self.automaton.apply_pause()
@@ -191,8 +213,8 @@ class Agent:
             if self.cfg.control.local_planner == "dwa":
                 v, omega = self._local_plan(now, pose, ref, (v, omega), limits)
 
-        velocity = VelocityCommand(stamp_s=now, deadline_s=now + self.cfg.watchdog.timeout_s,
-                                   robot_id=self.cfg.robot_id, v_mps=v, omega_radps=omega)
+        velocity = VelocityCommand(stamp_s=now, deadline_s=now + wd.timeout_s, robot_id=self.cfg.robot_id,
+                                   v_mps=v, omega_radps=omega, brake=halt is not Halt.NONE)
         state = RobotState(
             stamp_s=now, robot_id=self.cfg.robot_id, role=self.cfg.role,
             pose=Pose2D(x_m=pose.x, y_m=pose.y, yaw_rad=pose.yaw),

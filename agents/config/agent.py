@@ -25,6 +25,15 @@ class InitialPose(FrozenConfig):
 class LimitsConfig(FrozenConfig):
     v_max_mps: float = Field(default=1.0, gt=0)
     omega_max_radps: float = Field(default=1.5, gt=0)
+    # The drive's braking limits, used when the robot is halted (VelocityCommand.brake): what
+    # the motor board's emergency deceleration is set to.  The watchdog budgets with them.
+    brake_mps2: float = Field(default=4.0, gt=0)
+    brake_alpha_radps2: float = Field(default=12.0, gt=0)
+
+
+# The least silence from the station a robot at top speed must tolerate (two 20 Hz heartbeats
+# and a margin): shorter, and an ordinary delay halts it.
+MIN_STATION_SILENCE_S = 0.12
 
 
 class WatchdogConfig(FrozenConfig):
@@ -37,6 +46,14 @@ class WatchdogConfig(FrozenConfig):
     # whose deadline is further ahead than max_command_ttl_s plus this.
     max_clock_skew_s: float = Field(default=1.0, gt=0)
     max_command_ttl_s: float = Field(default=2.0, gt=0)
+    # The robot is at rest within this long of the station's last heartbeat: the heartbeat may
+    # be missing for standstill_s less the time to brake from the present speed (at the limits'
+    # brake_mps2 / brake_alpha_radps2) and two loop periods, and at most timeout_s.
+    standstill_s: float = Field(default=0.5, gt=0)
+    # A station silent for longer than this is lost, not late: the robot stays held (halt
+    # await_release) until the operator releases the group again, so a frozen or restarted
+    # station never sets it moving by itself.
+    latch_after_s: float = Field(default=1.0, gt=0)
 
 
 class ControlConfig(FrozenConfig):
@@ -107,3 +124,18 @@ class AgentConfig(FrozenConfig):
     fusion: FusionConfig = FusionConfig()
     # The ArUco marker (DICT_4X4_50) on the robot's top; reported so the station can see the robot from above.
     marker_id: int | None = Field(default=None, ge=0, le=999)
+
+    @model_validator(mode="after")
+    def _can_stop_in_time(self) -> "AgentConfig":
+        from agents.logic.watchdog import link_timeout_s, stop_time_s
+
+        lim, wd = self.limits, self.watchdog
+        stop = stop_time_s(lim.v_max_mps, lim.omega_max_radps, lim.brake_mps2, lim.brake_alpha_radps2)
+        silent = link_timeout_s(wd.standstill_s, stop, 1.0 / self.loop_hz, wd.timeout_s)
+        if silent < MIN_STATION_SILENCE_S:
+            raise ValueError(
+                f"watchdog.standstill_s = {wd.standstill_s} s leaves the station {silent:.3f} s of silence at top "
+                f"speed (braking takes {stop:.3f} s, two loop periods {2.0 / self.loop_hz:.3f} s); it needs at least "
+                f"{MIN_STATION_SILENCE_S} s: raise watchdog.standstill_s, limits.brake_mps2 or "
+                f"limits.brake_alpha_radps2, or lower limits.v_max_mps or limits.omega_max_radps")
+        return self

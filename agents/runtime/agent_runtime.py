@@ -94,7 +94,8 @@ class AgentRuntime:
         now = self.clock.now()
         try:
             self.driver.set_velocity(VelocityCommand(stamp_s=now, deadline_s=now + self.cfg.watchdog.timeout_s,
-                                                     robot_id=self.cfg.robot_id, v_mps=0.0, omega_radps=0.0))
+                                                     robot_id=self.cfg.robot_id, v_mps=0.0, omega_radps=0.0,
+                                                     brake=True))
         except Exception:
             log.exception("could not command zero velocity")
 

@@ -72,6 +72,8 @@ class HaltReason(str, enum.Enum):
     STATION_LOST = "station_lost"      # no station heartbeat within the timeout
     ESTOP = "estop"                    # a group e-stop is latched
     DRIVER_FAULT = "driver_fault"      # the driver reports no fresh sensor data
+    AWAIT_RELEASE = "await_release"    # the station was lost for longer than the latch time: held
+                                       # until the operator's next release (GroupCommand.released_at_s)
 
 
 class Pose2D(BaseModel):
@@ -146,16 +148,25 @@ class VelocityCommand(WireModel):
     robot_id: RobotId
     v_mps: Finite
     omega_radps: Finite
+    # A halt: reach zero at the drive's braking limits, not its comfortable acceleration
+    # (what a motor board's emergency deceleration is for).
+    brake: bool = False
 
 
 class GroupCommand(WireModel):
-    """Station -> every agent of the fleet.  ``estop`` latches until a command with ``estop=False``."""
+    """Station -> every agent of the fleet.  ``estop`` latches until a command with ``estop=False``.
+
+    ``released_at_s`` is when (station clock) the operator last released the group (a start or
+    a resume): an agent that lost the station for longer than its latch time stays held until
+    it hears a release made after it lost the station, so a frozen or restarted station never
+    sets the group moving by itself."""
 
     kind: Literal["group_command"] = "group_command"
     stamp_s: Finite
     seq: int = Field(ge=0)
     estop: bool
     reason: str = Field(default="", max_length=200)
+    released_at_s: Finite = 0.0
 
 
 class StationHeartbeat(WireModel):

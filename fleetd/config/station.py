@@ -119,7 +119,9 @@ class MissionConfig(FrozenConfig):
 class SafetyConfig(FrozenConfig):
     # Every slot command expires this long after it was sent.
     command_ttl_s: float = Field(default=0.5, gt=0)
-    heartbeat_hz: float = Field(default=10.0, gt=0)
+    # Agents halt a robot at top speed after about 0.17 s without a heartbeat (their
+    # watchdog.standstill_s less the braking time): 20 Hz leaves three beats of margin.
+    heartbeat_hz: float = Field(default=20.0, gt=0)
 
 
 class CameraConfig(FrozenConfig):

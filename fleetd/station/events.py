@@ -243,6 +243,20 @@ class WatchdogClear(Event):
 
 
 @dataclass(frozen=True)
+class GroupHeld(Event):
+    """Robots lost the station for longer than their latch time and hold until the operator's
+    release: the station pauses the mission (``stop``) so that a resume sets them going."""
+
+    kind: ClassVar[str] = "group_held"
+    level: ClassVar[str] = "warning"
+    robot_ids: tuple[str, ...]
+
+    def summary(self) -> str:
+        return (f"robot(s) {', '.join(self.robot_ids)} lost the station and hold until released: "
+                "mission paused, POST /api/v1/mission/resume to go on")
+
+
+@dataclass(frozen=True)
 class EStop(Event):
     kind: ClassVar[str] = "estop"
     engaged: bool

@@ -7,6 +7,9 @@
   stops its robot.
 * The group e-stop is a latch: sent at once when it changes and again every second, so an
   agent that joins late or missed it still learns it.  Each change is recorded.
+* The group command also carries when the operator last released the group (a start or a
+  resume): an agent that lost the station for longer than its latch time waits for a release
+  made after that, so the group never moves again by itself after the station was lost.
 """
 from __future__ import annotations
 
@@ -26,6 +29,7 @@ class Safety:
         self._events = events
         self.estop = False
         self.estop_reason = ""
+        self.released_at_s = 0.0
         self._seq = 0
         self._group_seq = 0
         self._group_due = True
@@ -40,6 +44,12 @@ class Safety:
             self._group_due = True
             self._events.record(EStop(on, reason), now)
 
+    def release(self, now: float) -> None:
+        """The operator set the group going (a start or a resume): agents held after a lost
+        station may move again.  Sent at once."""
+        self.released_at_s = now
+        self._group_due = True
+
     def slot_commands(self, now: float, slots: dict[str, Slot], mode: AutomatonInput) -> list[SlotCommand]:
         """One command per robot in ``slots`` (in their order), each expiring ``command_ttl_s`` from now."""
         out = []
@@ -53,7 +63,9 @@ class Safety:
 
     def heartbeat(self, now: float, coordinator_state: str) -> StationHeartbeat | None:
         """The heartbeat, when one is due."""
-        if now - self._last_heartbeat_t < 1.0 / self.cfg.heartbeat_hz - 1e-9:
+        # a quarter of a period early is on time: a loop ticking at the heartbeat's rate, with
+        # jitter, must not skip every other beat
+        if now - self._last_heartbeat_t < 0.75 / self.cfg.heartbeat_hz:
             return None
         self._last_heartbeat_t = now
         self._heartbeat_seq += 1
@@ -67,4 +79,4 @@ class Safety:
         self._group_due = False
         self._last_group_t = now
         return GroupCommand(stamp_s=now, seq=self._group_seq, estop=self.estop,
-                            reason=self.estop_reason if self.estop else "")
+                            reason=self.estop_reason if self.estop else "", released_at_s=self.released_at_s)

@@ -37,6 +37,7 @@ from agents.geometry import Pose
 from agents.wire.messages import (
     CameraFix,
     GroupCommand,
+    HaltReason,
     LidarScan,
     RobotAutomatonState,
     RobotState,
@@ -50,7 +51,7 @@ from fleetd.mapping.map_tie import TieOutcome
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, MapTied, MapTieRefused, MapUpdated, OperatorCommand, goals_text
+from fleetd.station.events import EventLog, GoalRefused, GroupHeld, MapTied, MapTieRefused, MapUpdated, OperatorCommand, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -59,6 +60,7 @@ from fleetd.station.route import LeaderRoute
 from fleetd.station.safety import Safety
 
 CS, CI = CoordinatorState, CoordinatorInput
+RELEASE_GRACE_S = 2.0    # s after a release by which every agent has heard it (sent, then repeated each second)
 __all__ = ["CommandRefused", "Station", "StationOutput"]
 
 
@@ -131,6 +133,7 @@ class Station:
             if self.fleet.leader() is None:
                 raise CommandRefused("start", state, "no leader robot is online")
             self.safety.set_estop(False, now, "mission started")
+            self.safety.release(now)
             self._fire(CI.MOVEMENT, now)
             return f"{self.mission.remaining} goal(s) to go"
         self._operator("start", now, act)
@@ -146,6 +149,7 @@ class Station:
         def act() -> str:
             if self.coordinator.state is not CS.STOP:
                 raise CommandRefused("resume", self.coordinator.state, "only a paused mission can resume")
+            self.safety.release(now)
             self._fire(CI.MOVEMENT, now)
             return "re-forming, then on"
         self._operator("resume", now, act)
@@ -284,11 +288,25 @@ class Station:
     def step(self, now: float) -> StationOutput:
         self.now = now
         self.fleet.expire(now)
+        self._hold_if_released_lost(now)
         slots = self._slots(now)
         ordered = {rec.robot_id: slots.get(rec.robot_id) or hold(rec) for rec in self.fleet.active()}
         return StationOutput(self.safety.slot_commands(now, ordered, self.coordinator.robot_input),
                              self.safety.heartbeat(now, self.coordinator.state.value),
                              self.safety.group_command(now))
+
+    def _hold_if_released_lost(self, now: float) -> None:
+        """Robots that lost the station for long hold until the operator's release: a mission under
+        way pauses, so that the operator's resume is what sets the group going again."""
+        if self.coordinator.state not in (CS.REFORM, CS.KEEP_FORMATION):
+            return
+        # a report made before the release (or its repeat) reached the robot does not count
+        heard_by = self.safety.released_at_s + RELEASE_GRACE_S
+        held = tuple(r.robot_id for r in self.fleet.active()
+                     if r.state.halt is HaltReason.AWAIT_RELEASE and r.state.stamp_s > heard_by)
+        if held:
+            self._fire(CI.PAUSE_P, now)
+            self.events.record(GroupHeld(held), now)
 
     def _slots(self, now: float) -> dict[str, Slot]:
         state = self.coordinator.state

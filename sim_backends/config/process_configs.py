@@ -71,7 +71,8 @@ def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None
     return AgentConfig(
         robot_id=robot.id, role=robot.role, clock=clock, bus=bus or BusConfig(),
         initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
-        limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps),
+        limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps,
+                            brake_mps2=robot.limits.brake_mps2, brake_alpha_radps2=robot.limits.brake_alpha_radps2),
         marker_id=scenario.marker_ids()[robot.id],
         control=ControlConfig(local_planner=robot.local_planner, track=robot.track_law, track_gains=robot.track_gains,
                               reform=robot.reform_law, reform_gains=robot.reform_gains),

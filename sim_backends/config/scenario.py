@@ -65,6 +65,9 @@ class LimitsSpec(FrozenConfig):
     omega_max_radps: float = Field(default=1.5, gt=0)
     accel_mps2: float = Field(default=1.0, gt=0)
     alpha_radps2: float = Field(default=4.0, gt=0)
+    # The emergency deceleration of the motor board, used for halts (VelocityCommand.brake).
+    brake_mps2: float = Field(default=4.0, gt=0)
+    brake_alpha_radps2: float = Field(default=12.0, gt=0)
 
 
 class OdometrySpec(FrozenConfig):

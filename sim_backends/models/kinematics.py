@@ -3,7 +3,8 @@
     x' = v cos(yaw),  y' = v sin(yaw),  yaw' = omega
 
 The commanded (v, omega) is first clipped to the speed limits, then reached at most at
-the acceleration limits; the pose is integrated along the exact arc over ``dt``.
+the acceleration limits (at the braking limits for a halt: ``brake=True``, the motor board's
+emergency deceleration); the pose is integrated along the exact arc over ``dt``.
 """
 from __future__ import annotations
 
@@ -28,6 +29,8 @@ class UnicycleLimits:
     omega_max: float
     accel: float
     alpha: float
+    brake: float = math.inf          # m/s^2 when halting
+    brake_alpha: float = math.inf    # rad/s^2 when halting
 
 
 def _approach(current: float, target: float, max_step: float) -> float:
@@ -39,11 +42,12 @@ def _approach(current: float, target: float, max_step: float) -> float:
     return target
 
 
-def unicycle_step(s: UnicycleState, v_cmd: float, omega_cmd: float, lim: UnicycleLimits, dt: float) -> UnicycleState:
+def unicycle_step(s: UnicycleState, v_cmd: float, omega_cmd: float, lim: UnicycleLimits, dt: float,
+                  brake: bool = False) -> UnicycleState:
     v_target = max(-lim.v_max, min(lim.v_max, v_cmd))
     w_target = max(-lim.omega_max, min(lim.omega_max, omega_cmd))
-    v = _approach(s.v, v_target, lim.accel * dt)
-    w = _approach(s.omega, w_target, lim.alpha * dt)
+    v = _approach(s.v, v_target, (lim.brake if brake else lim.accel) * dt)
+    w = _approach(s.omega, w_target, (lim.brake_alpha if brake else lim.alpha) * dt)
     if abs(w) > 1e-9:
         r = v / w
         yaw1 = s.yaw + w * dt

@@ -91,6 +91,10 @@ class Stack:
                                                 env={**os.environ, "PYTHONUNBUFFERED": "1"})
             logf.close()
 
+    def send_signal(self, name: str, sig: int) -> None:
+        """Send ``sig`` to a child and keep it (SIGSTOP and SIGCONT freeze and thaw it)."""
+        self.procs[name].send_signal(sig)
+
     def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
         proc = self.procs.pop(name)
         proc.send_signal(sig)

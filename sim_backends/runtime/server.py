@@ -3,7 +3,7 @@
 It steps a `SimWorld` in real time times the scenario's speed factor and exposes each
 robot on the bus exactly as a driver sees hardware: sensor messages out
 (``sim/robot/<id>/{odom,gps,scan}``), velocity commands in (``sim/robot/<id>/cmd_vel``).
-It also publishes the simulated clock (25 Hz of simulated time), ground truth (10 Hz) and
+It also publishes the simulated clock (25 Hz of simulated time), ground truth (25 Hz) and
 collision events, and announces itself by a liveliness token.
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ from sim_backends.world import SimWorld
 
 log = logging.getLogger(__name__)
 
-TRUTH_HZ = 10.0
+TRUTH_HZ = 25.0
 # The clock goes out at this rate of simulated time; receivers extrapolate up to one period.
 CLOCK_HZ = 25.0
 

@@ -63,7 +63,8 @@ class SimWorld:
             x, y, yaw = spec.pose
             lim = spec.limits
             self.robots[spec.id] = _Robot(
-                spec, UnicycleState(x, y, yaw), UnicycleLimits(lim.v_max_mps, lim.omega_max_radps, lim.accel_mps2, lim.alpha_radps2),
+                spec, UnicycleState(x, y, yaw), UnicycleLimits(lim.v_max_mps, lim.omega_max_radps, lim.accel_mps2, lim.alpha_radps2,
+                                                              lim.brake_mps2, lim.brake_alpha_radps2),
                 [0.0, 0.0, 0.0], next_due={"odom": 0.0, "gps": 0.0, "scan": 0.0})
         self._obstacles = [(o, Polygon(tuple(o.polygon_m))) for o in scenario.world.obstacles]
         self._contacts: set[tuple[str, str]] = set()
@@ -94,9 +95,11 @@ class SimWorld:
         self.t += dt
         for robot in self.robots.values():
             cmd = robot.cmd
-            v_cmd, w_cmd = (cmd.v_mps, cmd.omega_radps) if cmd is not None and self.t <= cmd.deadline_s else (0.0, 0.0)
+            live = cmd is not None and self.t <= cmd.deadline_s
+            v_cmd, w_cmd = (cmd.v_mps, cmd.omega_radps) if live else (0.0, 0.0)
             before = robot.state
-            robot.state = unicycle_step(before, v_cmd, w_cmd, robot.limits, dt)
+            # a halt, and the board's own timeout on an expired command, brake at the braking limits
+            robot.state = unicycle_step(before, v_cmd, w_cmd, robot.limits, dt, brake=not live or cmd.brake)
             self._advance_odometry(robot, before, robot.state)
         collisions = self._detect_collisions()
         sensors: list[tuple[str, str, WireModel]] = []

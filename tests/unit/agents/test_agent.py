@@ -223,3 +223,60 @@ def test_a_forged_future_release_cannot_outrank_the_station():
     a.on_group(GroupCommand(stamp_s=3.0, seq=4, estop=False), 3.0)          # the station's release
     a.on_heartbeat(hb(3.0), 3.0)
     assert a.step(3.02, odo(3.02)).state.halt is not HaltReason.ESTOP
+
+
+def _moving(v, t):
+    return SensorReadings(odometry=[Odometry(stamp_s=t, robot_id="r2", x_m=0.0, y_m=0.0, yaw_rad=0.0,
+                                             v_mps=v, omega_radps=0.0)])
+
+
+def test_the_station_may_be_silent_for_less_the_faster_the_robot_goes():
+    """Issue 13 part 7: at rest within watchdog.standstill_s of the last heartbeat, so the braking
+    time at the present speed and two loop periods come off the silence allowed."""
+    wd, lim = CFG.watchdog, CFG.limits
+    for v in (0.0, 0.5, 1.0):
+        a = Agent(CFG)
+        a.on_heartbeat(hb(0.0), 0.0)
+        a.on_command(slot(0.0, 1), 0.0)
+        a.step(0.0, _moving(v, 0.0))
+        silent = min(wd.timeout_s, wd.standstill_s - v / lim.brake_mps2 - 2 / CFG.loop_hz)
+        assert a.station_timeout_s() == pytest.approx(silent)
+        assert a.step(silent - 0.005, _moving(v, silent - 0.005)).state.halt is HaltReason.NONE
+        out = a.step(silent + 0.005, _moving(v, silent + 0.005))
+        assert out.state.halt is HaltReason.STATION_LOST and out.velocity.v_mps == 0.0 and out.velocity.brake
+        # and the budget holds: silence, then braking from v at brake_mps2, inside standstill_s
+        assert silent + 2 / CFG.loop_hz + v / lim.brake_mps2 <= wd.standstill_s + 1e-9
+
+
+def test_a_config_that_cannot_stop_in_time_is_refused_naming_the_keys():
+    with pytest.raises(ValueError, match="watchdog.standstill_s.*limits.brake_mps2"):
+        AgentConfig(limits={"v_max_mps": 2.0})
+
+
+def test_after_a_long_loss_the_robot_holds_until_the_operators_release():
+    """Issue 13 part 6: a station frozen for longer than latch_after_s does not set the robot going
+    when it comes back; the next release made after the loss does (a repeat of an older one does not)."""
+    a = Agent(CFG)
+    a.on_group(GroupCommand(stamp_s=0.0, seq=0, estop=False, released_at_s=0.0), 0.0)
+    a.on_heartbeat(hb(0.0), 0.0)
+    a.on_command(slot(0.0, 1), 0.0)
+    assert a.step(0.04, odo(0.04)).state.halt is HaltReason.NONE
+    # a short loss: halted while silent, moving again by itself when the station is back
+    assert a.step(0.6, odo(0.6)).state.halt is HaltReason.STATION_LOST
+    a.on_heartbeat(hb(0.7), 0.7)
+    a.on_command(slot(0.7, 2), 0.7)
+    assert a.step(0.72, odo(0.72)).state.halt is HaltReason.NONE
+    # a long loss (3 s): held once the station is back, through its commands and repeats
+    assert a.step(2.0, odo(2.0)).state.halt is HaltReason.STATION_LOST and a.awaiting_release
+    a.on_heartbeat(hb(3.7), 3.7)
+    a.on_command(slot(3.7, 3), 3.7)
+    a.on_group(GroupCommand(stamp_s=3.7, seq=0, estop=False, released_at_s=0.0), 3.7)   # the old release, repeated
+    out = a.step(3.72, odo(3.72))
+    assert out.state.halt is HaltReason.AWAIT_RELEASE and out.velocity.v_mps == 0.0
+    # a release claiming a time after its own stamp is not believed
+    a.on_group(GroupCommand(stamp_s=3.8, seq=0, estop=False, released_at_s=3.9), 3.8)
+    assert a.awaiting_release
+    a.on_group(GroupCommand(stamp_s=4.0, seq=0, estop=False, released_at_s=4.0), 4.0)   # the operator's resume
+    a.on_heartbeat(hb(4.0), 4.0)
+    a.on_command(slot(4.0, 4), 4.0)
+    assert a.step(4.02, odo(4.02)).state.halt is HaltReason.NONE

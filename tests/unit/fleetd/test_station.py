@@ -270,3 +270,26 @@ def test_the_automatic_choice_is_recorded_with_the_room_it_saw():
     chosen = [e.event for e in st.events.of(FormationChosen)]
     assert chosen[0].by == "operator" and chosen[-1].by == "auto" and chosen[-1].shape == "wedge"
     assert chosen[-1].free_left_m is not None and chosen[-1].free_left_m > 3
+
+
+def test_robots_held_after_a_lost_station_pause_the_mission_until_the_operator_resumes():
+    """Issue 13 part 6: a robot that lost the station for long holds (await_release); the mission
+    pauses and says why, and only the operator's resume (a new release time) sets it going."""
+    from agents.wire.messages import HaltReason
+    from fleetd.station.events import GroupHeld
+
+    st = station_with_fleet()
+    st.set_goals([(10, 0)])
+    st.start(1.0)
+    assert st.step(1.0).group.released_at_s == 1.0
+    held = state("r3", -4.0, 0, t=5.0).model_copy(update={"halt": HaltReason.AWAIT_RELEASE})
+    st.on_robot_state(held, 5.0)
+    st.step(5.0)
+    assert st.coordinator.state is CS.STOP
+    assert [e.event.robot_ids for e in st.events.of(GroupHeld)] == [("r3",)]
+    st.resume(6.0)
+    assert st.step(6.0).group.released_at_s == 6.0
+    # the robot reports it still holds before the release reached it: no second pause
+    st.on_robot_state(held.model_copy(update={"stamp_s": 6.05}), 6.05)
+    st.step(6.05)
+    assert st.coordinator.state is CS.REFORM and len(st.events.of(GroupHeld)) == 1

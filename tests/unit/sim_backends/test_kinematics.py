@@ -34,3 +34,16 @@ def test_constant_turn_follows_the_exact_circle():
             assert (s.x, s.y) == pytest.approx((0.0, 2.0), abs=1e-9)
     assert (s.x, s.y) == pytest.approx((0.0, 0.0), abs=1e-9)
     assert abs(math.sin(s.yaw)) < 1e-9 and math.cos(s.yaw) > 0
+
+
+def test_a_halt_brakes_at_the_braking_limits():
+    lim = UnicycleLimits(v_max=1.0, omega_max=1.5, accel=1.0, alpha=4.0, brake=4.0, brake_alpha=12.0)
+    moving = UnicycleState(0, 0, 0, v=1.0, omega=1.2)
+    s, braking = moving, moving
+    for k in range(1, 101):
+        s = unicycle_step(s, 0.0, 0.0, lim, 0.01)
+        braking = unicycle_step(braking, 0.0, 0.0, lim, 0.01, brake=True)
+        if k == 25:     # 1 m/s at 4 m/s^2, 1.2 rad/s at 12 rad/s^2: at rest after 0.25 s
+            assert braking.v == pytest.approx(0.0, abs=1e-9) and braking.omega == pytest.approx(0.0, abs=1e-9)
+            assert s.v == pytest.approx(0.75)
+    assert s.v == pytest.approx(0.0, abs=1e-9)          # at the comfortable limit it took the full second

@@ -24,6 +24,20 @@ def test_heartbeat_at_its_rate():
     beats = [s.heartbeat(t / 100, "initial") for t in range(0, 100, 5)]   # 20 Hz ticks over 1 s
     sent = [b for b in beats if b is not None]
     assert len(sent) == 10 and [b.seq for b in sent] == list(range(1, 11))
+    # a loop ticking at the heartbeat's own rate with jitter beats on every tick
+    s = Safety(SafetyConfig(heartbeat_hz=20.0), "st", EventLog())
+    ticks = [0.05 * k + (0.004 if k % 2 else -0.004) for k in range(1, 21)]
+    assert all(s.heartbeat(t, "initial") is not None for t in ticks)
+
+
+def test_a_release_is_sent_at_once_with_its_time():
+    s = Safety(SafetyConfig(), "st", EventLog())
+    assert s.group_command(0.0).released_at_s == 0.0
+    assert s.group_command(0.3) is None
+    s.release(0.4)
+    g = s.group_command(0.4)
+    assert g is not None and g.released_at_s == 0.4 and not g.estop
+    assert s.group_command(1.6).released_at_s == 0.4      # and repeated with it
 
 
 def test_estop_is_a_latch_sent_at_once_repeated_and_recorded():
