@@ -13,8 +13,10 @@ from typing import Callable, Generic, TypeVar
 
 import zenoh
 from agents.config.bus import BusConfig
+from agents.transport.access import fleet_access_control
 from agents.transport.drops import DropCounter
 from agents.wire.codec import encode
+from agents.wire.keys import FleetKeys
 from agents.wire.messages import WireModel
 
 log = logging.getLogger(__name__)
@@ -28,6 +30,16 @@ def zenoh_config(cfg: BusConfig) -> zenoh.Config:
     zc.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
     zc.insert_json5("scouting/multicast/enabled", json.dumps(cfg.multicast_scouting))
     zc.insert_json5("scouting/gossip/enabled", json.dumps(cfg.gossip_scouting))
+    if cfg.tls is not None:
+        t = cfg.tls
+        zc.insert_json5("transport/link/tls", json.dumps({
+            "root_ca_certificate": t.root_ca_certificate, "enable_mtls": True,
+            "listen_certificate": t.certificate, "listen_private_key": t.private_key,
+            "connect_certificate": t.certificate, "connect_private_key": t.private_key,
+            # identity is the certificate's common name, checked by the access policy, not the host name
+            "verify_name_on_connect": False}))
+    if cfg.access is not None:
+        zc.insert_json5("access_control", json.dumps(fleet_access_control(FleetKeys(cfg.fleet).root, cfg.access.robots)))
     return zc
 
 

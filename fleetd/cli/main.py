@@ -21,6 +21,10 @@ def main(argv: list[str] | None = None) -> int:
         from fleetd.cli.slam import main as slam_main
 
         return slam_main(argv[1:])
+    if argv[:1] == ["bus-credentials"]:
+        from fleetd.cli.bus_credentials import main as credentials_main
+
+        return credentials_main(argv[1:])
     if argv[:1] == ["plan"]:
         from fleetd.cli.plan import main as plan_main
 
@@ -28,6 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="fleetd", description="Run the fleetd ground station "
                                                             "(`fleetd map --help`: tools for recorded flights; "
                                                             "`fleetd plan --help`: planning tools; "
+                                                            "`fleetd bus-credentials --help`: the bus's certificates; "
                                                             "`fleetd slam --help`: lidar SLAM on logs).")
     ap.add_argument("--config", help="station config TOML (see docs/config.md); defaults apply without it")
     ap.add_argument("--port", type=int, help="API port (overrides api.port)")

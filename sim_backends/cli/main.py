@@ -68,7 +68,17 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     from sim_backends.runtime.server import SimServer
 
     scenario = load_scenario(args.scenario)
-    bus = BusConfig(fleet=args.fleet, listen=tuple(args.listen), connect=tuple(args.connect))
+    if args.bus_config:
+        from agents.config.loading import ConfigError, load_config
+        from sim_backends.config.scenario import SimBusFile
+
+        try:
+            bus = load_config(args.bus_config, SimBusFile).bus
+        except ConfigError as exc:
+            print(f"fleet-sim: {exc}", file=sys.stderr)
+            return 2
+    else:
+        bus = BusConfig(fleet=args.fleet, listen=tuple(args.listen), connect=tuple(args.connect))
     try:
         server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed, drone_mavlink=args.drone_mavlink)
     except BusOpenError as exc:
@@ -180,6 +190,8 @@ def main(argv: list[str] | None = None) -> int:
     serve.add_argument("--fleet", default="default")
     serve.add_argument("--listen", nargs="*", default=["tcp/127.0.0.1:7447"])
     serve.add_argument("--connect", nargs="*", default=[])
+    serve.add_argument("--bus-config", help="a TOML file with a [bus] table (docs/config.md; with [bus.tls] and "
+                                            "[bus.access] for a secured bus): replaces --fleet, --listen, --connect")
     serve.add_argument("--drone-mavlink", help="run the scenario's drone with its MAVLink link here "
                                                 "(e.g. udpout:127.0.0.1:14550); without it the drone is not simulated")
     serve.set_defaults(func=_cmd_serve)

@@ -6,6 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
+from agents.config.bus import BusConfig
 from agents.config.loading import FrozenConfig, load_config
 from agents.wire.messages import RobotRole
 from fleetd.config import CameraConfig, OriginConfig
@@ -239,3 +240,9 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def shipped_scenarios() -> list[Path]:
     return sorted(SCENARIO_DIR.glob("*.toml"))
+
+
+class SimBusFile(FrozenConfig):
+    """The file ``fleet-sim serve --bus-config`` reads: the simulator's ``[bus]`` table."""
+
+    bus: BusConfig

@@ -35,7 +35,7 @@ def _dump(model) -> dict:
 class Stack:
     def __init__(self, scenario_path: str | Path, run_dir: str | Path, base_port: int = 17450, api_port: int = 8080,
                  speed_factor: float | None = None, fleet: str = "sim", log_level: str = "INFO",
-                 with_drone: bool = True):
+                 with_drone: bool = True, secure: bool = True):
         self.scenario_path = Path(scenario_path)
         self.scenario: Scenario = load_scenario(scenario_path)
         self.run_dir = Path(run_dir)
@@ -49,31 +49,45 @@ class Stack:
         # The drone's MAVLink link (UDP), on the port after the bus ports, when the scenario has a drone.
         self.drone_port = base_port + len(names) if self.scenario.drone is not None and with_drone else None
         self.procs: dict[str, subprocess.Popen] = {}
+        # The bus with mutual TLS and the fleet's access control (docs/security.md): a CA and a
+        # certificate per process, made once per stack (a restarted child keeps trusting the rest).
+        self.credentials = None
+        if secure:
+            from fleetd.security.bus_credentials import BusCredentials
+
+            self.credentials = BusCredentials(self.run_dir / "bus")
+            self.credentials.create(["station", "sim", "observer", *(r.id for r in self.scenario.robots)])
 
     @property
     def api(self) -> str:
         return f"http://127.0.0.1:{self.api_port}/api/v1"
 
-    def bus_for(self, name: str) -> BusConfig:
-        return BusConfig(fleet=self.fleet, listen=(self.endpoints[name],),
-                         connect=tuple(e for n, e in self.endpoints.items() if n != name))
+    def bus_for(self, name: str, listen: str | None = None) -> BusConfig:
+        """The bus config of process ``name`` (``sim``, ``fleetd``, a robot id, or ``observer``
+        for a tool that only listens, on its own ``listen`` endpoint), connected to the rest."""
+        bus = BusConfig(fleet=self.fleet, listen=(listen or self.endpoints[name],),
+                        connect=tuple(e for n, e in self.endpoints.items() if n != name))
+        if self.credentials is None:
+            return bus
+        identity = "station" if name == "fleetd" else name
+        return self.credentials.secure(bus, identity, tuple(r.id for r in self.scenario.robots))
 
     def write_configs(self) -> None:
         drone_url = f"udpin:127.0.0.1:{self.drone_port}" if self.drone_port else None
         st = station_config_for(self.scenario, self.bus_for("fleetd"), clock="sim", api_port=self.api_port,
                                 drone_url=drone_url, speed_factor=self.speed)
         (self.run_dir / "fleetd.toml").write_text(tomli_w.dumps(_dump(st)))
+        (self.run_dir / "sim-bus.toml").write_text(tomli_w.dumps({"bus": _dump(self.bus_for("sim"))}))
         for robot in self.scenario.robots:
             cfg = agent_config_for(self.scenario, robot, self.bus_for(robot.id), clock="sim")
             (self.run_dir / f"agent-{robot.id}.toml").write_text(tomli_w.dumps(_dump(cfg)))
 
     def commands(self) -> dict[str, list[str]]:
         py = sys.executable
-        sim_bus = self.bus_for("sim")
         cmds = {
             "sim": [py, "-m", "sim_backends.cli.main", "--log-level", self.log_level, "serve",
-                    "--scenario", str(self.scenario_path), "--speed", str(self.speed), "--fleet", self.fleet,
-                    "--listen", *sim_bus.listen, "--connect", *sim_bus.connect]
+                    "--scenario", str(self.scenario_path), "--speed", str(self.speed),
+                    "--bus-config", str(self.run_dir / "sim-bus.toml")]
                    + (["--drone-mavlink", f"udpout:127.0.0.1:{self.drone_port}"] if self.drone_port else []),
             "fleetd": [py, "-m", "fleetd.cli.main", "--config", str(self.run_dir / "fleetd.toml"), "--log-level", self.log_level],
         }
@@ -177,7 +191,8 @@ class Stack:
 
 
 # Events the demo prints on the console as they happen (all of them are in GET /api/v1/events).
-CONSOLE_EVENTS = ("collision", "goal_reached", "robot_lost", "robot_back", "plan_failed", "formation_chosen")
+CONSOLE_EVENTS = ("collision", "goal_reached", "robot_lost", "robot_back", "plan_failed", "formation_chosen",
+                  "group_held", "robot_refused")
 
 
 def console_line(event: dict) -> str:
@@ -207,6 +222,8 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
         print(f"OpenAPI docs:    http://127.0.0.1:{api_port}/docs", flush=True)
         print(f"state stream:    ws://127.0.0.1:{api_port}/api/v1/stream", flush=True)
         print(f"logs & configs:  {stack.run_dir}", flush=True)
+        print(f"bus:             mutual TLS and access control, credentials in {stack.run_dir / 'bus'} "
+              f"(a tool that listens: [bus.tls] with observer.pem; docs/security.md)", flush=True)
         if auto_start:
             stack.start_mission()
             print(f"mission started: {len(stack.scenario.mission.goals_m)} goals (Ctrl-C to stop; to drive the "

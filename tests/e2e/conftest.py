@@ -5,7 +5,6 @@ import threading
 
 import pytest
 
-from agents.config.bus import BusConfig
 
 from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
@@ -21,8 +20,8 @@ class Observer:
 
     def __init__(self, stack: Stack):
         keys = FleetKeys(stack.fleet)
-        self.bus = Bus(BusConfig(fleet=stack.fleet, listen=(f"tcp/127.0.0.1:{free_port()}",),
-                                 connect=tuple(stack.endpoints.values())))
+        # a listener only: on a secured stack, the "observer" identity may subscribe, never publish
+        self.bus = Bus(stack.bus_for("observer", listen=f"tcp/127.0.0.1:{free_port()}"))
         self.lock = threading.Lock()
         self.truth: list[SimTruth] = []
         self.states: dict[str, list[RobotState]] = {}
@@ -47,12 +46,13 @@ class Observer:
         self.bus.close()
 
 
-def start_stack(scenario: str, tmp_path, with_drone: bool = False, speed: float = E2E_SPEED) -> Stack:
+def start_stack(scenario: str, tmp_path, with_drone: bool = False, speed: float = E2E_SPEED, secure: bool = True) -> Stack:
     """A scenario's processes on fresh loopback ports and a fleet name of their own, started
-    (at ``speed`` times real time); the caller stops them."""
+    (at ``speed`` times real time), on a secured bus unless ``secure`` is false; the caller
+    stops them."""
     base = free_port_range(9)
     s = Stack(scenario, tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=speed,
-              fleet=f"e2e{base}", with_drone=with_drone)
+              fleet=f"e2e{base}", with_drone=with_drone, secure=secure)
     s.start()
     return s
 

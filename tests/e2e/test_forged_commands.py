@@ -1,16 +1,32 @@
-"""Issue 13's first two attacks, made by a peer on the bus against the running stack: a forged
-slot command stamped far ahead (it had locked a robot out of the station and then driven it),
-and a forged e-stop release stamped far ahead (it had let a robot drive through an operator's
-e-stop, and made fleetd's own release be ignored).  Neither may do harm."""
+"""Issue 13's attacks by a peer on the bus against the running stack: a forged slot command
+stamped far ahead (it had locked a robot out of the station and then driven it), a forged e-stop
+release stamped far ahead (it had let a robot drive through an operator's e-stop, and made
+fleetd's own release be ignored), and a forged robot claiming the lead (it had become the
+leader).  None may do harm.
+
+Each runs twice: on the secured bus (mutual TLS and the fleet's access control, what every
+stack runs), where the attacker holds a valid certificate (the ``observer``'s, as a stolen tool
+would) and its messages are refused by their receivers; and on a plain bus, where they arrive
+and the agents' and fleetd's own checks must hold on their own."""
 import pytest
 
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import AutomatonInput, GroupCommand, Pose2D, SlotCommand
 from tests.conftest import wait_for
+from tests.e2e.conftest import Observer, start_stack
 
 pytestmark = pytest.mark.e2e
 
 FAR = 1e6      # seconds ahead of every clock of the stack
+
+
+@pytest.fixture(params=["secured", "plain"])
+def attacked(request, tmp_path):
+    s = start_stack("default", tmp_path, secure=request.param == "secured")
+    obs = Observer(s)
+    yield s, obs
+    obs.close()
+    s.stop()
 
 
 def _last(observer, rid):
@@ -19,7 +35,8 @@ def _last(observer, rid):
         return states[-1] if states else None
 
 
-def test_forged_future_commands_lock_nobody_out_and_release_nothing(stack, observer):
+def test_forged_future_commands_lock_nobody_out_and_release_nothing(attacked):
+    stack, observer = attacked
     keys = FleetKeys(stack.fleet)
     stack.wait_online(timeout_s=60)
     stack.start_mission()
@@ -56,13 +73,15 @@ def test_forged_future_commands_lock_nobody_out_and_release_nothing(stack, obser
     wait_for(lambda: all(_last(observer, r).halt.value != "estop" for r in ids), 30, "fleetd's release to be taken")
 
 
-def test_a_forged_robot_claiming_the_lead_is_refused(stack, observer):
+def test_a_forged_robot_claiming_the_lead_is_refused(attacked):
     """A peer declares a robot's presence token and a leader state with an id that sorts before
-    the real leader's: it had become the leader, and the followers formed round it.  fleetd takes
-    its fleet from its config: the fake is refused (a `robot_refused` event), never listed, and the
-    real leader stays the one commanded."""
+    the real leader's: it had become the leader, and the followers formed round it.  On the
+    secured bus the forgery never reaches fleetd; on a plain one fleetd takes its fleet from its
+    config: the fake is refused (a `robot_refused` event).  Either way it is never listed, and
+    the real leader stays the one commanded."""
     from agents.wire.messages import RobotAutomatonState, RobotRole, RobotState
 
+    stack, observer = attacked
     keys = FleetKeys(stack.fleet)
     stack.wait_online(timeout_s=60)
     token = observer.bus.declare_presence(keys.alive_agent("a0"))
@@ -79,9 +98,13 @@ def test_a_forged_robot_claiming_the_lead_is_refused(stack, observer):
         def refused():
             status, body = stack.request("GET", "/events?kind=robot_refused")
             return status == 200 and [e for e in body["events"] if e["data"]["robot_id"] == "a0"]
-        events = wait_for(refused, 30, "fleetd to refuse robot a0")
-        assert len(events) == 1
+        if stack.credentials is None:
+            events = wait_for(refused, 30, "fleetd to refuse robot a0")
+            assert len(events) == 1
         stack.start_mission()
+        if stack.credentials is not None:
+            wait_for(lambda: (s := _last(observer, leader)) and s.last_cmd_seq > 0, 30, "the leader to be commanded")
+            assert not refused(), "the secured bus let the forged state through to fleetd"
         status, fleet = stack.request("GET", "/fleet")
         assert status == 200
         assert sorted(r["robot_id"] for r in fleet["robots"]) == sorted(r.id for r in stack.scenario.robots)

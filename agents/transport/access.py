@@ -1,0 +1,76 @@
+"""Who may publish what on a fleet's bus: the Zenoh access-control policy (pure).
+
+Every process applies the same policy to what it receives (``ingress``), so a message is
+refused by its receiver whoever relays it.  Subjects are certificate common names (`BusTls`):
+
+=============  ==============================================================================
+identity       may publish (``fleet/<f>/...``)
+=============  ==============================================================================
+``station``    ``robot/*/cmd``, ``robot/*/camera_fix``, ``robot/*/slam_fix``, ``group/cmd``,
+               ``station/heartbeat``; presence ``alive/station``
+``sim``        ``sim/clock``, ``sim/truth``, ``sim/collision``, ``sim/robot/*/{odom,gps,scan}``,
+               ``drone/*/frame`` (its drone's camera); presence ``alive/sim``
+``drone``      ``drone/*/frame`` (a drone companion computer)
+robot ``<id>`` ``robot/<id>/state``, ``robot/<id>/scan``, ``sim/robot/<id>/cmd_vel``; presence
+               ``alive/agent/<id>``
+``observer``   nothing (tests, tools, recorders: they only subscribe)
+=============  ==============================================================================
+
+Every identity may subscribe to anything of the fleet and send anything out; the rest is
+denied.  A certificate of the fleet's CA with another name can open a link and do nothing.
+"""
+from __future__ import annotations
+
+STATION, SIM, DRONE, OBSERVER = "station", "sim", "drone", "observer"
+SERVICES = (STATION, SIM, DRONE, OBSERVER)
+
+_ALL_MESSAGES = ["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+                 "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"]
+_READ = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"]
+
+
+def publishes(root: str, identity: str) -> tuple[list[str], list[str]]:
+    """(keys ``identity`` may put, liveliness tokens it may declare), for a fleet's ``root``."""
+    if identity == STATION:
+        return ([f"{root}/robot/*/cmd", f"{root}/robot/*/camera_fix", f"{root}/robot/*/slam_fix",
+                 f"{root}/group/cmd", f"{root}/station/heartbeat"], [f"{root}/alive/station"])
+    if identity == SIM:
+        return ([f"{root}/sim/clock", f"{root}/sim/truth", f"{root}/sim/collision",
+                 *(f"{root}/sim/robot/*/{s}" for s in ("odom", "gps", "scan")), f"{root}/drone/*/frame"],
+                [f"{root}/alive/sim"])
+    if identity == DRONE:
+        return [f"{root}/drone/*/frame"], []
+    if identity == OBSERVER:
+        return [], []
+    return ([f"{root}/robot/{identity}/state", f"{root}/robot/{identity}/scan", f"{root}/sim/robot/{identity}/cmd_vel"],
+            [f"{root}/alive/agent/{identity}"])
+
+
+def fleet_access_control(root: str, robots: tuple[str, ...]) -> dict:
+    """The ``access_control`` section of a Zenoh config for the fleet under ``root``
+    (``fleet/<f>``) with these robot ids."""
+    identities = [*SERVICES, *robots]
+    rules = [
+        {"id": "send", "messages": _ALL_MESSAGES, "flows": ["egress"], "permission": "allow", "key_exprs": [f"{root}/**"]},
+        {"id": "read", "messages": _READ, "flows": ["ingress"], "permission": "allow", "key_exprs": [f"{root}/**"]},
+        # the answers to a liveliness query (presence with history) are replies from anyone
+        {"id": "presence_replies", "messages": ["reply"], "flows": ["ingress"], "permission": "allow",
+         "key_exprs": [f"{root}/alive/**"]},
+    ]
+    subjects = [{"id": "member", "cert_common_names": identities}]
+    policies = [{"rules": ["send", "read", "presence_replies"], "subjects": ["member"]}]
+    for k, identity in enumerate(identities):
+        puts, tokens = publishes(root, identity)
+        subject = f"id{k}"
+        subjects.append({"id": subject, "cert_common_names": [identity]})
+        names = []
+        if puts:
+            rules.append({"id": f"put{k}", "messages": ["put"], "flows": ["ingress"], "permission": "allow", "key_exprs": puts})
+            names.append(f"put{k}")
+        if tokens:
+            rules.append({"id": f"token{k}", "messages": ["liveliness_token"], "flows": ["ingress"], "permission": "allow",
+                          "key_exprs": tokens})
+            names.append(f"token{k}")
+        if names:
+            policies.append({"rules": names, "subjects": [subject]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
