@@ -49,6 +49,27 @@ def free_port_range(n: int) -> int:
             return first
 
 
+@pytest.fixture(autouse=True)
+def _own_home(tmp_path_factory, monkeypatch):
+    """Every test gets a home of its own: nothing a test starts (a station's data_dir defaults
+    to ~/.local/state/fleetd) writes to the real one."""
+    monkeypatch.setenv("HOME", str(tmp_path_factory.mktemp("home")))
+
+
+def api_client(rt, role: str = "operator", **kwargs):
+    """A TestClient of ``rt``'s API as a user with ``role`` (made in the station's data_dir), on
+    a loopback Host, saying ``Content-Type: application/json`` (every POST must, bodiless ones
+    too); ``kwargs`` go to the TestClient."""
+    from fastapi.testclient import TestClient
+
+    from fleetd.api.app import create_app
+    from fleetd.security.api_users import UserStore
+
+    token = UserStore(rt.cfg.data_path()).add(f"test-{role}", role)
+    headers = {"Authorization": f"Bearer {token}", "Content-Type": "application/json", **kwargs.pop("headers", {})}
+    return TestClient(create_app(rt), base_url="http://127.0.0.1", headers=headers, **kwargs)
+
+
 def wait_for(predicate: Callable[[], object], timeout_s: float, what: str, poll_s: float = 0.02):
     """Poll ``predicate`` until it returns a truthy value; fail naming ``what`` after ``timeout_s``."""
     deadline = time.monotonic() + timeout_s

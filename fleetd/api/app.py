@@ -16,10 +16,12 @@ from fastapi.responses import JSONResponse
 from fastapi_offline import FastAPIOffline
 
 from fleetd.api import drone_routes, formation_routes, map_routes
+from fleetd.api.guard import ApiGuard
 from fleetd.api.schemas import ErrorOut, Point, EventsOut, FleetOut, GoalsOut, GoalsRequest, MissionOut, PlanOut, RobotOut, StreamOut
 from fleetd.api.views import event_view, events_view, fleet_view, mission_view, plan_view, robot_view
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.runtime.station_runtime import StationRuntime
+from fleetd.security.api_users import UserStore
 from fleetd.station import CommandRefused
 from fleetd.station.events import EVENT_KINDS, goals_text
 
@@ -157,4 +159,6 @@ def create_app(rt: StationRuntime) -> FastAPI:
     map_routes.install(api, rt)
     formation_routes.install(api, rt)
     app.include_router(api)
+    cfg = rt.cfg.api
+    app.add_middleware(ApiGuard, hosts=cfg.hosts(), users=UserStore(rt.cfg.data_path()) if cfg.auth.enabled else None)
     return app

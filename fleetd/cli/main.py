@@ -21,6 +21,10 @@ def main(argv: list[str] | None = None) -> int:
         from fleetd.cli.slam import main as slam_main
 
         return slam_main(argv[1:])
+    if argv[:1] == ["users"]:
+        from fleetd.cli.users import main as users_main
+
+        return users_main(argv[1:])
     if argv[:1] == ["bus-credentials"]:
         from fleetd.cli.bus_credentials import main as credentials_main
 
@@ -33,6 +37,7 @@ def main(argv: list[str] | None = None) -> int:
                                                             "(`fleetd map --help`: tools for recorded flights; "
                                                             "`fleetd plan --help`: planning tools; "
                                                             "`fleetd bus-credentials --help`: the bus's certificates; "
+                                                            "`fleetd users --help`: the API's users; "
                                                             "`fleetd slam --help`: lidar SLAM on logs).")
     ap.add_argument("--config", help="station config TOML (see docs/config.md); defaults apply without it")
     ap.add_argument("--port", type=int, help="API port (overrides api.port)")
@@ -46,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.port is not None:
         cfg = cfg.model_copy(update={"api": cfg.api.model_copy(update={"port": args.port})})
+
+    if cfg.api.auth.enabled:
+        _first_operator(cfg)
 
     import uvicorn
 
@@ -79,6 +87,19 @@ def main(argv: list[str] | None = None) -> int:
         shutting_down()
         runtime.close()
     return 0
+
+
+def _first_operator(cfg: StationConfig) -> None:
+    """On the first start with authentication (no users yet): an ``operator`` user, its token
+    printed once, on stderr, and stored hashed."""
+    from fleetd.security.api_users import UserStore
+
+    store = UserStore(cfg.data_path())
+    if store.exists():
+        return
+    token = store.add("operator", "operator")
+    print(f"fleetd: first start: made the API user 'operator'. Its token, shown this once (keep it; "
+          f"`fleetd users` makes and revokes others, in {store.path}):\n{token}", file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """The station's config file (TOML), documented in docs/config.md."""
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
@@ -16,10 +17,37 @@ from fleetd.mapping.map_tie import MapTieParams
 from fleetd.slam.leader import LeaderSlamParams
 
 
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+class ApiAuthConfig(FrozenConfig):
+    """``[api.auth]``: tokens with a role (``viewer``: read and stream; ``operator``: also command),
+    kept hashed in ``<data_dir>/users.json`` and managed with ``fleetd users`` (docs/security.md)."""
+
+    enabled: bool = True
+
+
 class ApiConfig(FrozenConfig):
     host: str = "127.0.0.1"
     port: int = Field(default=8080, ge=0, le=65535)
     stream_hz: float = Field(default=10.0, gt=0, le=100)
+    auth: ApiAuthConfig = ApiAuthConfig()
+    # Host names (and addresses) the API answers to besides loopback and api.host: a request
+    # with another Host header is refused (DNS rebinding), and so is one from a page of
+    # another Origin.
+    allowed_hosts: tuple[str, ...] = ()
+
+    @model_validator(mode="after")
+    def _no_open_network(self) -> "ApiConfig":
+        if self.host not in LOOPBACK_HOSTS and not self.auth.enabled:
+            raise ValueError(f"api.host = {self.host!r} without authentication would let anyone on the network command "
+                             f"the robots: set api.auth.enabled = true (tokens: `fleetd users`), or bind 127.0.0.1")
+        return self
+
+    def hosts(self) -> tuple[str, ...]:
+        """Every host name a request may name (the Host header without its port)."""
+        own = () if self.host in ("0.0.0.0", "::") else (self.host,)
+        return tuple(dict.fromkeys((*LOOPBACK_HOSTS, *own, *self.allowed_hosts)))
 
 
 class ObstacleConfig(FrozenConfig):
@@ -268,6 +296,8 @@ class FleetConfig(FrozenConfig):
 
 class StationConfig(FrozenConfig):
     station_id: str = "station"
+    # Where the station keeps what must outlive it (the API's users); "~" is expanded.
+    data_dir: str = "~/.local/state/fleetd"
     loop_hz: float = Field(default=20.0, gt=0, le=200)
     clock: Literal["sim", "wall"] = "wall"
     planner: str = "straight_line"
@@ -282,6 +312,9 @@ class StationConfig(FrozenConfig):
     # The leader's lidar SLAM (S4) on the station: docs/slam.md.
     slam: config_model(LeaderSlamParams) = config_model(LeaderSlamParams)()
     fleet: FleetConfig = FleetConfig()
+
+    def data_path(self) -> Path:
+        return Path(self.data_dir).expanduser()
 
     @model_validator(mode="after")
     def _video_needs_drone(self) -> "StationConfig":

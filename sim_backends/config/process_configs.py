@@ -15,7 +15,7 @@ from sim_backends.config.scenario import RobotSpec, Scenario
 
 def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: str = "sim",
                        api_port: int = 8080, drone_url: str | None = None, speed_factor: float = 1.0,
-                       overrides: dict[str, object] | None = None) -> StationConfig:
+                       overrides: dict[str, object] | None = None, data_dir: str | None = None) -> StationConfig:
     """The station's config for a scenario; ``overrides`` set dotted keys on top
     (``{"mapping.tie.enabled": False}``), checked like a config file's."""
     m = scenario.mission
@@ -26,6 +26,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
         "planning": {"inflate_m": m.planner_inflate_m},
         "bus": (bus or BusConfig()).model_dump(),
         "api": {"port": api_port},
+        **({"data_dir": data_dir} if data_dir else {}),
         "fleet": {"robots": [{"id": r.id, "role": r.role.value} for r in scenario.robots]},
         "map": {
             "bounds_m": [prior.x_min, prior.y_min, prior.x_max, prior.y_max],

@@ -57,6 +57,22 @@ class Stack:
 
             self.credentials = BusCredentials(self.run_dir / "bus")
             self.credentials.create(["station", "sim", "observer", *(r.id for r in self.scenario.robots)])
+        self.token = self._operator_token()
+
+    @property
+    def token_file(self) -> Path:
+        return self.run_dir / "operator.token"
+
+    def _operator_token(self) -> str:
+        """The API's operator token for whoever started the stack: made with fleetd's user store
+        in the run's data directory, written to ``<run-dir>/operator.token`` (mode 0600)."""
+        from fleetd.security.api_users import UserStore
+
+        token = UserStore(self.run_dir / "data").add("operator", "operator")
+        fd = os.open(self.token_file, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(token + "\n")
+        return token
 
     @property
     def api(self) -> str:
@@ -75,7 +91,7 @@ class Stack:
     def write_configs(self) -> None:
         drone_url = f"udpin:127.0.0.1:{self.drone_port}" if self.drone_port else None
         st = station_config_for(self.scenario, self.bus_for("fleetd"), clock="sim", api_port=self.api_port,
-                                drone_url=drone_url, speed_factor=self.speed)
+                                drone_url=drone_url, speed_factor=self.speed, data_dir=str(self.run_dir / "data"))
         (self.run_dir / "fleetd.toml").write_text(tomli_w.dumps(_dump(st)))
         (self.run_dir / "sim-bus.toml").write_text(tomli_w.dumps({"bus": _dump(self.bus_for("sim"))}))
         for robot in self.scenario.robots:
@@ -144,7 +160,7 @@ class Stack:
     def request(self, method: str, path: str, body: dict | None = None) -> tuple[int, dict]:
         data = json.dumps(body).encode() if body is not None else None
         req = urllib.request.Request(self.api + path, data=data, method=method,
-                                     headers={"Content-Type": "application/json"})
+                                     headers={"Content-Type": "application/json", "Authorization": f"Bearer {self.token}"})
         try:
             with urllib.request.urlopen(req, timeout=5) as resp:
                 return resp.status, json.loads(resp.read())
@@ -222,6 +238,8 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
         print(f"OpenAPI docs:    http://127.0.0.1:{api_port}/docs", flush=True)
         print(f"state stream:    ws://127.0.0.1:{api_port}/api/v1/stream", flush=True)
         print(f"logs & configs:  {stack.run_dir}", flush=True)
+        print(f"operator token:  {stack.token_file} (curl -H \"Authorization: Bearer $(cat {stack.token_file})\" "
+              f"{stack.api}/fleet)", flush=True)
         print(f"bus:             mutual TLS and access control, credentials in {stack.run_dir / 'bus'} "
               f"(a tool that listens: [bus.tls] with observer.pem; docs/security.md)", flush=True)
         if auto_start:

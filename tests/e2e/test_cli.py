@@ -79,9 +79,14 @@ def test_demo_runs_the_mission_and_shuts_every_child_down(tmp_path, how):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"}, start_new_session=True)
     try:
+        token_file = tmp_path / "demo" / "operator.token"
+
         def started():
+            # the demo writes its operator token for the person who started it, mode 0600
             try:
-                with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/mission", timeout=2) as r:
+                req = urllib.request.Request(f"http://127.0.0.1:{port}/api/v1/mission",
+                                             headers={"Authorization": f"Bearer {token_file.read_text().strip()}"})
+                with urllib.request.urlopen(req, timeout=2) as r:
                     return json.loads(r.read())["state"] != "initial"
             except OSError:
                 return False
@@ -97,8 +102,52 @@ def test_demo_runs_the_mission_and_shuts_every_child_down(tmp_path, how):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0
-    assert "http://127.0.0.1" in output and "mission started" in output
+    assert "http://127.0.0.1" in output and "mission started" in output and str(token_file) in output
+    assert (token_file.stat().st_mode & 0o777) == 0o600
     assert "stopped: sim=0, fleetd=0, r1=0, r2=0, r3=0, r4=0" in output
     gone = wait_for(lambda: not any(c.is_running() and c.status() != psutil.STATUS_ZOMBIE for c in children), 10,
                     "every child process to exit")
     assert gone
+
+
+def test_fleetd_makes_an_operator_token_on_first_start_and_users_manages_them(tmp_path):
+    """Issue 13 part 4: the first start with authentication makes the `operator` user and shows its
+    token once; `fleetd users` adds, lists and revokes; a non-loopback bind without auth is refused."""
+    port = free_port()
+    cfg = tmp_path / "station.toml"
+    cfg.write_text(f'data_dir = "{tmp_path / "data"}"\n[bus]\nlisten = ["tcp/127.0.0.1:{free_port()}"]\n'
+                   f'[api]\nport = {port}\n')
+
+    def start_and_read_token() -> str | None:
+        proc = subprocess.Popen([PY, "-m", "fleetd.cli.main", "--config", str(cfg)], stderr=subprocess.PIPE, text=True)
+        try:
+            def answers():
+                try:
+                    urllib.request.urlopen(f"http://127.0.0.1:{port}/openapi.json", timeout=1).close()
+                    return True
+                except OSError:
+                    return False
+            wait_for(answers, 60, "fleetd's API")
+        finally:
+            proc.send_signal(signal.SIGTERM)
+            _, err = proc.communicate(timeout=30)
+        lines = err.splitlines()
+        at = next((i for i, line in enumerate(lines) if "first start" in line), None)
+        return lines[at + 1].strip() if at is not None else None
+
+    token = start_and_read_token()
+    assert token and start_and_read_token() is None        # shown once, on the first start only
+
+    def users(*args):
+        return subprocess.run([PY, "-m", "fleetd.cli.main", "users", "--config", str(cfg), *args],
+                              capture_output=True, text=True, timeout=60)
+    viewer = users("add", "wall-screen", "--role", "viewer")
+    assert viewer.returncode == 0 and len(viewer.stdout.strip()) >= 40
+    assert users("list").stdout.split() == ["operator", "operator", "wall-screen", "viewer"]
+    assert users("remove", "wall-screen").returncode == 0 and users("remove", "wall-screen").returncode == 1
+    stored = (tmp_path / "data" / "users.json").read_text()
+    assert token not in stored and viewer.stdout.strip() not in stored
+
+    cfg.write_text(cfg.read_text().replace("[api]\n", '[api]\nhost = "0.0.0.0"\nauth = {enabled = false}\n'))
+    out = subprocess.run([PY, "-m", "fleetd.cli.main", "--config", str(cfg)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "without authentication" in out.stderr and "Traceback" not in out.stderr

@@ -20,7 +20,8 @@ def test_mission_through_the_api(stack, observer):
     stop = threading.Event()
 
     def read_stream():
-        with websockets.sync.client.connect(f"ws://127.0.0.1:{stack.api_port}/api/v1/stream") as ws:
+        with websockets.sync.client.connect(f"ws://127.0.0.1:{stack.api_port}/api/v1/stream",
+                                            additional_headers={"Authorization": f"Bearer {stack.token}"}) as ws:
             while not stop.is_set():
                 frames.append(json.loads(ws.recv(timeout=5)))
 

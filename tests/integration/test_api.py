@@ -6,7 +6,6 @@ import json
 import time
 
 import pytest
-from fastapi.testclient import TestClient
 
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import (
@@ -16,10 +15,9 @@ from agents.wire.messages import (
     RobotState,
     SlotCommand,
 )
-from fleetd.api.app import create_app
 from fleetd.config import StationConfig
 from fleetd.runtime.station_runtime import StationRuntime
-from tests.conftest import wait_for
+from tests.conftest import api_client, wait_for
 
 KEYS = FleetKeys("test")
 
@@ -34,7 +32,7 @@ def api(bus_mesh):
     rt = StationRuntime(cfg)
     rt.start()
     robots = bus_mesh()
-    client = TestClient(create_app(rt))
+    client = api_client(rt)
     yield client, rt, robots
     client.close()
     rt.close()
@@ -142,7 +140,7 @@ def test_stream_pushes_fleet_state(api):
     """Frames keep coming with fresh state (the rate itself is measured by the benchmark)."""
     client, _rt, robots = api
     bring_online(client, robots)
-    with client.websocket_connect("/api/v1/stream") as ws:
+    with client.websocket_connect("ws://127.0.0.1/api/v1/stream") as ws:
         frames = [json.loads(ws.receive_text()) for _ in range(12)]
     assert all(f["coordinator_state"] == "initial" and len(f["robots"]) == 2 for f in frames)
     clocks = [f["clock_s"] for f in frames]

@@ -71,7 +71,7 @@ def test_a_robot_lost_and_back_is_an_event(api):  # noqa: F811
 def test_the_stream_carries_new_events(api):  # noqa: F811
     client, _rt, robots = api
     bring_online(client, robots)
-    with client.websocket_connect("/api/v1/stream") as ws:
+    with client.websocket_connect("ws://127.0.0.1/api/v1/stream") as ws:
         first = json.loads(ws.receive_text())
         assert first["events"] == [] and first["coordinator_state"] == "initial"   # only what comes after
         client.post("/api/v1/mission/pause")
@@ -81,7 +81,7 @@ def test_the_stream_carries_new_events(api):  # noqa: F811
             if seen:
                 break
     assert [e["kind"] for e in seen] == ["operator_command"] and seen[0]["data"]["command"] == "pause"
-    with client.websocket_connect("/api/v1/stream?after=0") as ws:     # a late reader catches up from the log
+    with client.websocket_connect("ws://127.0.0.1/api/v1/stream?after=0") as ws:     # a late reader catches up from the log
         backlog = json.loads(ws.receive_text())["events"]
     assert [e["seq"] for e in backlog] == list(range(1, len(backlog) + 1)) and len(backlog) >= 3
 

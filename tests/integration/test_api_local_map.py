@@ -5,14 +5,12 @@ import math
 import cv2
 import numpy as np
 import pytest
-from fastapi.testclient import TestClient
 
 from agents.wire.messages import LidarScan, Pose2D, SlamFix
-from fleetd.api.app import create_app
 from fleetd.config import StationConfig
 from fleetd.runtime.station_runtime import StationRuntime
 from sim_backends.models.lidar import cast_rays
-from tests.conftest import wait_for
+from tests.conftest import api_client, wait_for
 from tests.integration.test_api import KEYS, bring_online
 
 WALLS = np.array([(6, -4, 6, 4), (6, 4, -3, 4), (-3, 4, -3, -4), (-3, -4, 6, -4), (2, 1, 3, 1), (3, 1, 3, 2.5)], float)
@@ -25,7 +23,7 @@ def station(bus_mesh):
     rt = StationRuntime(cfg)
     rt.start()
     robots = bus_mesh()
-    client = TestClient(create_app(rt))
+    client = api_client(rt)
     yield client, rt, robots
     client.close()
     rt.close()

@@ -3,16 +3,14 @@ import math
 import time
 
 import pytest
-from fastapi.testclient import TestClient
 
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
-from fleetd.api.app import create_app
 from fleetd.config import OriginConfig, StationConfig
 from fleetd.runtime.station_runtime import StationRuntime
 from sim_backends.runtime.drone_runner import SimDrone
 from sim_backends.config.scenario import DroneSpec
-from tests.conftest import free_port, wait_for
+from tests.conftest import api_client, free_port, wait_for
 
 SPEED = 8.0
 
@@ -31,7 +29,7 @@ def drone_api(bus_mesh):
     rt.start()
     drone = SimDrone(DroneSpec(), OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
     drone.start()
-    client = TestClient(create_app(rt))
+    client = api_client(rt)
     wait_for(lambda: client.get("/api/v1/drone").json()["link"] == "connected", 15, "the drone link", poll_s=0.1)
     yield client, rt, drone, bus_mesh
     client.close()
@@ -124,7 +122,7 @@ def test_link_down_is_503(drone_api):
 
 def test_no_drone_configured_is_404(bus_mesh):
     rt = StationRuntime(StationConfig.model_validate({"bus": bus_mesh.config().model_dump()}))
-    client = TestClient(create_app(rt))
+    client = api_client(rt)
     try:
         r = client.get("/api/v1/drone")
         assert r.status_code == 404 and r.json()["error"] == "no_drone"

@@ -5,7 +5,6 @@ import time
 import cv2
 import numpy as np
 import pytest
-from fastapi.testclient import TestClient
 
 from agents.wire.frame import pack_frame
 from agents.wire.keys import FleetKeys
@@ -18,12 +17,11 @@ from agents.wire.messages import (
     RobotRole,
     RobotState,
 )
-from fleetd.api.app import create_app
 from fleetd.config import StationConfig
 from fleetd.runtime.station_runtime import StationRuntime
 from sim_backends.cli.survey_frames import PoseNoise, survey_frames
 from sim_backends.config.scenario import load_scenario
-from tests.conftest import wait_for
+from tests.conftest import api_client, wait_for
 
 KEYS = FleetKeys("test")
 SCENARIO = load_scenario("default")
@@ -43,7 +41,7 @@ def station(bus_mesh):
     rt = StationRuntime(cfg)
     rt.start()
     peer = bus_mesh()
-    client = TestClient(create_app(rt))
+    client = api_client(rt)
     yield client, rt, peer
     client.close()
     rt.close()
@@ -115,7 +113,7 @@ def test_mapping_can_be_disabled(bus_mesh):
     cfg = StationConfig.model_validate({"bus": bus_mesh.config().model_dump(), "mapping": {"enabled": False}})
     rt = StationRuntime(cfg)
     try:
-        client = TestClient(create_app(rt))
+        client = api_client(rt)
         r = client.get("/api/v1/map")
         assert r.status_code == 404 and r.json()["error"] == "mapping_disabled"
     finally:
@@ -132,7 +130,7 @@ def test_obstacles_the_drone_maps_block_planning(bus_mesh, flight):
     rt = StationRuntime(cfg)
     rt.start()
     peer = bus_mesh()
-    client = TestClient(create_app(rt))
+    client = api_client(rt)
     try:
         time.sleep(0.5)
         wait_for(lambda: (announce_robots(peer), len(rt.station.fleet.robots) == 4)[1], 10, "robot states")

@@ -1,0 +1,86 @@
+"""`ApiGuard`: the checks every request passes before a route sees it (ASGI middleware).
+
+1. ``Host`` must name the station (loopback, ``api.host``, ``api.allowed_hosts``): a page that
+   rebinds its own DNS name to 127.0.0.1 sends its own name, and is refused (400).
+2. ``Origin``, when sent (browsers send it on cross-site requests and on every WebSocket),
+   must be one of those hosts too (403): another site's page cannot drive the API.
+3. Every request other than GET/HEAD/OPTIONS must say ``Content-Type: application/json``, a
+   bodiless POST included (415): a cross-site form or ``text/plain`` fetch cannot.
+4. Under ``/api/v1``, a token (``Authorization: Bearer <token>``) of a user whose role allows
+   it: a ``viewer`` reads and streams, an ``operator`` also commands (401 without a valid
+   token, 403 with too small a role).  The documentation pages need no token.
+
+A refused WebSocket is closed before it is accepted (code 1008).
+"""
+from __future__ import annotations
+
+import json
+from urllib.parse import urlsplit
+
+from fleetd.security.api_users import UserStore
+
+READS = {"GET", "HEAD", "OPTIONS"}
+PROTECTED = "/api/v1"
+
+
+def _host_name(host: str) -> str:
+    """``host[:port]`` or ``[v6]:port`` -> the name, lower-case."""
+    host = host.strip().lower()
+    if host.startswith("["):
+        return host[1:host.find("]")] if "]" in host else host
+    return host.rsplit(":", 1)[0] if host.count(":") == 1 else host
+
+
+class ApiGuard:
+    def __init__(self, app, hosts: tuple[str, ...], users: UserStore | None):
+        self.app = app
+        self.hosts = {h.lower().strip("[]") for h in hosts}
+        self.users = users           # None: authentication off
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] not in ("http", "websocket"):
+            return await self.app(scope, receive, send)
+        refusal = self._refusal(scope)
+        if refusal is None:
+            return await self.app(scope, receive, send)
+        status, code, message = refusal
+        if scope["type"] == "websocket":
+            await receive()                      # the websocket.connect
+            await send({"type": "websocket.close", "code": 1008, "reason": f"{code}: {message}"[:120]})
+            return
+        body = json.dumps({"error": code, "message": message}).encode()
+        headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+        if status == 401:
+            headers.append((b"www-authenticate", b"Bearer"))
+        await send({"type": "http.response.start", "status": status, "headers": headers})
+        await send({"type": "http.response.body", "body": body})
+
+    def _refusal(self, scope) -> tuple[int, str, str] | None:
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
+        host = _host_name(headers.get("host", ""))
+        if host not in self.hosts:
+            return 400, "host_not_allowed", (f"Host {host or '(none)'!r} is not this station's; allowed: "
+                                             f"{', '.join(sorted(self.hosts))} (api.allowed_hosts adds names)")
+        origin = headers.get("origin")
+        if origin is not None:
+            name = urlsplit(origin).hostname if origin != "null" else None
+            if name is None or name.lower() not in self.hosts:
+                return 403, "origin_not_allowed", f"requests from pages of {origin!r} are refused"
+        method = scope.get("method", "GET") if scope["type"] == "http" else "GET"
+        if method not in READS:
+            media = headers.get("content-type", "").split(";")[0].strip().lower()
+            if media != "application/json":
+                return 415, "unsupported_media_type", (f"{method} needs Content-Type: application/json "
+                                                       f"(got {media or 'none'}), a request without a body too")
+        if self.users is None or not scope.get("path", "").startswith(PROTECTED):
+            return None
+        auth = headers.get("authorization", "")
+        scheme, _, token = auth.partition(" ")
+        user = self.users.authenticate(token.strip()) if scheme.lower() == "bearer" and token.strip() else None
+        if user is None:
+            return 401, "unauthorized", ("a valid token is needed: Authorization: Bearer <token> "
+                                         "(fleetd users add NAME --role viewer|operator makes one)")
+        need = "viewer" if method in READS else "operator"
+        if not user.may(need):
+            return 403, "forbidden", f"user {user.name!r} is a {user.role}; this needs an {need}"
+        return None
