@@ -76,6 +76,9 @@ class Agent:
         self._lost_since: float | None = None
         self.rejected_commands = 0
         self.future_stamps_refused = 0     # commands and group commands stamped or expiring too far ahead
+        self._epoch: int | None = None     # the station session followed: its heartbeat's epoch
+        self.epochs_followed = 0           # sessions followed so far (a restarted station adds one)
+        self.other_epoch_refused = 0       # commands and releases of another session, refused
         self._v = 0.0
         self._omega = 0.0
         self._scan: LidarScan | None = None
@@ -92,6 +95,10 @@ class Agent:
         further ahead of this clock than ``max_clock_skew_s`` and expiring within the allowed TTL."""
         if cmd.robot_id != self.cfg.robot_id or now > cmd.deadline_s:
             self.rejected_commands += 1
+            return False
+        if cmd.epoch != self._epoch:          # another session's (or before any heartbeat)
+            self.rejected_commands += 1
+            self.other_epoch_refused += 1
             return False
         wd = self.cfg.watchdog
         if cmd.stamp_s > now + wd.max_clock_skew_s or cmd.deadline_s > now + wd.max_clock_skew_s + wd.max_command_ttl_s:
@@ -117,6 +124,12 @@ class Agent:
         return tuple((x, y) for x, y, _ in self._peers.values() if pose.distance_to(x, y) <= ctl.neighbour_range_m)
 
     def on_heartbeat(self, hb: StationHeartbeat, now: float) -> None:
+        """The station is alive.  A heartbeat of a new epoch (a restarted station) makes that session
+        the one followed: its commands are taken from seq 0, the old session's refused."""
+        if hb.epoch != self._epoch:
+            self._epoch = hb.epoch
+            self._command = None
+            self.epochs_followed += 1
         self._heartbeat_at = now
 
     def on_camera_fix(self, fix: CameraFix) -> bool:
@@ -132,7 +145,8 @@ class Agent:
         return self.fusion.on_slam_fix(fix.stamp_s, fix.x_m, fix.y_m, fix.std_m, fix.yaw_rad, fix.yaw_std_rad)
 
     def on_group(self, cmd: GroupCommand, now: float) -> None:
-        """An e-stop is always taken; a release only when newer than the last group command.
+        """An e-stop is always taken (from any session); a release only from the session followed,
+        and when newer than the last group command.
 
         Ordered by stamp, not seq, so that a restarted station (whose seq starts again at 0)
         can still release the latch it finds.  A stamp further ahead of this clock than
@@ -143,6 +157,9 @@ class Agent:
             self.future_stamps_refused += 1
             if not cmd.estop:
                 return
+        if not cmd.estop and cmd.epoch != self._epoch:     # a release only from the session followed
+            self.other_epoch_refused += 1
+            return
         stamp = min(cmd.stamp_s, ahead)
         if cmd.estop or stamp > self._group_stamp:
             self._group_stamp = max(stamp, self._group_stamp)

@@ -131,6 +131,9 @@ class SlotCommand(WireModel):
     stamp_s: Finite
     deadline_s: Finite
     seq: int = Field(ge=0)
+    # The station session's epoch (chosen at its start): an agent follows the epoch of the
+    # heartbeat it hears and refuses commands of any other.
+    epoch: int = Field(default=0, ge=0)
     robot_id: RobotId
     mode: AutomatonInput
     target: Pose2D
@@ -164,6 +167,7 @@ class GroupCommand(WireModel):
     kind: Literal["group_command"] = "group_command"
     stamp_s: Finite
     seq: int = Field(ge=0)
+    epoch: int = Field(default=0, ge=0)     # an e-stop counts from any epoch, a release only from the current
     estop: bool
     reason: str = Field(default="", max_length=200)
     released_at_s: Finite = 0.0
@@ -177,6 +181,9 @@ class StationHeartbeat(WireModel):
     station_id: str = Field(min_length=1, max_length=64)
     coordinator_state: str
     seq: int = Field(ge=0)
+    # The station session's epoch: a new one (a restarted station) is taken from the heartbeat,
+    # which only the station's identity may publish on a secured bus.
+    epoch: int = Field(default=0, ge=0)
 
 
 class Odometry(WireModel):

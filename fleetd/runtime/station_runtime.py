@@ -9,6 +9,7 @@ reaches it from outside the station: the drone's mode changes, map updates, coll
 from __future__ import annotations
 
 import logging
+import secrets
 import threading
 import time
 from collections import Counter
@@ -29,7 +30,8 @@ class StationRuntime:
         self.cfg = cfg
         self.bus = bus or Bus(cfg.bus)
         self.keys = FleetKeys(cfg.bus.fleet)
-        self.station = Station(cfg, stopwatch=time.perf_counter)
+        # a new session's epoch: agents follow it from the heartbeat and refuse other sessions' commands
+        self.station = Station(cfg, stopwatch=time.perf_counter, epoch=secrets.randbits(62))
         self.lock = threading.RLock()
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
         self.scans: Counter[str] = Counter()

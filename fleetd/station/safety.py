@@ -1,8 +1,9 @@
 """`Safety`: what keeps the robots safe when the station is wrong, slow or gone.
 
-* Every slot command carries a deadline ``safety.command_ttl_s`` after it was sent and a
-  sequence number that only grows: an agent drops stale or replayed commands and stops its
-  robot when the last one expires.
+* Every slot command carries a deadline ``safety.command_ttl_s`` after it was sent, the
+  session's epoch (chosen by the runtime at start) and a sequence number that only grows
+  within it: an agent drops stale, replayed or other sessions' commands and stops its robot
+  when the last one expires.
 * The station heartbeat goes out at ``safety.heartbeat_hz``: an agent that stops hearing it
   stops its robot.
 * The group e-stop is a latch: sent at once when it changes and again every second, so an
@@ -24,8 +25,9 @@ GROUP_REPEAT_S = 1.0
 
 
 class Safety:
-    def __init__(self, cfg: SafetyConfig, station_id: str, events: EventLog) -> None:
+    def __init__(self, cfg: SafetyConfig, station_id: str, events: EventLog, epoch: int = 0) -> None:
         self.cfg, self.station_id = cfg, station_id
+        self.epoch = epoch
         self._events = events
         self.estop = False
         self.estop_reason = ""
@@ -56,7 +58,7 @@ class Safety:
         for rid, slot in slots.items():
             self._seq += 1
             out.append(SlotCommand(
-                stamp_s=now, deadline_s=now + self.cfg.command_ttl_s, seq=self._seq, robot_id=rid, mode=mode,
+                stamp_s=now, deadline_s=now + self.cfg.command_ttl_s, seq=self._seq, epoch=self.epoch, robot_id=rid, mode=mode,
                 target=Pose2D(x_m=slot.pose.x, y_m=slot.pose.y, yaw_rad=slot.pose.yaw),
                 v_ref_mps=slot.v_ref, omega_ref_radps=slot.omega_ref, speed_limit_mps=slot.speed_limit))
         return out
@@ -70,7 +72,7 @@ class Safety:
         self._last_heartbeat_t = now
         self._heartbeat_seq += 1
         return StationHeartbeat(stamp_s=now, station_id=self.station_id, coordinator_state=coordinator_state,
-                                seq=self._heartbeat_seq)
+                                seq=self._heartbeat_seq, epoch=self.epoch)
 
     def group_command(self, now: float) -> GroupCommand | None:
         """The e-stop latch, when it changed or a repeat is due."""
@@ -78,5 +80,5 @@ class Safety:
             return None
         self._group_due = False
         self._last_group_t = now
-        return GroupCommand(stamp_s=now, seq=self._group_seq, estop=self.estop,
+        return GroupCommand(stamp_s=now, seq=self._group_seq, epoch=self.epoch, estop=self.estop,
                             reason=self.estop_reason if self.estop else "", released_at_s=self.released_at_s)

@@ -77,8 +77,9 @@ class StationOutput:
 
 
 class Station:
-    def __init__(self, cfg: StationConfig, stopwatch: Callable[[], float] | None = None):
-        """``stopwatch`` (seconds, e.g. ``time.perf_counter``, passed in by the runtime) times each plan."""
+    def __init__(self, cfg: StationConfig, stopwatch: Callable[[], float] | None = None, epoch: int = 0):
+        """``stopwatch`` (seconds, e.g. ``time.perf_counter``, passed in by the runtime) times each plan;
+        ``epoch``: this session's, chosen by the runtime at start (`Safety`)."""
         self.cfg = cfg
         self.world = cfg.map.world_map()
         self.events = EventLog()
@@ -87,7 +88,7 @@ class Station:
         self.route = LeaderRoute(cfg, self.world, self.events, stopwatch)
         self.group = Group(cfg.mission, cfg.planning, self.world, self.events)
         self.coordinator = Coordination(self.events)
-        self.safety = Safety(cfg.safety, cfg.station_id, self.events)
+        self.safety = Safety(cfg.safety, cfg.station_id, self.events, epoch)
         slam = cfg.slam.params()
         self.slam = LeaderSlam(slam) if slam.enabled else None
         self.now = 0.0

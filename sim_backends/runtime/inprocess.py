@@ -81,7 +81,8 @@ class InProcessRuntime:
         self.seed = scenario.scenario.seed if seed is None else seed
         self.world = SimWorld(scenario, np.random.default_rng(self.seed))
         cfg = station_config_for(scenario, clock="sim", overrides=station_overrides)
-        self.station = Station(cfg, stopwatch=time.perf_counter)
+        # the session's epoch (agents refuse other sessions' commands), from the seed: a run repeats
+        self.station = Station(cfg, stopwatch=time.perf_counter, epoch=self.seed % 2 ** 62)
         self.drone = None
         if scenario.drone is not None and with_drone:
             from sim_backends.runtime.inprocess_drone import InProcessDrone

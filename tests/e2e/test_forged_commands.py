@@ -29,6 +29,15 @@ def attacked(request, tmp_path):
     s.stop()
 
 
+def _sniffed_epoch(stack, observer) -> int:
+    """The station session's epoch, read off the bus as an attacker would (anyone on it may listen)."""
+    from agents.wire.messages import StationHeartbeat
+
+    beats = []
+    observer.bus.subscribe(FleetKeys(stack.fleet).station_heartbeat, StationHeartbeat, lambda _k, m: beats.append(m))
+    return wait_for(lambda: beats, 30, "a heartbeat to sniff")[-1].epoch
+
+
 def _last(observer, rid):
     with observer.lock:
         states = observer.states.get(rid)
@@ -44,7 +53,8 @@ def test_forged_future_commands_lock_nobody_out_and_release_nothing(attacked):
     wait_for(lambda: (s := _last(observer, rid)) and s.last_cmd_seq > 0, 60, f"{rid} to take the station's commands")
 
     now = _last(observer, rid).stamp_s
-    forged = SlotCommand(stamp_s=now + FAR, deadline_s=now + FAR + 0.5, seq=2 ** 62, robot_id=rid,
+    epoch = _sniffed_epoch(stack, observer)
+    forged = SlotCommand(stamp_s=now + FAR, deadline_s=now + FAR + 0.5, seq=2 ** 62, epoch=epoch, robot_id=rid,
                          mode=AutomatonInput.MOVEMENT, target=Pose2D(x_m=40.0, y_m=40.0, yaw_rad=0.0))
     for _ in range(5):
         observer.bus.publish(keys.robot_cmd(rid), forged, reliable=True)
@@ -61,7 +71,8 @@ def test_forged_future_commands_lock_nobody_out_and_release_nothing(attacked):
     wait_for(lambda: all((s := _last(observer, r)) and s.halt.value == "estop" for r in ids), 30, "every robot e-stopped")
     now = max(_last(observer, r).stamp_s for r in ids)
     for _ in range(5):
-        observer.bus.publish(keys.group_cmd, GroupCommand(stamp_s=now + FAR, seq=2 ** 62, estop=False), reliable=True)
+        observer.bus.publish(keys.group_cmd, GroupCommand(stamp_s=now + FAR, seq=2 ** 62, epoch=epoch, estop=False),
+                             reliable=True)
     stamp_after = now + 2.0                      # two seconds of the stack's clock later: still e-stopped
     wait_for(lambda: all(_last(observer, r).stamp_s > stamp_after for r in ids), 30, "two seconds to pass")
     with observer.lock:

@@ -26,8 +26,8 @@ def slot(t, seq, x=5.0, mode=AutomatonInput.TRANSFORM, robot="r2", ttl=0.5):
                        target=Pose2D(x_m=x, y_m=0.0, yaw_rad=0.0))
 
 
-def hb(t):
-    return StationHeartbeat(stamp_s=t, station_id="s", coordinator_state="reform", seq=1)
+def hb(t, epoch=0):
+    return StationHeartbeat(stamp_s=t, station_id="s", coordinator_state="reform", seq=1, epoch=epoch)
 
 
 def test_without_station_the_robot_holds():
@@ -61,6 +61,7 @@ def test_command_expiry_stops_the_robot_within_the_timeout():
 
 def test_commands_for_others_stale_or_out_of_order_are_rejected():
     a = Agent(CFG)
+    a.on_heartbeat(hb(0.0), 0.0)
     assert not a.on_command(slot(0.0, 1, robot="r3"), 0.0)
     assert not a.on_command(slot(0.0, 1), 1.0)          # already expired
     assert a.on_command(slot(1.0, 5), 1.0)
@@ -104,11 +105,35 @@ def test_a_still_slot_is_reached_only_facing_its_heading():
 
 def test_a_restarted_station_can_release_the_estop():
     a = Agent(CFG)
-    a.on_group(GroupCommand(stamp_s=5.0, seq=7, estop=True), 5.0)
-    a.on_group(GroupCommand(stamp_s=4.0, seq=8, estop=False), 5.0)   # older: ignored
+    a.on_heartbeat(hb(5.0, epoch=11), 5.0)
+    a.on_group(GroupCommand(stamp_s=5.0, seq=7, epoch=11, estop=True), 5.0)
+    a.on_group(GroupCommand(stamp_s=4.0, seq=8, epoch=11, estop=False), 5.0)   # older: ignored
     assert a.step(5.0, odo(5.0)).state.halt is HaltReason.ESTOP
-    a.on_group(GroupCommand(stamp_s=9.0, seq=0, estop=False), 9.0)   # new station, seq from 0
+    a.on_heartbeat(hb(9.0, epoch=12), 9.0)                                     # the new session
+    a.on_group(GroupCommand(stamp_s=9.0, seq=0, epoch=12, estop=False), 9.0)   # its seq from 0
     assert a.step(9.0, odo(9.0)).state.halt is not HaltReason.ESTOP
+
+
+def test_an_agent_follows_the_session_of_the_heartbeat_and_refuses_the_others():
+    """Issue 13 part 2: the station's epoch comes with its heartbeat (only the station may send one
+    on a secured bus); a bigger seq or a newer stamp of another session does not get in."""
+    a = Agent(CFG)
+    assert not a.on_command(slot(0.0, 1), 0.0)                 # no session followed yet
+    a.on_heartbeat(hb(0.0, epoch=7), 0.0)
+    assert a.on_command(slot(0.0, 1).model_copy(update={"epoch": 7}), 0.0)
+    assert not a.on_command(slot(0.1, 2 ** 40).model_copy(update={"epoch": 8}), 0.1)   # another session's
+    assert a.other_epoch_refused == 2
+    # a release from another session is refused; an e-stop from any is taken
+    a.on_group(GroupCommand(stamp_s=0.2, seq=1, epoch=8, estop=True), 0.2)
+    assert a.step(0.2, odo(0.2)).state.halt is HaltReason.ESTOP
+    a.on_group(GroupCommand(stamp_s=0.3, seq=2, epoch=8, estop=False), 0.3)
+    assert a.step(0.3, odo(0.3)).state.halt is HaltReason.ESTOP
+    a.on_group(GroupCommand(stamp_s=0.4, seq=2, epoch=7, estop=False), 0.4)
+    assert a.step(0.4, odo(0.4)).state.halt is not HaltReason.ESTOP
+    # the station restarts: the new session's seq 1 is taken, the old session's next refused
+    a.on_heartbeat(hb(0.5, epoch=9), 0.5)
+    assert a.on_command(slot(0.5, 1).model_copy(update={"epoch": 9}), 0.5) and a.epochs_followed == 2
+    assert not a.on_command(slot(0.55, 99).model_copy(update={"epoch": 7}), 0.55)
 
 
 def _state(rid, t, x, y):
@@ -215,6 +240,7 @@ def test_a_forged_future_release_cannot_outrank_the_station():
     """A release stamped far ahead is refused; an e-stop stamped far ahead is taken as of now, so
     the station's next release still works."""
     a = Agent(CFG)
+    a.on_heartbeat(hb(1.0), 1.0)
     a.on_group(GroupCommand(stamp_s=1.0, seq=1, estop=True), 1.0)
     a.on_group(GroupCommand(stamp_s=1e6, seq=2, estop=False), 1.1)          # forged release
     assert a.step(1.2, odo(1.2)).state.halt is HaltReason.ESTOP

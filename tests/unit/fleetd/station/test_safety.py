@@ -53,3 +53,10 @@ def test_estop_is_a_latch_sent_at_once_repeated_and_recorded():
     s.set_estop(False, 2.0, "mission started")
     assert s.group_command(2.0).estop is False
     assert [(e.event.engaged, e.stamp_s) for e in log.of(EStop)] == [(True, 0.6), (False, 2.0)]
+
+
+def test_every_message_carries_the_sessions_epoch():
+    s = Safety(SafetyConfig(), "st", EventLog(), epoch=42)
+    slots = {"r1": Slot(Pose(1.0, 2.0, 0.0), 0.3, 0.0, 0.8)}
+    assert s.slot_commands(0.0, slots, AutomatonInput.MOVEMENT)[0].epoch == 42
+    assert s.heartbeat(0.0, "initial").epoch == 42 and s.group_command(0.0).epoch == 42
