@@ -121,8 +121,10 @@ class MissionConfig(FrozenConfig):
     robot_radius_m: float = Field(default=0.3, gt=0)
     # How followers move to new slots while re-forming (S12; docs/formation.md): "direct" (each on
     # its own), "yield" (the thesis's rule: the one nearer its slot waits within reform_safety_m),
-    # "capt" (synchronised straight lines, falling back to "yield" where its condition fails).
-    reform_mode: Literal["direct", "yield", "capt"] = "direct"
+    # "capt" (synchronised straight lines, falling back to "yield" where its condition fails),
+    # "guarded" (each tick a point ahead on a heading that keeps reform_safety_m from every other
+    # robot, the leader included: the only one that never drove through the leader turned around).
+    reform_mode: Literal["direct", "yield", "capt", "guarded"] = "guarded"
     reform_safety_m: float = Field(default=1.0, gt=0)
 
     @field_validator("formation_preference")

@@ -21,6 +21,15 @@ of radius R come closer than 2R if every two starts and every two goals are more
 yield rule where it does not.  `capt_min_separation` is the exact closest approach of the
 synchronised lines (a quadratic per pair), not a sampled one.
 
+``guarded`` never lets two robots come closer than the safety distance d (nor closer than
+they are, when they start closer): every step, robots in turn (the one farthest from its slot
+first) take the step toward their slot, or the first of a fan of headings turned from it up to
+90 degrees, whose straight move keeps d from every other robot's move of the same step (the
+exact closest approach of the two synchronised segments, `guarded_steps`); a robot none of
+whose headings is clear holds.  Robots marked fixed (the leader holding the anchor, robots
+that arrived) never move and are kept clear of like the others.  Deadlocks are possible and
+counted; collisions are not, by construction, as long as d >= 2R.
+
 Positions are world metres (n x 2); times seconds.  Pure: no clock, no I/O.
 """
 from __future__ import annotations
@@ -42,6 +51,7 @@ class ReformParams:
     dt_s: float = 0.02
     max_time_s: float = 120.0
     deadlock_s: float = 5.0         # nobody moving this long while someone has not arrived
+    standing_m: float = 0.8         # guarded: kept from robots that stand (between 2R and d)
 
 
 @dataclass
@@ -186,19 +196,113 @@ def simulate_yield(starts, goals_assigned, params: ReformParams, obstacles: list
     return ReformResult("yield", params.max_time_s, False, len(collided_pairs), False, min_sep, np.arange(n))
 
 
+# Headings tried after the direct one, radians off the line to the slot (the fan of `guarded_steps`).
+FAN_RAD = tuple(math.radians(a) for a in (30, -30, 60, -60, 90, -90))
+
+
+def guarded_steps(positions, goals, step_m: float, safety_m: float, fixed=None, clearance=None,
+                  obstacle_m: float = 0.0, standing_m=None) -> np.ndarray:
+    """Where each robot is after one guarded step (see the module's ``guarded``): the step of
+    length min(``step_m``, distance left) toward its goal, or along the first clear heading of
+    `FAN_RAD`, taken only if its closest approach to every other robot's step (already chosen,
+    or standing) is at least min(``safety_m``, their distance now), and, with ``clearance``
+    (points -> distance to obstacles), if it does not bring the robot nearer an obstacle within
+    ``obstacle_m``.  ``fixed`` (bool per robot) never move, and are kept ``standing_m`` from
+    (default ``safety_m``; a number, or one per robot): a standing robot cannot step into
+    another's way, so it needs less room, and two robots at their slots one spacing apart leave
+    room to pass between them."""
+    pos = np.asarray(positions, float).reshape(-1, 2)
+    goal = np.asarray(goals, float).reshape(-1, 2)
+    n = len(pos)
+    nxt = pos.copy()
+    fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
+    to_goal = np.linalg.norm(goal - pos, axis=1)
+    here_clear = clearance(pos) if clearance is not None else None
+    turns = np.array((0.0, *FAN_RAD))
+    for i in sorted(range(n), key=lambda k: (-to_goal[k], k)):
+        if fixed[i] or to_goal[i] <= 1e-9:
+            continue
+        # only robots that one step of each could bring within safety_m matter
+        others = (np.arange(n) != i) & (np.linalg.norm(pos - pos[i], axis=1) < safety_m + 2 * step_m + 1e-6)
+        base = math.atan2(goal[i, 1] - pos[i, 1], goal[i, 0] - pos[i, 0])
+        length = min(step_m, float(to_goal[i]))
+        fan = turns if length >= step_m else turns[:1]     # the last bit to the slot is straight or not at all
+        cands = pos[i] + length * np.stack([np.cos(base + fan), np.sin(base + fan)], axis=1)
+        ok = np.ones(len(fan), bool)
+        if others.any():
+            q0, q1 = pos[others], nxt[others]
+            standing = np.broadcast_to(safety_m if standing_m is None else standing_m, (n,))[others]
+            keep = np.where(fixed[others], standing, safety_m)
+            need = np.minimum(keep, np.linalg.norm(q0 - pos[i], axis=1) - 1e-9)
+            r0 = pos[i] - q0                                            # (m, 2)
+            dv = (cands - pos[i])[:, None, :] - (q1 - q0)[None]         # (c, m, 2)
+            a = (dv * dv).sum(axis=2)
+            b = (r0[None] * dv).sum(axis=2)
+            tau = np.where(a > 1e-15, np.clip(-b / np.maximum(a, 1e-15), 0.0, 1.0), 0.0)
+            closest = np.linalg.norm(r0[None] + tau[..., None] * dv, axis=2)
+            ok &= (closest >= need[None]).all(axis=1)
+        if clearance is not None and ok.any():
+            ahead = clearance(cands)
+            ok &= ~((ahead < obstacle_m) & (ahead < here_clear[i] - 1e-9))
+        if ok.any():
+            nxt[i] = cands[int(np.argmax(ok))]
+    return nxt
+
+
+def simulate_guarded(starts, goals_assigned, params: ReformParams, fixed=None, obstacles: list | None = None) -> ReformResult:
+    """``guarded`` stepped every ``dt_s`` (robot i drives at goal i; ``fixed`` robots stand)."""
+    pos = np.array(starts, float)
+    goal = np.asarray(goals_assigned, float)
+    n = len(pos)
+    fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
+    obs = [np.asarray(o, float) for o in (obstacles or [])]
+    clearance = (lambda p: _obstacle_clearance(p, obs)) if obs else None
+    touching = np.zeros((n, n), bool)
+    collided_pairs: set[tuple[int, int]] = set()
+    min_sep = _min_pairwise(pos)
+    t, still_for = 0.0, 0.0
+    iu = np.triu_indices(n, 1)
+    while t < params.max_time_s:
+        arrived = np.linalg.norm(goal - pos, axis=1) <= params.goal_tol_m
+        if (arrived | fixed).all():
+            return ReformResult("guarded", t, True, len(collided_pairs), False, min_sep, np.arange(n))
+        nxt = guarded_steps(pos, goal, params.speed_mps * params.dt_s, params.safety_m, fixed | arrived, clearance,
+                            params.safety_m, params.standing_m)
+        moved = bool((np.abs(nxt - pos) > 1e-12).any())
+        pos = nxt
+        t += params.dt_s
+        still_for = 0.0 if moved else still_for + params.dt_s
+        if n > 1:
+            sep = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+            min_sep = min(min_sep, float(sep[iu].min()))
+            now = sep < 2 * params.radius_m
+            for a, b in zip(*np.nonzero(np.triu(now & ~touching, 1))):
+                collided_pairs.add((int(a), int(b)))
+            touching = now
+        if still_for >= params.deadlock_s:
+            return ReformResult("guarded", t, False, len(collided_pairs), True, min_sep, np.arange(n))
+    return ReformResult("guarded", params.max_time_s, False, len(collided_pairs), False, min_sep, np.arange(n))
+
+
 def plan_reform(positions, slots, params: ReformParams, mode: str = "capt",
-                obstacles: list | None = None) -> ReformResult:
+                obstacles: list | None = None, fixed: int = 0) -> ReformResult:
     """Assign robots to ``slots`` (auction, least Σ squared distance) and re-form in ``mode``:
     ``capt`` (falls back to ``yield`` where its condition does not hold, or with obstacles,
-    which CAPT does not know) or ``yield``.  The result's ``assignment`` gives each robot's slot."""
-    if mode not in ("capt", "yield"):
-        raise ValueError(f"unknown re-forming mode {mode!r}; known: capt, yield")
+    which CAPT does not know), ``yield`` or ``guarded``.  The first ``fixed`` robots stand where
+    they are (the leader holding the anchor): in ``guarded`` they are kept clear of, in the
+    others they are only counted.  The result's ``assignment`` gives each robot's slot (a fixed
+    robot's: -1)."""
+    if mode not in ("capt", "yield", "guarded"):
+        raise ValueError(f"unknown re-forming mode {mode!r}; known: capt, yield, guarded")
     p, s = np.asarray(positions, float), np.asarray(slots, float)
-    holds, _ = assign_slots(p, s)
-    goals = s[holds]
-    if mode == "capt" and not obstacles and capt_condition(p, goals, params.radius_m):
+    holds, _ = assign_slots(p[fixed:], s)
+    goals = np.vstack([p[:fixed], s[holds]])
+    still = np.arange(len(p)) < fixed
+    if mode == "guarded":
+        result = simulate_guarded(p, goals, params, still, obstacles)
+    elif mode == "capt" and not obstacles and capt_condition(p, goals, params.radius_m):
         result = simulate_capt(p, goals, params)
     else:
         result = simulate_yield(p, goals, params, obstacles)
-    result.assignment = holds
+    result.assignment = np.concatenate([np.full(fixed, -1), holds])
     return result

@@ -25,7 +25,7 @@ from fleetd.mapping.world_map import WorldMap
 from fleetd.station.events import EventLog, FormationChosen, RobotsAssigned
 from fleetd.station.fleet import RobotRecord
 from fleetd.station.group_formation import GroupFormation
-from fleetd.station.reform_motion import ReformMotion
+from fleetd.station.reform_motion import LEADER, ReformMotion
 
 Point = tuple[float, float]
 CHOOSE_PERIOD_S = 0.5      # how often the automatic formation choice looks at the room ahead
@@ -141,9 +141,9 @@ class Group:
         if self.reform is None or set(self.reform.ids) != set(goals):
             self.reform = ReformMotion(m.reform_mode, here, goals, now, m.follower_speed_mps * REFORM_SPEED_SHARE,
                                        m.reform_safety_m, m.robot_radius_m, self.formation.clearance(seen),
-                                       m.robot_radius_m + m.formation_margin_m)
+                                       m.robot_radius_m + m.formation_margin_m, anchor=(anchor.x, anchor.y))
         by_id = {rec.robot_id: rec for rec in followers}
-        for rid, t in self.reform.targets(now, here).items():
+        for rid, t in self.reform.targets(now, {**here, LEADER: leader.xy}).items():
             yaw = by_id[rid].state.pose.yaw_rad if t.hold else anchor.yaw if t.yaw is None else t.yaw
             slots[rid] = Slot(Pose(t.x, t.y, yaw), t.v_ref, 0.0, m.follower_speed_mps)
         self._record_errors(followers, slots)

@@ -5,6 +5,11 @@ commands it.
 - ``yield``: the same, with the thesis's rule applied by the station each tick: of two
   followers within ``safety_m``, the one nearer its slot is told to hold where it is until
   the other has passed (`fleetd.formation.reforming.yield_waits`).
+- ``guarded`` (the default): each tick every follower is sent a point ``GUARD_HORIZON_S`` of
+  travel ahead along the first heading toward its slot whose move keeps ``safety_m`` from every
+  other robot's move, the leader holding the anchor included, and from obstacles
+  (`fleetd.formation.reforming.guarded_steps`); with none clear it holds.  The only mode that
+  keeps the followers off the leader: turned around, the others drove through it.
 - ``capt``: synchronised straight lines (CAPT): each follower is sent a slot moving from
   where it was when the re-form began to its new slot, all arriving together after
   T = (longest distance) / ``speed_mps``.  With the auction's assignment no two come closer
@@ -27,9 +32,12 @@ from typing import Callable
 
 import numpy as np
 
-from fleetd.formation.reforming import capt_condition, obstacle_waits, yield_waits
+from fleetd.formation.reforming import capt_condition, guarded_steps, obstacle_waits, yield_waits
 
 Point = tuple[float, float]
+LEADER = "__leader__"      # guarded: the key of the leader's position in `ReformMotion.targets`
+GUARD_HORIZON_S = 0.5      # guarded: how far ahead (in travel time) each follower's next point is
+STANDING_SHARE = 0.5       # guarded: a standing robot is kept 2R + this share of (safety_m - 2R) from
 
 
 @dataclass(frozen=True)
@@ -44,8 +52,11 @@ class Target:
 class ReformMotion:
     def __init__(self, mode: str, starts: dict[str, Point], goals: dict[str, Point], t0_s: float, speed_mps: float,
                  safety_m: float, radius_m: float, clearance: Callable[[np.ndarray], np.ndarray] | None = None,
-                 obstacle_m: float = 0.0):
+                 obstacle_m: float = 0.0, anchor: Point | None = None, arrived_m: float = 0.25):
+        """``anchor``: where the leader stands (kept clear of in ``guarded``); ``arrived_m``: a
+        follower this near its slot stands (``guarded``)."""
         self.ids = sorted(goals)
+        self.speed_mps, self.radius_m, self.anchor, self.arrived_m = speed_mps, radius_m, anchor, arrived_m
         self.s = np.array([starts[i] for i in self.ids], float).reshape(-1, 2)
         self.g = np.array([goals[i] for i in self.ids], float).reshape(-1, 2)
         self.t0, self.safety_m, self.clearance, self.obstacle_m = t0_s, safety_m, clearance, obstacle_m
@@ -76,6 +87,8 @@ class ReformMotion:
 
     def targets(self, now_s: float, positions: dict[str, Point]) -> dict[str, Target]:
         out: dict[str, Target] = {}
+        if self.mode == "guarded":
+            return self._guarded(positions)
         if self.mode == "capt":
             tau = self.progress(now_s)
             for k, rid in enumerate(self.ids):
@@ -98,4 +111,31 @@ class ReformMotion:
                 out[rid] = Target(x, y, None, 0.0, True)
             else:
                 out[rid] = Target(float(self.g[k, 0]), float(self.g[k, 1]), None, 0.0, False)
+        return out
+
+    def _guarded(self, positions: dict[str, Point]) -> dict[str, Target]:
+        here = np.array([positions.get(rid, tuple(self.s[k])) for k, rid in enumerate(self.ids)], float).reshape(-1, 2)
+        goals = self.g
+        standing = np.linalg.norm(goals - here, axis=1) <= self.arrived_m
+        keep = np.full(len(self.ids), 2 * self.radius_m + STANDING_SHARE * max(0.0, self.safety_m - 2 * self.radius_m))
+        if self.anchor is not None:
+            # the leader, last: it does not translate, but turns on the spot and creeps, so it is
+            # kept the full safety distance from, where it reports itself (the anchor if unknown)
+            leader = positions.get(LEADER, self.anchor)
+            here, goals = np.vstack([here, leader]), np.vstack([goals, leader])
+            standing, keep = np.append(standing, True), np.append(keep, self.safety_m)
+        step = self.speed_mps * GUARD_HORIZON_S
+        nxt = guarded_steps(here, goals, step, self.safety_m, standing, self.clearance, self.obstacle_m, keep)
+        out: dict[str, Target] = {}
+        for k, rid in enumerate(self.ids):
+            if standing[k]:
+                out[rid] = Target(float(self.g[k, 0]), float(self.g[k, 1]), None, 0.0, False)
+                continue
+            d = nxt[k] - here[k]
+            moved = float(np.hypot(*d))
+            if moved < 1e-9:
+                out[rid] = Target(float(here[k, 0]), float(here[k, 1]), None, 0.0, True)
+                continue
+            # the point ahead, moving at the re-form's speed along the clear heading
+            out[rid] = Target(float(nxt[k, 0]), float(nxt[k, 1]), math.atan2(d[1], d[0]), self.speed_mps, False)
         return out

@@ -181,7 +181,7 @@ class MissionSpec(FrozenConfig):
     formation_auto: bool = False
     formation_preference: tuple[str, ...] = ("wedge", "column")
     # How followers move while re-forming (S12): direct, yield (the thesis's rule) or capt.
-    reform_mode: Literal["direct", "yield", "capt"] = "direct"
+    reform_mode: Literal["direct", "yield", "capt", "guarded"] = "guarded"
     # The station's mission.slot_clearance_m: slots a follower cannot reach give way (0: off).
     slot_clearance_m: float = Field(default=0.0, ge=0)
 

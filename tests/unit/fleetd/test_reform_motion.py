@@ -79,3 +79,25 @@ def test_clearance_lookup_is_the_distance_to_the_nearest_blocked_cell():
     assert d[1] == pytest.approx(0.45, abs=res)
     assert d[2] == pytest.approx(2.05, abs=res)
     assert d[3] == 0.0                            # off the grid
+
+
+def test_guarded_sends_followers_round_the_leader_not_through_it():
+    """Turned around (goals behind), a follower's line to its slot runs through the leader at the
+    anchor; guarded's next point keeps the full safety distance from where the leader reports
+    itself, and a follower at its slot is sent the slot itself."""
+    from fleetd.station.reform_motion import LEADER
+
+    starts = {"a": (-2.0, 0.1), "b": (2.0, 2.0)}
+    goals = {"a": (2.0, 0.0), "b": (2.05, 2.0)}
+    rm = ReformMotion("guarded", starts, goals, 0.0, 0.5, 1.0, 0.25, anchor=(0.0, 0.0))
+    here = dict(starts)
+    for _ in range(200):
+        t = rm.targets(0.0, {**here, LEADER: (0.0, 0.0)})
+        assert t["b"].x == 2.05 and not t["b"].hold                       # at its slot: the slot
+        if t["a"].hold:
+            break
+        assert math.hypot(t["a"].x, t["a"].y) >= 1.0 - 1e-9               # never nearer the leader than d
+        here["a"] = (t["a"].x, t["a"].y)                                   # the follower gets there
+        if math.dist(here["a"], goals["a"]) < 0.25:
+            break
+    assert math.dist(here["a"], goals["a"]) < 0.25, here["a"]

@@ -12,9 +12,11 @@ from fleetd.formation.reforming import (
     ReformParams,
     capt_condition,
     capt_min_separation,
+    guarded_steps,
     plan_reform,
     simulate_yield,
 )
+from fleetd.formation.shapes import SHAPES
 
 ROOT = Path(__file__).resolve().parents[3]
 P = ReformParams()
@@ -81,16 +83,52 @@ def test_capt_never_collides_when_its_condition_holds():
 def test_capt_condition_and_mode_names():
     assert capt_condition([[0, 0], [1.0, 0]], [[5, 5], [6.0, 5]], 0.3)
     assert not capt_condition([[0, 0], [0.8, 0]], [[5, 5], [6.0, 5]], 0.3)   # 0.8 < 2*sqrt(2)*0.3
-    with pytest.raises(ValueError, match="known: capt, yield"):
+    with pytest.raises(ValueError, match="known: capt, yield, guarded"):
         plan_reform([[0, 0]], [[1, 1]], P, mode="teleport")
 
 
-def test_the_monte_carlo_experiment_reports_both_modes():
-    out = subprocess.run([sys.executable, str(ROOT / "experiments/reform_montecarlo.py"), "--trials", "120"],
-                         capture_output=True, text=True, timeout=300)
+def test_the_monte_carlo_experiment_reports_every_mode_and_guarded_never_collides():
+    """Issue 13 part 10: the experiment's turn sequences (goals behind, to the side, sharp turns)
+    round a standing leader: the thesis's rule and CAPT's fallback drive through it; guarded
+    never lets two robots closer than 2R, in either kind of trial."""
+    out = subprocess.run([sys.executable, str(ROOT / "experiments/reform_montecarlo.py"), "--trials", "40"],
+                         capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     rep = json.loads(out.stdout)
+    for kind in ("reshape", "turns"):
+        for mode in ("yield", "capt", "guarded"):
+            row = rep[kind][mode]
+            assert row["trials"] == 40 and row["time_s_median"] > 0 and math.isfinite(row["min_separation_m"])
+        assert rep[kind]["guarded"]["collisions"] == 0 and rep[kind]["guarded"]["min_separation_m"] >= 2 * P.radius_m
+    assert rep["reshape"]["capt"]["capt_condition_held"] > 20
+    assert rep["reshape"]["capt"]["collisions_where_capt_condition_held"] == 0
+    assert rep["turns"]["guarded"]["stages"] > 40 and rep["turns"]["yield"]["collisions"] > 0
+
+
+def test_guarded_turns_a_wedge_round_its_leader_without_coming_near_it():
+    """The demo's group, goals behind it: every follower must pass the standing leader; the
+    others' straight lines go through it."""
+    wedge = SHAPES["wedge"].slots(4, 2.0)
+    behind = -wedge[1:]                                     # the wedge turned through 180 degrees
     for mode in ("yield", "capt"):
-        row = rep[mode]
-        assert row["trials"] == 120 and row["time_s_median"] > 0 and math.isfinite(row["min_separation_m"])
-    assert rep["capt"]["capt_condition_held"] > 60 and rep["capt"]["collisions_where_capt_condition_held"] == 0
+        assert plan_reform(wedge, behind, P, mode=mode, fixed=1).min_separation_m < 2 * P.radius_m
+    r = plan_reform(wedge, behind, P, mode="guarded", fixed=1)
+    assert r.arrived and r.collisions == 0 and r.min_separation_m >= P.standing_m - 1e-6
+
+
+def test_a_guarded_step_keeps_the_safety_distance_from_every_other_step():
+    """Property: after any guarded step, every pair of moving robots is at least min(d, their
+    distance before) apart over the whole step (the exact closest approach)."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        n = int(rng.integers(2, 10))
+        pos = rng.uniform(-3, 3, (n, 2))
+        goal = rng.uniform(-3, 3, (n, 2))
+        nxt = guarded_steps(pos, goal, 0.3, P.safety_m)
+        before = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        for i in range(n):
+            for j in range(i + 1, n):
+                r0, dv = pos[i] - pos[j], (nxt[i] - pos[i]) - (nxt[j] - pos[j])
+                a = dv @ dv
+                tau = np.clip(-(r0 @ dv) / a, 0, 1) if a > 1e-15 else 0.0
+                assert np.linalg.norm(r0 + tau * dv) >= min(P.safety_m, before[i, j]) - 1e-6
