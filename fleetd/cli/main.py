@@ -21,6 +21,10 @@ def main(argv: list[str] | None = None) -> int:
         from fleetd.cli.slam import main as slam_main
 
         return slam_main(argv[1:])
+    if argv[:1] == ["drone-key"]:
+        from fleetd.cli.drone_key import main as drone_key_main
+
+        return drone_key_main(argv[1:])
     if argv[:1] == ["users"]:
         from fleetd.cli.users import main as users_main
 
@@ -38,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
                                                             "`fleetd plan --help`: planning tools; "
                                                             "`fleetd bus-credentials --help`: the bus's certificates; "
                                                             "`fleetd users --help`: the API's users; "
+                                                            "`fleetd drone-key --help`: a MAVLink signing key; "
                                                             "`fleetd slam --help`: lidar SLAM on logs).")
     ap.add_argument("--config", help="station config TOML (see docs/config.md); defaults apply without it")
     ap.add_argument("--port", type=int, help="API port (overrides api.port)")

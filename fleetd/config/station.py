@@ -172,16 +172,38 @@ class EscortConfig(FrozenConfig):
 class DroneConfig(FrozenConfig):
     """``[drone]``: the MAVLink link to the accompanying drone (docs/drone.md)."""
 
-    # pymavlink connection URL: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0,57600
+    # pymavlink connection URL: udpin:ADDRESS:14550 (the station's address on the vehicle's
+    # network), udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyUSB0,57600
     url: str
     system_id: int = Field(default=1, ge=1, le=255)
     heartbeat_timeout_s: float = Field(default=3.0, gt=0)
     gcs_heartbeat_hz: float = Field(default=1.0, gt=0, le=50)
+    # MAVLink 2 signing (32 raw bytes or 64 hex characters; the vehicle holds the same key):
+    # required unless the link is on loopback, or allow_unsigned says otherwise (a bench only:
+    # anyone on the link's network or radio could then command the vehicle).
     signing_key_file: str | None = None
+    allow_unsigned: bool = False
     setpoint_hz: float = Field(default=2.0, gt=0, le=20)
     takeoff_alt_m: float = Field(default=15.0, gt=0.5, le=120)
     camera: CameraConfig = CameraConfig()
     escort: EscortConfig = EscortConfig()
+
+    @model_validator(mode="after")
+    def _signed_off_loopback(self) -> "DroneConfig":
+        if self.signing_key_file is None and not self.allow_unsigned and not mavlink_on_loopback(self.url):
+            raise ValueError(f"drone.url = {self.url!r} is not on loopback: MAVLink signing is needed. Set "
+                             f"drone.signing_key_file (`fleetd drone-key FILE` makes one; give the vehicle the same "
+                             f"key: docs/drone.md), or drone.allow_unsigned = true on a bench")
+        return self
+
+
+def mavlink_on_loopback(url: str) -> bool:
+    """Whether a pymavlink URL stays on this machine (udp/tcp to or on a loopback address)."""
+    kind, sep, rest = url.partition(":")
+    if not sep or kind not in ("udp", "udpin", "udpout", "udpbcast", "tcp", "tcpin"):
+        return False                                   # a serial port or radio: over the air
+    host = rest.rsplit(":", 1)[0].strip("[]").lower()
+    return host == "localhost" or host == "::1" or host.startswith("127.")
 
 
 class PlanningConfig(FrozenConfig):

@@ -79,8 +79,18 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             return 2
     else:
         bus = BusConfig(fleet=args.fleet, listen=tuple(args.listen), connect=tuple(args.connect))
+    key = None
+    if args.drone_signing_key:
+        from fleetd.drone.mavlink_link import load_signing_key
+
+        try:
+            key = load_signing_key(args.drone_signing_key)
+        except (OSError, ValueError) as exc:
+            print(f"fleet-sim: {exc}", file=sys.stderr)
+            return 2
     try:
-        server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed, drone_mavlink=args.drone_mavlink)
+        server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed, drone_mavlink=args.drone_mavlink,
+                           drone_signing_key=key)
     except BusOpenError as exc:
         print(f"fleet-sim: {exc}", file=sys.stderr)
         return 1
@@ -190,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     serve.add_argument("--fleet", default="default")
     serve.add_argument("--listen", nargs="*", default=["tcp/127.0.0.1:7447"])
     serve.add_argument("--connect", nargs="*", default=[])
+    serve.add_argument("--drone-signing-key", help="sign the drone's MAVLink with this key (32 bytes or 64 hex characters)")
     serve.add_argument("--bus-config", help="a TOML file with a [bus] table (docs/config.md; with [bus.tls] and "
                                             "[bus.access] for a secured bus): replaces --fleet, --listen, --connect")
     serve.add_argument("--drone-mavlink", help="run the scenario's drone with its MAVLink link here "

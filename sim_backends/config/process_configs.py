@@ -15,7 +15,8 @@ from sim_backends.config.scenario import RobotSpec, Scenario
 
 def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: str = "sim",
                        api_port: int = 8080, drone_url: str | None = None, speed_factor: float = 1.0,
-                       overrides: dict[str, object] | None = None, data_dir: str | None = None) -> StationConfig:
+                       overrides: dict[str, object] | None = None, data_dir: str | None = None,
+                       drone_signing_key: str | None = None) -> StationConfig:
     """The station's config for a scenario; ``overrides`` set dotted keys on top
     (``{"mapping.tie.enabled": False}``), checked like a config file's."""
     m = scenario.mission
@@ -45,6 +46,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
         cam = scenario.drone.camera
         raw["drone"] = {
             "url": drone_url, "system_id": scenario.drone.system_id,
+            **({"signing_key_file": drone_signing_key} if drone_signing_key else {}),
             # The simulated drone's failsafe timers run on simulated time: beat as often as it runs faster.
             "gcs_heartbeat_hz": max(1.0, speed_factor),
             "camera": cam.model_dump(include=set(CameraConfig.model_fields)),

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import secrets
 import signal
 import subprocess
 import sys
@@ -58,6 +59,12 @@ class Stack:
             self.credentials = BusCredentials(self.run_dir / "bus")
             self.credentials.create(["station", "sim", "observer", *(r.id for r in self.scenario.robots)])
         self.token = self._operator_token()
+        # The drone's MAVLink link is signed, with a key made for this run (docs/drone.md).
+        self.mavlink_key = self.run_dir / "mavlink.key"
+        if self.drone_port:
+            fd = os.open(self.mavlink_key, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            with os.fdopen(fd, "w") as f:
+                f.write(secrets.token_hex(32) + "\n")
 
     @property
     def token_file(self) -> Path:
@@ -91,7 +98,8 @@ class Stack:
     def write_configs(self) -> None:
         drone_url = f"udpin:127.0.0.1:{self.drone_port}" if self.drone_port else None
         st = station_config_for(self.scenario, self.bus_for("fleetd"), clock="sim", api_port=self.api_port,
-                                drone_url=drone_url, speed_factor=self.speed, data_dir=str(self.run_dir / "data"))
+                                drone_url=drone_url, speed_factor=self.speed, data_dir=str(self.run_dir / "data"),
+                                drone_signing_key=str(self.mavlink_key) if self.drone_port else None)
         (self.run_dir / "fleetd.toml").write_text(tomli_w.dumps(_dump(st)))
         (self.run_dir / "sim-bus.toml").write_text(tomli_w.dumps({"bus": _dump(self.bus_for("sim"))}))
         for robot in self.scenario.robots:
@@ -104,7 +112,8 @@ class Stack:
             "sim": [py, "-m", "sim_backends.cli.main", "--log-level", self.log_level, "serve",
                     "--scenario", str(self.scenario_path), "--speed", str(self.speed),
                     "--bus-config", str(self.run_dir / "sim-bus.toml")]
-                   + (["--drone-mavlink", f"udpout:127.0.0.1:{self.drone_port}"] if self.drone_port else []),
+                   + (["--drone-mavlink", f"udpout:127.0.0.1:{self.drone_port}",
+                       "--drone-signing-key", str(self.mavlink_key)] if self.drone_port else []),
             "fleetd": [py, "-m", "fleetd.cli.main", "--config", str(self.run_dir / "fleetd.toml"), "--log-level", self.log_level],
         }
         for robot in self.scenario.robots:

@@ -31,7 +31,7 @@ CLOCK_HZ = 25.0
 
 class SimServer:
     def __init__(self, scenario: Scenario, bus_cfg: BusConfig, speed_factor: float | None = None, seed: int | None = None,
-                 drone_mavlink: str | None = None):
+                 drone_mavlink: str | None = None, drone_signing_key: bytes | None = None):
         self.scenario = scenario
         self.speed = speed_factor or scenario.clock.speed_factor
         self.world = SimWorld(scenario, np.random.default_rng(scenario.scenario.seed if seed is None else seed))
@@ -47,7 +47,8 @@ class SimServer:
         if scenario.drone is not None and drone_mavlink:
             from sim_backends.runtime.simulated_drone import SimulatedDrone
 
-            self.drone = SimulatedDrone(scenario, drone_mavlink, np.random.default_rng(self.world.rng.integers(1 << 31)))
+            self.drone = SimulatedDrone(scenario, drone_mavlink, np.random.default_rng(self.world.rng.integers(1 << 31)),
+                                        drone_signing_key)
 
     def _on_cmd_vel(self, key: str, cmd: VelocityCommand) -> None:
         if self.keys.robot_id_from(key) != cmd.robot_id:

@@ -15,11 +15,11 @@ AUTOPILOT_HZ = 50.0
 
 
 class SimulatedDrone:
-    def __init__(self, scenario: Scenario, mavlink_url: str, rng: np.random.Generator):
+    def __init__(self, scenario: Scenario, mavlink_url: str, rng: np.random.Generator, signing_key: bytes | None = None):
         o = scenario.world.origin
         self.id = scenario.drone.id
         self.autopilot = Autopilot(scenario.drone)
-        self.vehicle = MavlinkVehicle(self.autopilot, LocalFrame(o.lat_deg, o.lon_deg, o.alt_m), mavlink_url)
+        self.vehicle = MavlinkVehicle(self.autopilot, LocalFrame(o.lat_deg, o.lon_deg, o.alt_m), mavlink_url, signing_key)
         self.camera = CameraFeed(scenario, rng, np.random.default_rng(scenario.scenario.seed))
         self._next_ap = 0.0
         self._next_frame = 0.0
