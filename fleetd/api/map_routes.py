@@ -34,11 +34,13 @@ def _err(code: str, message: str) -> JSONResponse:
     return JSONResponse(status_code=404, content=ErrorOut(error=code, message=message).model_dump())
 
 
-def map_view(svc: MapService) -> MapOut:
+def map_view(svc: MapService, now_s: float, drone_link: str | None) -> MapOut:
     st = svc.stats()
     layers = svc.layers
     t = svc.timings
+    growing, why = svc.growth(now_s, drone_link)
     out = MapOut(
+        growing=growing, not_growing_because=why, last_placed_s=svc.last_placed_s,
         available=layers is not None, version=svc.version, stamp_s=layers.stamp_s if layers else None,
         frames=MapFramesOut(received=st["frames"], seeded=st["seeded"], registered=st["registered"],
                             rejected=st["rejected"], rejected_by_reason=st["rejected_by_reason"],
@@ -81,7 +83,8 @@ def install(api: APIRouter, rt: StationRuntime) -> None:
     def get_map():
         if rt.map is None:
             return _err("mapping_disabled", disabled)
-        return map_view(rt.map)
+        telemetry = rt.drone_link.telemetry() if rt.drone is not None else None
+        return map_view(rt.map, rt.now(), telemetry.link.value if telemetry is not None else None)
 
     def image(kind: str):
         def handler():

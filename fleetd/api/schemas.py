@@ -205,6 +205,10 @@ class OccupancyOut(BaseModel):
 
 class MapOut(BaseModel):
     available: bool = Field(description="false until the first frame is placed")
+    growing: bool = Field(default=False, description="frames are being placed (the drone is there and seeing); "
+                                                     "false: the mission goes on on the last map")
+    not_growing_because: str | None = None
+    last_placed_s: float | None = Field(default=None, description="frame time of the newest frame placed")
     stamp_s: float | None = Field(default=None, description="frame time of the current layers")
     version: int
     frames: MapFramesOut

@@ -244,6 +244,8 @@ class MappingConfig(FrozenConfig):
     video_url: str | None = None
     # Frames mapped per second of wall time at most (the newest frame is taken; others are skipped).
     max_frame_hz: float = Field(default=5.0, gt=0, le=60)
+    # No frame placed for this long (station clock): the map is not growing (GET /api/v1/map says so).
+    growing_within_s: float = Field(default=10.0, gt=0)
     # The mosaic's ground resolution, metres per pixel, and its tile size.
     res_m: float = Field(default=0.1, gt=0)
     tile_px: int = Field(default=256, ge=16, le=4096)
@@ -292,6 +294,9 @@ class MappingConfig(FrozenConfig):
 class FleetMember(FrozenConfig):
     id: str = Field(pattern=r"^[A-Za-z0-9_\-]+$")
     role: RobotRole
+    # The robot carries a lidar: the sensor a leader needs (S4, S7), so it may take the lead
+    # when the leader is lost.
+    lidar: bool = False
 
 
 class FleetConfig(FrozenConfig):
@@ -316,6 +321,9 @@ class FleetConfig(FrozenConfig):
     def members(self) -> dict[str, RobotRole] | None:
         """Robot id -> role, or None when the membership is open."""
         return {r.id: r.role for r in self.robots} if self.robots else None
+
+    def with_lidar(self) -> frozenset[str]:
+        return frozenset(r.id for r in self.robots if r.lidar)
 
 
 class StationConfig(FrozenConfig):

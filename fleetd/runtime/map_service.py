@@ -85,6 +85,18 @@ class MapService:
         self._layers_at = -float("inf")
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.last_placed_s: float | None = None    # frame time of the newest frame placed in the map
+
+    def growth(self, now_s: float, drone_link: str | None) -> tuple[bool, str | None]:
+        """Whether the map is growing now, and if not, why (the mission goes on on the last map)."""
+        if drone_link == "lost":
+            return False, "the drone's link is lost: the map is the last one built"
+        if self.last_placed_s is None:
+            return False, "no frame placed yet"
+        quiet = now_s - self.last_placed_s
+        if quiet > self.cfg.growing_within_s:
+            return False, f"no frame placed for {quiet:.0f} s: the map is the last one built"
+        return True, None
 
     # -- the loop ------------------------------------------------------------------------
     def process(self, frame: Frame) -> FramePlacement:
@@ -93,6 +105,8 @@ class MapService:
         with self._lock:
             placement = self.builder.add_frame(frame, robots)
             self.last_placement = placement
+            if placement.status != "rejected":
+                self.last_placed_s = frame.stamp_s
         self.timings.add_frame((time.perf_counter() - t0) * 1000.0)
         if placement.status != "rejected" and frame.stamp_s - self._layers_at >= self.cfg.layers_period_s:
             self.refresh_layers(frame.stamp_s)

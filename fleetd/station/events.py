@@ -243,6 +243,32 @@ class WatchdogClear(Event):
 
 
 @dataclass(frozen=True)
+class LeaderHandedOver(Event):
+    """The leader was lost under way: another robot with a lidar leads; the group re-forms round it."""
+
+    kind: ClassVar[str] = "leader_handed_over"
+    level: ClassVar[str] = "warning"
+    lost: str
+    leader: str
+
+    def summary(self) -> str:
+        return f"leader {self.lost} lost: {self.leader} (it has a lidar) leads now; the group re-forms round it"
+
+
+@dataclass(frozen=True)
+class LeaderLost(Event):
+    """The leader was lost under way and no robot online can lead: the group holds."""
+
+    kind: ClassVar[str] = "leader_lost"
+    level: ClassVar[str] = "warning"
+    lost: str
+    why: str
+
+    def summary(self) -> str:
+        return f"leader {self.lost} lost: {self.why}; the mission is paused (resume once a leader is back)"
+
+
+@dataclass(frozen=True)
 class GroupHeld(Event):
     """Robots lost the station for longer than their latch time and hold until the operator's
     release: the station pauses the mission (``stop``) so that a resume sets them going."""

@@ -114,6 +114,21 @@ class Fleet:
     def leader(self) -> RobotRecord | None:
         return next((r for r in self.active() if r.role is RobotRole.LEADER), None)
 
+    def hand_over(self, new_leader: str) -> str | None:
+        """Make ``new_leader`` the leader (the config's roles still say who may be: the station
+        picks a robot with a lidar); the old leader becomes a follower.  Returns the old one."""
+        old = next((r.robot_id for r in self.robots.values() if r.role is RobotRole.LEADER), None)
+        if self._members is not None:        # a record made again later (expired, back) keeps the new roles
+            self._members = {rid: RobotRole.FOLLOWER if role is RobotRole.LEADER else role
+                             for rid, role in self._members.items()}
+            self._members[new_leader] = RobotRole.LEADER
+        for rec in self.robots.values():
+            if rec.robot_id == new_leader:
+                rec.configured_role = RobotRole.LEADER
+            elif rec.role is RobotRole.LEADER:
+                rec.configured_role = RobotRole.FOLLOWER
+        return old
+
     def followers(self) -> list[RobotRecord]:
         return [r for r in self.active() if r.role is RobotRole.FOLLOWER]
 

@@ -40,6 +40,7 @@ from agents.wire.messages import (
     HaltReason,
     LidarScan,
     RobotAutomatonState,
+    RobotRole,
     RobotState,
     SlamFix,
     SlotCommand,
@@ -51,7 +52,7 @@ from fleetd.mapping.map_tie import TieOutcome
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, GroupHeld, MapTied, MapTieRefused, MapUpdated, OperatorCommand, goals_text
+from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MapTieRefused, MapUpdated, OperatorCommand, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -91,6 +92,8 @@ class Station:
         self.safety = Safety(cfg.safety, cfg.station_id, self.events, epoch)
         slam = cfg.slam.params()
         self.slam = LeaderSlam(slam) if slam.enabled else None
+        # who may take the lead if the leader is lost: the config's robots with a lidar
+        self._lidar_ids = cfg.fleet.with_lidar()
         self.now = 0.0
 
     # ---------------------------------------------------------------- control centre
@@ -290,11 +293,36 @@ class Station:
         self.now = now
         self.fleet.expire(now)
         self._hold_if_released_lost(now)
+        self._keep_a_leader(now)
         slots = self._slots(now)
         ordered = {rec.robot_id: slots.get(rec.robot_id) or hold(rec) for rec in self.fleet.active()}
         return StationOutput(self.safety.slot_commands(now, ordered, self.coordinator.robot_input),
                              self.safety.heartbeat(now, self.coordinator.state.value),
                              self.safety.group_command(now))
+
+    def _keep_a_leader(self, now: float) -> None:
+        """The leader lost under way: the robot online with a lidar nearest where it was takes the
+        lead (its SLAM starts a new map) and the group re-forms round it; with none, the group
+        holds (the mission pauses) and the event log says why."""
+        if self.coordinator.state not in (CS.REFORM, CS.KEEP_FORMATION) or self.fleet.leader() is not None:
+            return
+        lost = next((r for r in self.fleet.robots.values() if r.role is RobotRole.LEADER), None)
+        if lost is None or lost.online:
+            return                                       # no leader known, or it has not reported yet
+        where = lost.xy if lost.state is not None else None
+        able = [r for r in self.fleet.active() if r.robot_id in self._lidar_ids]
+        if not able:
+            self._fire(CI.PAUSE_P, now)
+            self.events.record(LeaderLost(lost.robot_id, "no robot online has a lidar to lead with "
+                                                         "(fleet.robots[].lidar)"), now)
+            return
+        new = min(able, key=lambda r: (math.dist(r.xy, where) if where else 0.0, r.robot_id))
+        self.fleet.hand_over(new.robot_id)
+        if self.slam is not None:
+            self.slam = LeaderSlam(self.cfg.slam.params())
+        self.route.clear()
+        self.events.record(LeaderHandedOver(lost.robot_id, new.robot_id), now)
+        self._fire(CI.TRANSFORMATION, now)
 
     def _hold_if_released_lost(self, now: float) -> None:
         """Robots that lost the station for long hold until the operator's release: a mission under

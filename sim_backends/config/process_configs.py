@@ -28,7 +28,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
         "bus": (bus or BusConfig()).model_dump(),
         "api": {"port": api_port},
         **({"data_dir": data_dir} if data_dir else {}),
-        "fleet": {"robots": [{"id": r.id, "role": r.role.value} for r in scenario.robots]},
+        "fleet": {"robots": [{"id": r.id, "role": r.role.value, "lidar": r.lidar is not None} for r in scenario.robots]},
         "map": {
             "bounds_m": [prior.x_min, prior.y_min, prior.x_max, prior.y_max],
             "origin": scenario.world.origin.model_dump(),

@@ -107,6 +107,16 @@ def test_frames_on_the_bus_build_the_map_and_robots_get_their_camera_fixes(stati
     updates = [e["data"] for e in client.get("/api/v1/events", params={"kind": "map_updated"}).json()["events"]]
     assert updates and [u["version"] for u in updates] == sorted(u["version"] for u in updates)
     assert updates[-1]["version"] == meta["version"] and 0 < updates[-1]["frames"] <= len(frames)
+    # Issue 13 part 9: the drone gone, the map stays (the mission goes on on it) and says it stopped growing
+    last = rt.map.last_placed_s
+    assert last == pytest.approx((len(frames) - 1) * 0.5)
+    assert rt.map.growth(last + 1.0, "ok") == (True, None)
+    growing, why = rt.map.growth(last + 20.0, "ok")
+    assert not growing and "no frame placed for 20 s" in why
+    assert not rt.map.growth(last + 1.0, "lost")[0] and "link is lost" in rt.map.growth(last + 1.0, "lost")[1]
+    later = client.get("/api/v1/map").json()        # the station's wall clock is far past the frames' times
+    assert later["available"] and later["growing"] is False and "no frame placed" in later["not_growing_because"]
+    assert later["obstacles"] == meta["obstacles"]
 
 
 def test_mapping_can_be_disabled(bus_mesh):

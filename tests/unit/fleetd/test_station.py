@@ -293,3 +293,45 @@ def test_robots_held_after_a_lost_station_pause_the_mission_until_the_operator_r
     st.on_robot_state(held.model_copy(update={"stamp_s": 6.05}), 6.05)
     st.step(6.05)
     assert st.coordinator.state is CS.REFORM and len(st.events.of(GroupHeld)) == 1
+
+
+def _fleet_station(lidars: tuple[str, ...]):
+    cfg = StationConfig.model_validate({
+        **CFG.model_dump(), "fleet": {"robots": [{"id": rid, "role": "leader" if rid == "r1" else "follower",
+                                                  "lidar": rid in lidars} for rid in ("r1", "r2", "r3", "r4")]}})
+    st = Station(cfg)
+    for k, rid in enumerate(("r1", "r2", "r3", "r4")):
+        st.on_presence(rid, True, 0.0)
+        st.on_robot_state(state(rid, -2.0 * k, 0.5 * k), 0.0)
+    st.set_goals([(10, 0)])
+    st.start(0.0)
+    st.step(0.0)
+    return st
+
+
+def test_a_lost_leader_hands_over_to_the_nearest_robot_with_a_lidar():
+    """Issue 13 part 9: the leader lost under way; r3 and r4 carry a lidar, r3 is nearer where the
+    leader was: it leads, the group re-forms round it, and the old leader back is a follower."""
+    from fleetd.station.events import LeaderHandedOver
+
+    st = _fleet_station(lidars=("r1", "r3", "r4"))
+    st.on_presence("r1", False, 1.0)
+    st.step(1.0)
+    assert st.fleet.leader().robot_id == "r3" and st.coordinator.state is CS.REFORM
+    assert [(e.event.lost, e.event.leader) for e in st.events.of(LeaderHandedOver)] == [("r1", "r3")]
+    out = st.step(1.05)
+    assert {c.robot_id for c in out.commands} == {"r2", "r3", "r4"}
+    st.on_presence("r1", True, 2.0)
+    st.on_robot_state(state("r1", 0.0, 0.0, role=RobotRole.LEADER), 2.0)   # it claims the lead: not believed
+    st.step(2.0)
+    assert st.fleet.leader().robot_id == "r3" and st.fleet.robots["r1"].role is RobotRole.FOLLOWER
+
+
+def test_a_lost_leader_with_nobody_to_lead_pauses_the_group_and_says_why():
+    from fleetd.station.events import LeaderLost
+
+    st = _fleet_station(lidars=("r1",))
+    st.on_presence("r1", False, 1.0)
+    st.step(1.0)
+    assert st.coordinator.state is CS.STOP and st.fleet.leader() is None
+    assert "no robot online has a lidar" in st.events.of(LeaderLost)[0].event.why
