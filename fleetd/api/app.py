@@ -12,12 +12,13 @@ from typing import Annotated
 
 from fastapi import APIRouter, FastAPI, Query, Request, WebSocket, WebSocketDisconnect
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 from fastapi_offline import FastAPIOffline
 
 from fleetd.api import drone_routes, formation_routes, map_routes
+from fleetd.api.fleet_frames import FleetFrames
 from fleetd.api.guard import ApiGuard
-from fleetd.api.schemas import ErrorOut, Point, EventsOut, FleetOut, GoalsOut, GoalsRequest, MissionOut, PlanOut, RobotOut, StreamOut
+from fleetd.api.schemas import ErrorOut, Point, EventsOut, FleetOut, GoalsOut, GoalsRequest, MissionOut, PlanOut, RobotOut
 from fleetd.api.views import event_view, events_view, fleet_view, mission_view, plan_view, robot_view
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.runtime.station_runtime import StationRuntime
@@ -55,10 +56,12 @@ def create_app(rt: StationRuntime) -> FastAPI:
     async def _refused(_req: Request, exc: CommandRefused) -> JSONResponse:
         return _error(409, "not_allowed_in_state", str(exc), state=exc.state.value)
 
-    @api.get("/fleet", response_model=FleetOut)
-    def get_fleet() -> FleetOut:
-        with rt.lock:
-            return fleet_view(rt)
+    frames = FleetFrames(rt)
+    app.state.fleet_frames = frames
+
+    @api.get("/fleet", response_model=FleetOut, summary="The whole picture (built once per station step, shared).")
+    def get_fleet():
+        return Response(content=frames.json(), media_type="application/json")
 
     @api.get("/robots", response_model=list[RobotOut])
     def get_robots() -> list[RobotOut]:
@@ -78,6 +81,12 @@ def create_app(rt: StationRuntime) -> FastAPI:
     def get_mission() -> MissionOut:
         with rt.lock:
             return mission_view(rt)
+
+    @api.get("/mission/transitions", response_model=EventsOut,
+             summary="Every coordinator transition after a cursor, oldest first (paged like GET /events).")
+    def get_transitions(after: Annotated[int, Query(ge=0)] = 0, limit: Annotated[int, Query(ge=1, le=1000)] = 500):
+        with rt.lock:
+            return events_view(rt, after, limit, {"coordinator_transition"})
 
     @api.get("/plan", response_model=PlanOut, summary="The leader's current route and how it was planned.")
     def get_plan() -> PlanOut:
@@ -144,9 +153,7 @@ def create_app(rt: StationRuntime) -> FastAPI:
                 with rt.lock:
                     new = rt.station.events.after(cursor, STREAM_EVENTS_MAX)
                     cursor = new[-1].seq if new else cursor
-                    fleet = fleet_view(rt)
-                    payload = StreamOut.model_construct(**dict(fleet), events=[event_view(e) for e in new]) \
-                        .model_dump_json()
+                payload = frames.frame([event_view(e).model_dump_json() for e in new])
                 await ws.send_text(payload)
                 next_t += period   # absolute schedule: jitter does not lower the rate
                 await asyncio.sleep(max(0.0, next_t - loop.time()))

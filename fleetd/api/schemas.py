@@ -83,7 +83,8 @@ class MissionOut(BaseModel):
     planning_ms: float | None = Field(default=None, description="wall time of the last plan (GET /plan for more)")
     replan_ms: list[float] = Field(default_factory=list,
                                    description="wall time of each re-plan for a blocked route, found or not, oldest first (last 100)")
-    transitions: list[TransitionOut]
+    transitions: list[TransitionOut] = Field(description="the newest 50 coordinator transitions, oldest first; "
+                                                         "page through all with GET /mission/transitions")
 
 
 class GoalsOut(MissionOut):

@@ -45,6 +45,9 @@ def camera_view(fix: CameraFix | None) -> CameraSightingOut | None:
                              frame_seq=fix.frame_seq)
 
 
+MISSION_TRANSITIONS = 50      # the newest transitions in GET /mission; all of them: GET /mission/transitions
+
+
 def mission_view(rt: StationRuntime) -> MissionOut:
     st = rt.station
     m = st.mission
@@ -58,7 +61,7 @@ def mission_view(rt: StationRuntime) -> MissionOut:
         replan_ms=[round(ms, 3) for ms in st.route.replan_ms],
         transitions=[TransitionOut(stamp_s=e.stamp_s, source=e.event.source, input=e.event.input,
                                    target=e.event.target, output=e.event.output)
-                     for e in st.events.of(CoordinatorTransition)[-1000:]],
+                     for e in st.events.of(CoordinatorTransition)[-MISSION_TRANSITIONS:]],
     )
 
 

@@ -39,6 +39,7 @@ class StationRuntime:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._events_logged = 0     # the station's event log, read with a cursor
+        self.ticks = 0              # station steps so far: the API builds its /fleet body once per step
         self._drone_seen: tuple = ()
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
@@ -179,6 +180,7 @@ class StationRuntime:
             if self.drone is not None:
                 self._note_drone(now)
             out = self.station.step(now)
+            self.ticks += 1
             new = self.station.events.after(self._events_logged)
             if new:
                 self._events_logged = new[-1].seq

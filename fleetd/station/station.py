@@ -61,6 +61,7 @@ from fleetd.station.route import LeaderRoute
 from fleetd.station.safety import Safety
 
 CS, CI = CoordinatorState, CoordinatorInput
+MAX_GOALS = 1000         # goals a mission holds, reached ones included (a request's list is bounded too)
 RELEASE_GRACE_S = 2.0    # s after a release by which every agent has heard it (sent, then repeated each second)
 __all__ = ["CommandRefused", "Station", "StationOutput"]
 
@@ -116,6 +117,11 @@ class Station:
             leader = self.fleet.leader()
             start = self.mission.goals[-1] if append and self.mission.goals else leader.xy if leader else None
             try:
+                held = len(self.mission.goals) if append else 0
+                if held + len(goals) > MAX_GOALS:
+                    k = max(0, MAX_GOALS - held)
+                    raise GoalRejected(k, goals[min(k, len(goals) - 1)],
+                                       f"is one too many: a mission holds at most {MAX_GOALS} goals ({held} held)")
                 self.route.check_goals(goals, start, append)
             except GoalRejected as exc:
                 self.events.record(GoalRefused(exc.index, exc.point, exc.why), now)

@@ -24,8 +24,8 @@ def state(rid, x, y, yaw=0.0, role=RobotRole.FOLLOWER, automaton=RA.STATIONARY, 
                       at_slot=at_slot)
 
 
-def station_with_fleet(n_followers=3):
-    st = Station(CFG)
+def station_with_fleet(n_followers=3, cfg=CFG):
+    st = Station(cfg)
     st.on_presence("r1", True, 0.0)
     st.on_robot_state(state("r1", 0, 0, role=RobotRole.LEADER), 0.0)
     for k in range(n_followers):
@@ -88,7 +88,8 @@ def test_offline_robots_get_no_commands():
 
 
 def test_reform_then_keep_formation_then_success():
-    st = station_with_fleet()
+    # "direct": the re-form's targets are the final slots (guarded sends points on the way: below)
+    st = station_with_fleet(cfg=CFG.model_copy(update={"mission": CFG.mission.model_copy(update={"reform_mode": "direct"})}))
     st.set_goals([(10, 0), (20, 0)])
     st.start(0.0)
     out = st.step(0.1)
@@ -335,3 +336,14 @@ def test_a_lost_leader_with_nobody_to_lead_pauses_the_group_and_says_why():
     st.step(1.0)
     assert st.coordinator.state is CS.STOP and st.fleet.leader() is None
     assert "no robot online has a lidar" in st.events.of(LeaderLost)[0].event.why
+
+
+def test_a_mission_holds_a_bounded_number_of_goals():
+    from fleetd.station.station import MAX_GOALS
+
+    st = station_with_fleet()
+    st.set_goals([(1.0 + 0.001 * k, 0.0) for k in range(MAX_GOALS - 1)])
+    st.set_goals([(2.0, 0.0)], append=True)
+    with pytest.raises(GoalRejected, match="at most 1000 goals"):
+        st.set_goals([(3.0, 0.0)], append=True)
+    assert len(st.mission.goals) == MAX_GOALS
