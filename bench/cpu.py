@@ -15,6 +15,7 @@ from agents.config.bus import BusConfig
 from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
+from fleetd.security.api_users import UserStore
 from sim_backends.runtime.launch import Stack
 
 
@@ -77,8 +78,9 @@ def _fleetd_cpu(n_robots: int, seconds: float) -> float:
     api_port = _port()
     with tempfile.TemporaryDirectory() as tmp:
         cfg = Path(tmp) / "fleetd.toml"
-        cfg.write_text(f'[bus]\nfleet = "{fleet}"\nlisten = ["{st_ep}"]\n[api]\nport = {api_port}\n'
+        cfg.write_text(f'data_dir = "{tmp}"\n[bus]\nfleet = "{fleet}"\nlisten = ["{st_ep}"]\n[api]\nport = {api_port}\n'
                        f'[map]\nbounds_m = [-200.0, -200.0, 200.0, 200.0]\n')
+        token = UserStore(tmp).add("bench", "operator")
         proc = subprocess.Popen([sys.executable, "-m", "fleetd.cli.main", "--config", str(cfg), "--log-level", "WARNING"])
         gen = Bus(BusConfig(fleet=fleet, listen=(f"tcp/127.0.0.1:{_port()}",), connect=(st_ep,)))
         keys = FleetKeys(fleet)
@@ -101,7 +103,8 @@ def _fleetd_cpu(n_robots: int, seconds: float) -> float:
             def api(method: str, path: str, body: dict | None = None) -> dict:
                 req = urllib.request.Request(f"http://127.0.0.1:{api_port}/api/v1{path}", method=method,
                                              data=json.dumps(body).encode() if body else None,
-                                             headers={"Content-Type": "application/json"})
+                                             headers={"Content-Type": "application/json",
+                                                      "Authorization": f"Bearer {token}"})
                 with urllib.request.urlopen(req, timeout=5) as r:
                     return json.loads(r.read())
 

@@ -103,13 +103,18 @@ def stream_rate(seconds: float = 5.0) -> list[dict]:
     api_port = _port()
     with tempfile.TemporaryDirectory() as tmp:
         cfg = Path(tmp) / "fleetd.toml"
-        cfg.write_text(f'[bus]\nfleet = "benchws"\nlisten = ["tcp/127.0.0.1:{_port()}"]\n[api]\nport = {api_port}\n')
+        cfg.write_text(f'data_dir = "{tmp}"\n[bus]\nfleet = "benchws"\nlisten = ["tcp/127.0.0.1:{_port()}"]\n'
+                       f'[api]\nport = {api_port}\n')
+        from fleetd.security.api_users import UserStore
+
+        token = UserStore(tmp).add("bench", "viewer")
         proc = subprocess.Popen([sys.executable, "-m", "fleetd.cli.main", "--config", str(cfg), "--log-level", "WARNING"])
         try:
             deadline = time.monotonic() + 30
             while True:
                 try:
-                    ws = websockets.sync.client.connect(f"ws://127.0.0.1:{api_port}/api/v1/stream")
+                    ws = websockets.sync.client.connect(f"ws://127.0.0.1:{api_port}/api/v1/stream",
+                                                        additional_headers={"Authorization": f"Bearer {token}"})
                     break
                 except OSError:
                     if time.monotonic() > deadline:

@@ -13,7 +13,7 @@ import socket
 import time
 from pathlib import Path
 
-from bench import cpu, formation, latency, mapping, planning, registration, runtime_speed
+from bench import cpu, formation, latency, mapping, planning, registration, runtime_speed, stream_load
 
 GROUPS = {
     "runtime_speed": runtime_speed.run,
@@ -25,6 +25,7 @@ GROUPS = {
     "mapping": mapping.run,
     "planning": planning.run,
     "formation": formation.run,
+    "stream_load": stream_load.run,
 }
 
 
