@@ -15,6 +15,10 @@ from agents.wire.messages import WireModel
 M = TypeVar("M", bound=WireModel)
 
 
+MAX_KEYS = 256                 # (key, reason) pairs counted apart
+OTHER_KEYS = "(other keys)"
+
+
 class DropCounter:
     """Thread-safe counts of dropped payloads by ``(key_expr, reason)``."""
 
@@ -31,8 +35,12 @@ class DropCounter:
             return None
 
     def count(self, key_expr: str, reason: str, detail: str = "") -> None:
-        """Count a message dropped for a reason found after decoding (e.g. an id that does not match its key)."""
+        """Count a message dropped for a reason found after decoding (e.g. an id that does not match its key).
+        At most ``MAX_KEYS`` keys are told apart: beyond, drops count under ``OTHER_KEYS`` (a flood
+        of forged keys must not grow the counter without bound)."""
         with self._lock:
+            if (key_expr, reason) not in self._counts and len(self._counts) >= MAX_KEYS:
+                key_expr = OTHER_KEYS
             self._counts[(key_expr, reason)] += 1
             self.last_error = f"{key_expr}: {detail or reason}"
 

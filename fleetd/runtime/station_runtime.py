@@ -140,7 +140,8 @@ class StationRuntime:
         if self._stop.is_set():          # closing: the bus goes next, and the scan's SLAM fix with it
             return
         with self.lock:
-            self.scans[msg.robot_id] += 1
+            if msg.robot_id in self.scans or len(self.scans) < len(self.station.fleet.robots) + 1:
+                self.scans[msg.robot_id] += 1      # bounded: a flood of forged ids is not kept
             fix = self.station.on_scan(msg, self.now())
         if fix is not None and not self._stop.is_set():
             self.bus.publish(self.keys.robot_slam_fix(fix.robot_id), fix, reliable=True)

@@ -102,3 +102,13 @@ def test_drop_counter_never_raises_and_counts_by_reason():
     assert drops.total == 2
     assert drops.by_reason() == {"malformed": 1, "invalid": 1}
     assert "k/a" in drops.last_error
+
+
+def test_a_flood_of_forged_keys_keeps_the_drop_counter_bounded():
+    from agents.transport.drops import MAX_KEYS
+
+    drops = DropCounter()
+    for k in range(5 * MAX_KEYS):
+        drops.decode(f"fleet/f/robot/ghost{k}/state", b"garbage", SlotCommand)
+    assert drops.total == 5 * MAX_KEYS and drops.by_reason() == {"malformed": 5 * MAX_KEYS}
+    assert len(drops._counts) <= MAX_KEYS + 1
