@@ -19,6 +19,7 @@ from agents.runtime.clock import BusClock, Clock, WallClock, run_periodic
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotState, SimClock
 from fleetd.config import StationConfig
+from fleetd.runtime.mission_store import MissionStore
 from fleetd.station import Station
 from fleetd.station.events import CollisionReported, DroneModeChanged
 
@@ -41,6 +42,12 @@ class StationRuntime:
         self._events_logged = 0     # the station's event log, read with a cursor
         self.ticks = 0              # station steps so far: the API builds its /fleet body once per step
         self._drone_seen: tuple = ()
+        # The mission outlives the process: restored (held in stop) from the data directory.
+        self.store = MissionStore(cfg.data_path(), cfg.station_id)
+        self._saved_seq, self._saved_at = -1, -float("inf")
+        snap = self.store.load()
+        if snap is not None:
+            self.station.restore(snap, 0.0)
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
             self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s))
@@ -186,12 +193,27 @@ class StationRuntime:
             if new:
                 self._events_logged = new[-1].seq
         self._log_events(new)
+        self._persist()
         for cmd in out.commands:
             self.bus.publish(self.keys.robot_cmd(cmd.robot_id), cmd, reliable=True)
         if out.heartbeat is not None:
             self.bus.publish(self.keys.station_heartbeat, out.heartbeat, reliable=True)
         if out.group is not None:
             self.bus.publish(self.keys.group_cmd, out.group, reliable=True)
+
+    def _persist(self) -> None:
+        """Keep the mission in the store when the event log moved on (at most once a wall second)."""
+        seq = self.station.events.last_seq
+        wall = time.monotonic()
+        if seq == self._saved_seq or wall - self._saved_at < 1.0:
+            return
+        with self.lock:
+            snap, seq = self.station.snapshot(), self.station.events.last_seq
+        try:
+            self.store.save(snap, self.now())
+        except Exception as exc:            # a full disk must not stop the station
+            log.error("could not keep the mission in %s: %s", self.store.path, exc)
+        self._saved_seq, self._saved_at = seq, wall
 
     def run(self) -> None:
         self.bus.declare_presence(self.keys.alive_station)
@@ -213,4 +235,7 @@ class StationRuntime:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+        self._saved_at = -float("inf")
+        self._persist()
+        self.store.close()
         self.bus.close()

@@ -41,6 +41,10 @@ class Coordination:
         self._events.record(CoordinatorTransition(t.source.value, t.input.value, t.target.value, t.output.value), now)
         return t
 
+    def restore(self, state: CoordinatorState, now: float) -> None:
+        """Put the automaton in ``state`` without a transition (a restarted station carrying on)."""
+        self.automaton.state = state
+
     def require(self, command: str, inp: CoordinatorInput) -> None:
         """Refuse ``command`` unless the state takes ``inp``."""
         if not self.automaton.allows(inp):

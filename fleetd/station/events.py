@@ -243,6 +243,21 @@ class WatchdogClear(Event):
 
 
 @dataclass(frozen=True)
+class MissionRestored(Event):
+    """fleetd started again and found the mission it had: restored, held in ``stop``."""
+
+    kind: ClassVar[str] = "mission_restored"
+    level: ClassVar[str] = "warning"
+    goals: int
+    goal_index: int
+    was: str
+
+    def summary(self) -> str:
+        return (f"mission restored after a restart: goal {self.goal_index + 1} of {self.goals}, it was {self.was}; "
+                "the group holds: POST /api/v1/mission/resume to go on")
+
+
+@dataclass(frozen=True)
 class LeaderHandedOver(Event):
     """The leader was lost under way: another robot with a lidar leads; the group re-forms round it."""
 

@@ -52,7 +52,7 @@ from fleetd.mapping.map_tie import TieOutcome
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MapTieRefused, MapUpdated, OperatorCommand, goals_text
+from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -95,6 +95,7 @@ class Station:
         self.slam = LeaderSlam(slam) if slam.enabled else None
         # who may take the lead if the leader is lost: the config's robots with a lidar
         self._lidar_ids = cfg.fleet.with_lidar()
+        self._drone_obstacles: list[np.ndarray] = []    # the drone map's last obstacles (kept for a restart)
         self.now = 0.0
 
     # ---------------------------------------------------------------- control centre
@@ -260,6 +261,7 @@ class Station:
     def on_drone_obstacles(self, polygons_m: list) -> None:
         """The drone map's obstacles (world metres), each time fleetd re-derives them: into the planning
         layer (replacing the previous set) unless ``planning.drone_obstacles`` is off."""
+        self._drone_obstacles = [np.asarray(p, float) for p in polygons_m]
         self.route.set_drone_obstacles(polygons_m)
 
     def on_map_layers(self, obstacles_m: list, version: int, frames_used: int, now: float) -> None:
@@ -305,6 +307,37 @@ class Station:
         return StationOutput(self.safety.slot_commands(now, ordered, self.coordinator.robot_input),
                              self.safety.heartbeat(now, self.coordinator.state.value),
                              self.safety.group_command(now))
+
+    # ---------------------------------------------------------------- surviving a restart
+    def snapshot(self) -> dict:
+        """What a restarted station needs to carry on (plain data, for the runtime's store): the goals
+        and progress, the shape, the coordinator's state, the drone map's obstacles."""
+        m = self.mission
+        return {"goals": [list(g) for g in m.goals], "index": m.index, "reached": list(m.reached),
+                "formation": self.group.shape, "auto": self.group.auto, "state": self.coordinator.state.value,
+                "drone_obstacles": [[list(v) for v in poly] for poly in self._drone_obstacles]}
+
+    def restore(self, snap: dict, now: float) -> None:
+        """Carry on from ``snapshot()``: a mission that was under way (or paused) is held in ``stop``,
+        for the operator to resume; one that had not started or had finished comes back in ``initial``."""
+        goals = [tuple(g) for g in snap.get("goals", [])][:MAX_GOALS]
+        if goals:
+            self.mission.goals, self.mission.index = goals, min(int(snap.get("index", 0)), len(goals))
+            self.mission.reached = [float(t) for t in snap.get("reached", [])][:len(goals)]
+        if snap.get("formation"):
+            try:
+                self.group.set_shape(snap["formation"], now, "auto" if snap.get("auto") else "restored")
+            except ValueError:
+                pass                                          # a shape this version does not know
+        if snap.get("auto"):
+            self.group.set_auto()
+        polygons = snap.get("drone_obstacles") or []
+        if polygons:
+            self.on_drone_obstacles(polygons)
+        was = snap.get("state", CS.INITIAL.value)
+        if was in (CS.REFORM.value, CS.KEEP_FORMATION.value, CS.STOP.value) and self.mission.remaining > 0:
+            self.coordinator.restore(CS.STOP, now)
+            self.events.record(MissionRestored(len(goals), self.mission.index, was), now)
 
     def _keep_a_leader(self, now: float) -> None:
         """The leader lost under way: the robot online with a lidar nearest where it was takes the

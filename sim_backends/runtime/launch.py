@@ -58,6 +58,10 @@ class Stack:
 
             self.credentials = BusCredentials(self.run_dir / "bus")
             self.credentials.create(["station", "sim", "observer", *(r.id for r in self.scenario.robots)])
+        # A new run is a new mission: what a previous run in this directory kept is not restored
+        # (a fleetd restarted within this run is: tests/e2e/test_station_restart.py).
+        for stale in (self.run_dir / "data").glob("mission.sqlite*"):
+            stale.unlink()
         self.token = self._operator_token()
         # The drone's MAVLink link is signed, with a key made for this run (docs/drone.md).
         self.mavlink_key = self.run_dir / "mavlink.key"

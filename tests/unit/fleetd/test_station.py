@@ -347,3 +347,31 @@ def test_a_mission_holds_a_bounded_number_of_goals():
     with pytest.raises(GoalRejected, match="at most 1000 goals"):
         st.set_goals([(3.0, 0.0)], append=True)
     assert len(st.mission.goals) == MAX_GOALS
+
+
+def test_a_restarted_station_carries_on_from_its_snapshot_held_in_stop():
+    """Issue 13 part 6: goals, progress, the shape and the drone map's obstacles come back; a
+    mission that was under way is held in stop until the operator resumes."""
+    from fleetd.station.events import MissionRestored
+
+    st = station_with_fleet()
+    st.set_goals([(10, 0), (20, 0), (30, 5)])
+    st.start(0.0)
+    st.set_formation("column", 0.5)
+    st.mission.advance(1.0)
+    st.on_drone_obstacles([np.array([[5.0, 5.0], [6.0, 5.0], [6.0, 6.0]])])
+    snap = st.snapshot()
+    again = station_with_fleet()
+    again.restore(snap, 0.0)
+    assert again.mission.goals == [(10, 0), (20, 0), (30, 5)] and again.mission.index == 1
+    assert again.formation == "column" and again.coordinator.state is CS.STOP
+    assert again.snapshot()["drone_obstacles"] == snap["drone_obstacles"]
+    assert again.events.of(MissionRestored)[0].event.was == "reform"
+    again.resume(2.0)
+    assert again.coordinator.state is CS.REFORM
+    # a mission not started comes back as it was, in initial
+    fresh = station_with_fleet()
+    fresh.set_goals([(10, 0)])
+    back = station_with_fleet()
+    back.restore(fresh.snapshot(), 0.0)
+    assert back.coordinator.state is CS.INITIAL and back.mission.goals == [(10, 0)]

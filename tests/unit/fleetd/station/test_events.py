@@ -55,6 +55,7 @@ def test_every_kind_has_a_name_a_summary_and_plain_data():
         "group_held": ev.GroupHeld(("r2", "r3")),
         "leader_handed_over": ev.LeaderHandedOver("r1", "r3"),
         "leader_lost": ev.LeaderLost("r1", "no robot online has a lidar"),
+        "mission_restored": ev.MissionRestored(3, 1, "keep_formation"),
         "robot_back": ev.RobotBack("r1", 3.0),
         "watchdog_stop": ev.WatchdogStop("r1", "station_lost"),
         "watchdog_clear": ev.WatchdogClear("r1", "station_lost"),

@@ -1,0 +1,45 @@
+"""Issue 13 part 6: fleetd restarts mid-mission.  It had come back with state `initial`, no goals
+and no transitions.  Now it restores the mission from its data directory and holds the group in
+`stop`; the agents, held after losing the station for long (`await_release`), stay still until
+the operator resumes; then the group finishes the mission."""
+import signal
+
+import pytest
+
+from tests.conftest import wait_for
+
+pytestmark = pytest.mark.e2e
+
+
+def test_a_restarted_fleetd_restores_the_mission_and_waits_for_the_operator(stack, observer):
+    stack.wait_online(timeout_s=60)
+    stack.start_mission()
+    wait_for(lambda: stack.request("GET", "/mission")[1]["state"] == "keep_formation", 60,
+             "the group to move off in formation", poll_s=0.2)
+    _, before = stack.request("GET", "/mission")
+    stack.kill("fleetd", signal.SIGKILL)
+    stack.start(["fleetd"])
+    stack.wait_online(timeout_s=60)
+
+    _, after = stack.request("GET", "/mission")
+    assert after["state"] == "stop" and after["goals"] == before["goals"]
+    assert after["current_goal_index"] == before["current_goal_index"]
+    _, events = stack.request("GET", "/events?kind=mission_restored")
+    assert events["events"], "the restore says so"
+    ids = [r.id for r in stack.scenario.robots]
+
+    # held: nobody moves before the operator's resume, although fleetd is back and commanding
+    stamp = observer.latest_truth().stamp_s
+    wait_for(lambda: observer.latest_truth().stamp_s > stamp + 2.0, 30, "two seconds")
+    with observer.lock:
+        later = [t for t in observer.truth if t.stamp_s > stamp]
+    assert all(abs(r.v_mps) < 1e-6 for t in later for r in t.robots), "a robot moved before the resume"
+
+    status, body = stack.request("POST", "/mission/resume")
+    assert status == 200, body
+
+    def finished():
+        _, fleet = stack.request("GET", "/fleet")
+        return fleet["coordinator_state"] == "initial" and fleet["mission"]["goals_reached"] == len(before["goals"])
+    wait_for(finished, stack.scenario.scenario.time_limit_s / stack.speed + 60, "the mission to finish", poll_s=0.5)
+    assert not observer.collisions and all(observer.states.get(r) for r in ids)
