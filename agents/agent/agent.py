@@ -180,6 +180,22 @@ class Agent:
         stop = stop_time_s(self._v, self._omega, lim.brake_mps2, lim.brake_alpha_radps2)
         return link_timeout_s(wd.standstill_s, stop, 1.0 / self.cfg.loop_hz, wd.timeout_s)
 
+    def on_clock_reset(self, now: float) -> None:
+        """The simulator restarted (its clock is back at ``now``, its robots at their start poses):
+        forget what was heard in the old time (an old command would stay valid for as long as the
+        old run lasted), start the localisation again at the initial pose, and hold the robot until
+        the operator releases the group again (a release made after ``now``)."""
+        self._heartbeat_at = self._command_at = self._odometry_at = None
+        self._command = None
+        self._group_stamp = -math.inf
+        self._lost_since = now
+        self._peers.clear()
+        self._odom, self._scan, self._gnss_unsent = None, None, None
+        p = self.cfg.initial_pose
+        fusion = self.cfg.fusion.params()
+        estimator = PoseEkf if fusion.estimator == "ekf" else PoseFusion
+        self.fusion = estimator(Pose(p.x_m, p.y_m, p.yaw_rad), fusion)
+
     # -- the loop --
     def step(self, now: float, readings: SensorReadings, dropped: int = 0) -> AgentOutput:
         for odo in readings.odometry:

@@ -39,7 +39,8 @@ class AgentRuntime:
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
-            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s))
+            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s, m.epoch))
+            bus_clock.on_reset.append(self._on_clock_reset)
         self.driver = driver or driver_factory(cfg.driver.name)(self.bus, cfg.robot_id)
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -53,6 +54,13 @@ class AgentRuntime:
         self._peers = self.bus.inbox(self.keys.robot_state(), RobotState, capacity=64) \
             if self.agent.listens_to_peers else None
         self.bus.subscribe(self.keys.group_cmd, GroupCommand, self._on_group)
+
+    def _on_clock_reset(self, now: float) -> None:
+        log.warning("the simulator restarted (clock back at %.2f s): holding the robot until released", now)
+        with self._lock:
+            for _ in self._commands.drain():       # the old run's, queued
+                pass
+            self.agent.on_clock_reset(now)
 
     def _on_group(self, _key: str, msg: GroupCommand) -> None:
         with self._lock:

@@ -39,7 +39,9 @@ class BusClock:
     The simulator publishes its clock every ``period_s`` of simulated time; between two
     messages the clock runs on at the speed factor for at most one period, so every
     process stays within one period of the simulator, and a stalled simulator stalls the
-    clock.  The clock never runs backwards.
+    clock.  The clock never runs backwards within one simulator run; a clock of a new run (a
+    restarted simulator: another ``epoch``) starts it again from its time, counted in
+    ``resets``, and ``on_reset`` callbacks are told the new time.
     """
 
     def __init__(self) -> None:
@@ -48,16 +50,28 @@ class BusClock:
         self._speed = 1.0
         self._period = 0.04
         self._last = 0.0
+        self._epoch: int | None = None
+        self.resets = 0
+        self.on_reset: list[Callable[[float], None]] = []
         self._cond = threading.Condition()
 
-    def update(self, stamp_s: float, speed_factor: float = 1.0, period_s: float = 0.04) -> None:
+    def update(self, stamp_s: float, speed_factor: float = 1.0, period_s: float = 0.04, epoch: int = 0) -> None:
+        reset = False
         with self._cond:
-            if self._t is None or stamp_s > self._t:
+            if self._epoch is not None and epoch != self._epoch:
+                self._t = self._last = stamp_s
+                reset = True
+                self.resets += 1
+            if self._t is None or stamp_s > self._t or reset:
                 self._t = stamp_s
                 self._wall_at = time.monotonic()
                 self._speed = speed_factor
                 self._period = period_s
                 self._cond.notify_all()
+            self._epoch = epoch
+        if reset:
+            for callback in self.on_reset:
+                callback(stamp_s)
 
     @property
     def started(self) -> bool:
@@ -76,9 +90,10 @@ class BusClock:
 
     def wait_until(self, t: float, stop: threading.Event) -> bool:
         with self._cond:
+            resets = self.resets
             while not stop.is_set():
                 now = self._now_locked()
-                if self._t is not None and now >= t:
+                if (self._t is not None and now >= t) or self.resets != resets:
                     return True
                 wall = (t - now) / self._speed if self._t is not None else 0.05
                 self._cond.wait(min(max(wall, 0.0005), 0.05))
@@ -107,5 +122,7 @@ def run_periodic(clock: Clock, hz: float, stop: threading.Event, tick: Callable[
         except Exception as exc:  # a bad tick must not end the loop
             on_error(exc)
         next_t += period
+        if next_t > clock.now() + 5 * period:        # the clock went back (a restarted simulator)
+            next_t = clock.now()
         if clock.now() > next_t + 5 * period:
             next_t = clock.now()

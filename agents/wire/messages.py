@@ -259,6 +259,9 @@ class SimClock(WireModel):
 
     kind: Literal["sim_clock"] = "sim_clock"
     stamp_s: Finite
+    # The simulator run's epoch (chosen at its start): a clock of another epoch is a restarted
+    # simulator, whose time starts again, not an old message.
+    epoch: int = Field(default=0, ge=0)
     speed_factor: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
     period_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.04
 

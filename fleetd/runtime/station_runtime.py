@@ -50,7 +50,8 @@ class StationRuntime:
             self.station.restore(snap, 0.0)
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
-            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s))
+            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s, m.epoch))
+            bus_clock.on_reset.append(self._on_clock_reset)
         self.bus.subscribe(self.keys.robot_state("*"), RobotState, self._on_state)
         self.bus.subscribe(self.keys.robot_scan("*"), LidarScan, self._on_scan)
         self.bus.subscribe(self.keys.sim_collision, CollisionEvent, self._on_collision)
@@ -200,6 +201,11 @@ class StationRuntime:
             self.bus.publish(self.keys.station_heartbeat, out.heartbeat, reliable=True)
         if out.group is not None:
             self.bus.publish(self.keys.group_cmd, out.group, reliable=True)
+
+    def _on_clock_reset(self, now: float) -> None:
+        log.warning("the simulator restarted (clock back at %.2f s)", now)
+        with self.lock:
+            self.station.on_clock_reset(now)
 
     def _persist(self) -> None:
         """Keep the mission in the store when the event log moved on (at most once a wall second)."""

@@ -52,6 +52,13 @@ class Safety:
         self.released_at_s = now
         self._group_due = True
 
+    def on_clock_reset(self) -> None:
+        """The clock went back (a restarted simulator): beat and repeat the latch at once; the last
+        release was in the old time, so none stands."""
+        self._last_heartbeat_t = self._last_group_t = -math.inf
+        self._group_due = True
+        self.released_at_s = 0.0
+
     def slot_commands(self, now: float, slots: dict[str, Slot], mode: AutomatonInput) -> list[SlotCommand]:
         """One command per robot in ``slots`` (in their order), each expiring ``command_ttl_s`` from now."""
         out = []

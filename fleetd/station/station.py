@@ -339,6 +339,16 @@ class Station:
             self.coordinator.restore(CS.STOP, now)
             self.events.record(MissionRestored(len(goals), self.mission.index, was), now)
 
+    def on_clock_reset(self, now: float) -> None:
+        """The simulator restarted: the clock is back at ``now``.  The heartbeat and the group command
+        go out again at once, the last release is forgotten (the agents hold, the mission under way
+        pauses, the operator resumes), and the re-form and the route start again from where the
+        robots now are."""
+        self.safety.on_clock_reset()
+        self.route.clear()
+        if self.coordinator.state is CS.REFORM:
+            self.group.enter_reform()
+
     def _keep_a_leader(self, now: float) -> None:
         """The leader lost under way: the robot online with a lidar nearest where it was takes the
         lead (its SLAM starts a new map) and the group re-forms round it; with none, the group

@@ -9,6 +9,7 @@ collision events, and announces itself by a liveliness token.
 from __future__ import annotations
 
 import logging
+import secrets
 import threading
 import time
 
@@ -36,6 +37,8 @@ class SimServer:
         self.speed = speed_factor or scenario.clock.speed_factor
         self.world = SimWorld(scenario, np.random.default_rng(scenario.scenario.seed if seed is None else seed))
         self.bus = Bus(bus_cfg)
+        # this run's epoch: a restarted simulator's clock starts again, and the others know it is not stale
+        self.epoch = secrets.randbits(62)
         self.keys = FleetKeys(bus_cfg.fleet)
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -84,7 +87,8 @@ class SimServer:
                 log.warning("collision at t=%.2f s: %s with %s (%s)", ev.stamp_s, ev.a, ev.b, ev.what)
                 self.bus.publish(self.keys.sim_collision, ev)
             if tick % clock_every == 0:
-                self.bus.publish(self.keys.sim_clock, SimClock(stamp_s=t, speed_factor=self.speed, period_s=clock_period))
+                self.bus.publish(self.keys.sim_clock, SimClock(stamp_s=t, speed_factor=self.speed, period_s=clock_period,
+                                                               epoch=self.epoch))
             if self.drone is not None:
                 frame = self.drone.step(t, dt, self.world)
                 if frame is not None:

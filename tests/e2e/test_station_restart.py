@@ -43,3 +43,36 @@ def test_a_restarted_fleetd_restores_the_mission_and_waits_for_the_operator(stac
         return fleet["coordinator_state"] == "initial" and fleet["mission"]["goals_reached"] == len(before["goals"])
     wait_for(finished, stack.scenario.scenario.time_limit_s / stack.speed + 60, "the mission to finish", poll_s=0.5)
     assert not observer.collisions and all(observer.states.get(r) for r in ids)
+
+
+def test_a_restarted_simulator_freezes_nobody(stack, observer):
+    """A simulator restart (its clock back at 0) had frozen the whole stack for good, the API still
+    showing keep_formation.  Its clock carries an epoch now: the agents and fleetd take the new
+    time, the robots (back at their start poses) hold, fleetd pauses the mission and says why,
+    and the operator's resume sets the group going again."""
+    stack.wait_online(timeout_s=60)
+    stack.start_mission()
+    wait_for(lambda: stack.request("GET", "/mission")[1]["state"] == "keep_formation", 60,
+             "the group to move off in formation", poll_s=0.2)
+    stack.kill("sim", signal.SIGTERM)
+    stack.start(["sim"])
+
+    def paused():
+        _, fleet = stack.request("GET", "/fleet")
+        return fleet["coordinator_state"] == "stop" and fleet["clock_s"] < 60 and fleet
+    fleet = wait_for(paused, 60, "fleetd on the new clock, the mission paused", poll_s=0.3)
+    clock = fleet["clock_s"]
+    wait_for(lambda: stack.request("GET", "/fleet")[1]["clock_s"] > clock + 2.0, 30, "the clock to run on")
+    _, held = stack.request("GET", "/events?kind=group_held")
+    assert held["events"], "the pause says why"
+    status, body = stack.request("POST", "/mission/resume")
+    assert status == 200, body
+    ids = [r.id for r in stack.scenario.robots]
+
+    def going():
+        with observer.lock:
+            return all(observer.states.get(r) and observer.states[r][-1].halt.value == "none" for r in ids)
+    wait_for(going, 60, "every robot released and commanded")
+    t = observer.latest_truth().stamp_s
+    wait_for(lambda: any(abs(r.v_mps) > 0.05 for r in observer.latest_truth().robots), 60, "the group to move again")
+    assert observer.latest_truth().stamp_s > t

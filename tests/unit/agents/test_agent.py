@@ -306,3 +306,22 @@ def test_after_a_long_loss_the_robot_holds_until_the_operators_release():
     a.on_heartbeat(hb(4.0), 4.0)
     a.on_command(slot(4.0, 4), 4.0)
     assert a.step(4.02, odo(4.02)).state.halt is HaltReason.NONE
+
+
+def test_a_restarted_simulator_forgets_the_old_time_and_holds_until_released():
+    a = Agent(CFG)
+    a.on_heartbeat(hb(500.0), 500.0)
+    a.on_command(slot(500.0, 9, ttl=0.5), 500.0)
+    a.on_group(GroupCommand(stamp_s=500.0, seq=1, estop=False, released_at_s=100.0), 500.0)
+    assert a.step(500.02, odo(500.02)).state.halt is HaltReason.NONE
+    a.on_clock_reset(0.04)                            # the old command's deadline (500.5) would still hold
+    out = a.step(0.08, odo(0.08))
+    assert out.state.halt is HaltReason.STATION_LOST and out.velocity.v_mps == 0.0
+    a.on_heartbeat(hb(0.1), 0.1)
+    a.on_command(slot(0.1, 1), 0.1)
+    a.on_group(GroupCommand(stamp_s=0.1, seq=0, estop=False, released_at_s=0.0), 0.1)   # no release since
+    assert a.step(0.12, odo(0.12)).state.halt is HaltReason.AWAIT_RELEASE
+    a.on_group(GroupCommand(stamp_s=3.0, seq=1, estop=False, released_at_s=3.0), 3.0)   # the operator's resume
+    a.on_heartbeat(hb(3.0), 3.0)
+    a.on_command(slot(3.0, 2), 3.0)
+    assert a.step(3.02, odo(3.02)).state.halt is HaltReason.NONE
