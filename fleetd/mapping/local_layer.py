@@ -101,6 +101,17 @@ class LocalLayer:
         """The cells the lidar marks as obstacles now (bool, not inflated)."""
         return self._lidar_mask
 
+    def restore_lidar(self, log_odds: np.ndarray) -> bool:
+        """Take the lidar grid's log-odds back (a restarted station); False if it is not this grid's."""
+        log_odds = np.asarray(log_odds, np.float32)
+        if log_odds.shape != self.lidar.l.shape:
+            return False
+        self.lidar.l = log_odds.copy()
+        self._lidar_mask = self.lidar.occupied()
+        self.version += 1
+        self._overlay = None
+        return True
+
     def sources_near(self, row: int, col: int) -> list[str]:
         """Which sources block cell (row, col) once inflated: "the drone map", "the lidar"."""
         k = self._disk.shape[0] // 2

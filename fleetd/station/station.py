@@ -27,7 +27,9 @@ What the group does in each coordinator state:
 """
 from __future__ import annotations
 
+import base64
 import math
+import zlib
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -311,11 +313,17 @@ class Station:
     # ---------------------------------------------------------------- surviving a restart
     def snapshot(self) -> dict:
         """What a restarted station needs to carry on (plain data, for the runtime's store): the goals
-        and progress, the shape, the coordinator's state, the drone map's obstacles."""
+        and progress, the shape, the coordinator's state, the drone map's obstacles and the lidar's
+        local map (its log-odds, zlib-compressed)."""
         m = self.mission
-        return {"goals": [list(g) for g in m.goals], "index": m.index, "reached": list(m.reached),
+        snap = {"goals": [list(g) for g in m.goals], "index": m.index, "reached": list(m.reached),
                 "formation": self.group.shape, "auto": self.group.auto, "state": self.coordinator.state.value,
                 "drone_obstacles": [[list(v) for v in poly] for poly in self._drone_obstacles]}
+        layer = self.route.layer
+        if layer is not None and layer.lidar.l.any():    # the lidar's local map, compressed
+            snap["local_map"] = {"shape": list(layer.lidar.l.shape),
+                                 "log_odds": base64.b64encode(zlib.compress(layer.lidar.l.tobytes(), 6)).decode()}
+        return snap
 
     def restore(self, snap: dict, now: float) -> None:
         """Carry on from ``snapshot()``: a mission that was under way (or paused) is held in ``stop``,
@@ -334,6 +342,13 @@ class Station:
         polygons = snap.get("drone_obstacles") or []
         if polygons:
             self.on_drone_obstacles(polygons)
+        local = snap.get("local_map")
+        if local and self.route.layer is not None:
+            try:
+                grid = np.frombuffer(zlib.decompress(base64.b64decode(local["log_odds"])), np.float32)
+                self.route.layer.restore_lidar(grid.reshape(local["shape"]))
+            except (ValueError, KeyError, TypeError, zlib.error):
+                pass                                          # another grid, or damaged: built again
         was = snap.get("state", CS.INITIAL.value)
         if was in (CS.REFORM.value, CS.KEEP_FORMATION.value, CS.STOP.value) and self.mission.remaining > 0:
             self.coordinator.restore(CS.STOP, now)

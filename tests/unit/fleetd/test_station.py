@@ -375,3 +375,16 @@ def test_a_restarted_station_carries_on_from_its_snapshot_held_in_stop():
     back = station_with_fleet()
     back.restore(fresh.snapshot(), 0.0)
     assert back.coordinator.state is CS.INITIAL and back.mission.goals == [(10, 0)]
+
+
+def test_the_lidars_local_map_comes_back_after_a_restart():
+    cfg = StationConfig.model_validate({**CFG.model_dump(), "planner": "astar"})
+    st = Station(cfg)
+    layer = st.route.layer
+    for _ in range(4):      # a wall seen four times from the origin, 5 m ahead
+        layer.add_scan((0.0, 0.0, 0.0), -0.2, 0.01, np.full(40, 5.0), 12.0, [])
+    assert layer.obstacle_cells > 0
+    again = Station(cfg)
+    again.restore(st.snapshot(), 0.0)
+    assert np.array_equal(again.route.layer.lidar_mask(), layer.lidar_mask())
+    assert np.allclose(again.route.layer.lidar.l, layer.lidar.l)
