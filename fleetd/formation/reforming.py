@@ -125,6 +125,33 @@ def _obstacle_clearance(points: np.ndarray, obstacles: list[np.ndarray]) -> np.n
     return out
 
 
+class _Contacts:
+    """Collisions (pairs whose centres came closer than 2R, each pair once per contact) and the
+    least separation, over the positions of a simulated re-form."""
+
+    def __init__(self, pos: np.ndarray, radius_m: float):
+        n = len(pos)
+        self.radius_m = radius_m
+        self._touching = np.zeros((n, n), bool)
+        self._pairs: set[tuple[int, int]] = set()
+        self._iu = np.triu_indices(n, 1)
+        self.min_separation_m = _min_pairwise(pos)
+
+    def see(self, pos: np.ndarray) -> None:
+        if len(pos) < 2:
+            return
+        sep = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        self.min_separation_m = min(self.min_separation_m, float(sep[self._iu].min()))
+        now = sep < 2 * self.radius_m
+        for a, b in zip(*np.nonzero(np.triu(now & ~self._touching, 1))):
+            self._pairs.add((int(a), int(b)))
+        self._touching = now
+
+    @property
+    def collisions(self) -> int:
+        return len(self._pairs)
+
+
 def yield_waits(positions, goals, safety_m: float, yielder: dict[tuple[int, int], int]) -> np.ndarray:
     """The thesis's step ⑤ for one instant: which robots wait.  For each pair within ``safety_m``
     the one nearer its own goal waits until the two are farther apart again; ``yielder`` holds
@@ -163,17 +190,14 @@ def simulate_yield(starts, goals_assigned, params: ReformParams, obstacles: list
     obs = [np.asarray(o, float) for o in (obstacles or [])]
     n = len(pos)
     v, d, dstar = params.speed_mps, params.safety_m, params.goal_tol_m
-    touching = np.zeros((n, n), bool)
     yielder: dict[tuple[int, int], int] = {}   # pair within d -> the robot that gives way
-    collided_pairs: set[tuple[int, int]] = set()
-    min_sep = _min_pairwise(pos)
+    contacts = _Contacts(pos, params.radius_m)
     t, still_for = 0.0, 0.0
-    iu = np.triu_indices(n, 1)
     while t < params.max_time_s:
         to_goal = np.linalg.norm(goal - pos, axis=1)
         active = to_goal > dstar
         if not active.any():
-            return ReformResult("yield", t, True, len(collided_pairs), False, min_sep, np.arange(n))
+            return ReformResult("yield", t, True, contacts.collisions, False, contacts.min_separation_m, np.arange(n))
         waits = yield_waits(pos, goal, d, yielder)
         step = np.minimum(v * params.dt_s, to_goal)
         direction = (goal - pos) / np.maximum(to_goal, 1e-12)[:, None]
@@ -184,16 +208,10 @@ def simulate_yield(starts, goals_assigned, params: ReformParams, obstacles: list
         pos = np.where(moving[:, None], nxt, pos)
         t += params.dt_s
         still_for = 0.0 if moving.any() else still_for + params.dt_s
-        if n > 1:
-            sep = np.linalg.norm(pos[:, None] - pos[None], axis=2)
-            min_sep = min(min_sep, float(sep[iu].min()))
-            now = sep < 2 * params.radius_m
-            for a, b in zip(*np.nonzero(np.triu(now & ~touching, 1))):
-                collided_pairs.add((int(a), int(b)))
-            touching = now
+        contacts.see(pos)
         if still_for >= params.deadlock_s:
-            return ReformResult("yield", t, False, len(collided_pairs), True, min_sep, np.arange(n))
-    return ReformResult("yield", params.max_time_s, False, len(collided_pairs), False, min_sep, np.arange(n))
+            return ReformResult("yield", t, False, contacts.collisions, True, contacts.min_separation_m, np.arange(n))
+    return ReformResult("yield", params.max_time_s, False, contacts.collisions, False, contacts.min_separation_m, np.arange(n))
 
 
 # Headings tried after the direct one, radians off the line to the slot (the fan of `guarded_steps`).
@@ -257,31 +275,22 @@ def simulate_guarded(starts, goals_assigned, params: ReformParams, fixed=None, o
     fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
     obs = [np.asarray(o, float) for o in (obstacles or [])]
     clearance = (lambda p: _obstacle_clearance(p, obs)) if obs else None
-    touching = np.zeros((n, n), bool)
-    collided_pairs: set[tuple[int, int]] = set()
-    min_sep = _min_pairwise(pos)
+    contacts = _Contacts(pos, params.radius_m)
     t, still_for = 0.0, 0.0
-    iu = np.triu_indices(n, 1)
     while t < params.max_time_s:
         arrived = np.linalg.norm(goal - pos, axis=1) <= params.goal_tol_m
         if (arrived | fixed).all():
-            return ReformResult("guarded", t, True, len(collided_pairs), False, min_sep, np.arange(n))
+            return ReformResult("guarded", t, True, contacts.collisions, False, contacts.min_separation_m, np.arange(n))
         nxt = guarded_steps(pos, goal, params.speed_mps * params.dt_s, params.safety_m, fixed | arrived, clearance,
                             params.safety_m, params.standing_m)
         moved = bool((np.abs(nxt - pos) > 1e-12).any())
         pos = nxt
         t += params.dt_s
         still_for = 0.0 if moved else still_for + params.dt_s
-        if n > 1:
-            sep = np.linalg.norm(pos[:, None] - pos[None], axis=2)
-            min_sep = min(min_sep, float(sep[iu].min()))
-            now = sep < 2 * params.radius_m
-            for a, b in zip(*np.nonzero(np.triu(now & ~touching, 1))):
-                collided_pairs.add((int(a), int(b)))
-            touching = now
+        contacts.see(pos)
         if still_for >= params.deadlock_s:
-            return ReformResult("guarded", t, False, len(collided_pairs), True, min_sep, np.arange(n))
-    return ReformResult("guarded", params.max_time_s, False, len(collided_pairs), False, min_sep, np.arange(n))
+            return ReformResult("guarded", t, False, contacts.collisions, True, contacts.min_separation_m, np.arange(n))
+    return ReformResult("guarded", params.max_time_s, False, contacts.collisions, False, contacts.min_separation_m, np.arange(n))
 
 
 def plan_reform(positions, slots, params: ReformParams, mode: str = "capt",
