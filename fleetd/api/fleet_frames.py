@@ -17,13 +17,14 @@ class FleetFrames:
     def __init__(self, rt: StationRuntime):
         self.rt = rt
         self._lock = threading.Lock()
-        self._tick = -1
+        self._tick: tuple[int, int] | None = None
         self._json = ""
         self.built = 0            # bodies built (one per step at most, however many readers)
 
     def json(self) -> str:
         with self._lock:
-            tick = self.rt.ticks
+            # a new step, or news between steps (an event: a collision, an operator's command)
+            tick = (self.rt.ticks, self.rt.station.events.last_seq)
             if tick != self._tick or not self._json:
                 with self.rt.lock:
                     view = fleet_view(self.rt)

@@ -7,7 +7,7 @@ robot's id, role, start pose and limits.
 from __future__ import annotations
 
 from agents.config.bus import BusConfig
-from agents.config import AgentConfig, ControlConfig, InitialPose, LimitsConfig
+from agents.config import AgentConfig, ControlConfig, InitialPose, LimitsConfig, WatchdogConfig
 from agents.config.loading import ConfigError, parse_config
 from fleetd.config import CameraConfig, StationConfig
 from sim_backends.config.scenario import RobotSpec, Scenario
@@ -69,9 +69,15 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
     return parse_config(raw, StationConfig, source=f"scenario {scenario.scenario.name}")
 
 
-def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None = None, clock: str = "sim") -> AgentConfig:
+def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None = None, clock: str = "sim",
+                     speed_factor: float = 1.0) -> AgentConfig:
+    """The agent's config for a scenario's robot.  At ``speed_factor`` times real time the latch
+    after a lost station (``watchdog.latch_after_s``, 1 s) is one second of the wall clock, not
+    of simulated time: a busy machine's scheduling stall does not speed up with the simulation,
+    and at 4x a quarter-second stall of fleetd had held the group for the operator."""
     x, y, yaw = robot.pose
-    return AgentConfig(
+    watchdog = WatchdogConfig(latch_after_s=WatchdogConfig().latch_after_s * max(1.0, speed_factor))
+    return AgentConfig(watchdog=watchdog,
         robot_id=robot.id, role=robot.role, clock=clock, bus=bus or BusConfig(),
         initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
         limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps,

@@ -107,7 +107,7 @@ class Stack:
         (self.run_dir / "fleetd.toml").write_text(tomli_w.dumps(_dump(st)))
         (self.run_dir / "sim-bus.toml").write_text(tomli_w.dumps({"bus": _dump(self.bus_for("sim"))}))
         for robot in self.scenario.robots:
-            cfg = agent_config_for(self.scenario, robot, self.bus_for(robot.id), clock="sim")
+            cfg = agent_config_for(self.scenario, robot, self.bus_for(robot.id), clock="sim", speed_factor=self.speed)
             (self.run_dir / f"agent-{robot.id}.toml").write_text(tomli_w.dumps(_dump(cfg)))
 
     def commands(self) -> dict[str, list[str]]:
