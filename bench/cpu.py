@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import psutil
+import tomli_w
 
 from agents.config.bus import BusConfig
 
@@ -47,8 +48,10 @@ def agent_cpu(seconds: float = 20.0) -> list[dict]:
         try:
             stack.wait_online()
             stack.start_mission()
-            floor = subprocess.Popen([sys.executable, "-m", "bench.floor_agent", stack.fleet, "r2",
-                                      f"tcp/127.0.0.1:{_port()}", *stack.endpoints.values()])
+            floor_bus = Path(tmp) / "floor-bus.toml"
+            floor_bus.write_text(tomli_w.dumps({"bus": stack.bus_for("observer", listen=f"tcp/127.0.0.1:{_port()}")
+                                                .model_dump(mode="json", exclude_none=True)}))
+            floor = subprocess.Popen([sys.executable, "-m", "bench.floor_agent", "r2", str(floor_bus)])
             time.sleep(3)   # let the mission get under way
             procs = {n: psutil.Process(p.pid) for n, p in stack.procs.items()}
             procs["floor"] = psutil.Process(floor.pid)

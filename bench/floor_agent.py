@@ -3,7 +3,8 @@ mechanism: queued inboxes drained each tick, a callback for the clock and group
 commands) and publication rate (state and velocity each tick) but no logic (no fusion,
 automaton, control).  Reference for the agent's CPU figure.
 
-``python -m bench.floor_agent FLEET ROBOT_ID LISTEN CONNECT...``
+``python -m bench.floor_agent ROBOT_ID BUS_TOML`` (a file with the ``[bus]`` table to join
+with: on a secured stack, the ``observer``'s certificate).
 """
 from __future__ import annotations
 
@@ -13,16 +14,18 @@ import threading
 
 import zenoh
 
-from agents.config.bus import BusConfig
+from agents.config.loading import load_config
+from sim_backends.config.scenario import SimBusFile
 
 from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
 
 
 def main() -> None:
-    fleet, rid, listen, *connect = sys.argv[1:]
-    bus = Bus(BusConfig(fleet=fleet, listen=(listen,), connect=tuple(connect)))
-    keys = FleetKeys(fleet)
+    rid, bus_file = sys.argv[1:3]
+    cfg = load_config(bus_file, SimBusFile).bus
+    bus = Bus(cfg)
+    keys = FleetKeys(cfg.fleet)
     inboxes = [bus.session.declare_subscriber(key, zenoh.handlers.RingChannel(64)) for key in (keys.sim_sensor(rid, "odom"), keys.sim_sensor(rid, "gps"),
                                                 keys.sim_sensor(rid, "scan"), keys.robot_cmd(rid),
                                                 keys.station_heartbeat)]
