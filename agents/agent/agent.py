@@ -55,10 +55,7 @@ class AgentOutput:
 class Agent:
     def __init__(self, cfg: AgentConfig):
         self.cfg = cfg
-        p = cfg.initial_pose
-        fusion = cfg.fusion.params()
-        estimator = PoseEkf if fusion.estimator == "ekf" else PoseFusion
-        self.fusion = estimator(Pose(p.x_m, p.y_m, p.yaw_rad), fusion)
+        self.fusion = self._new_fusion()
         self._dwa = cfg.control.dwa.params()
         self.automaton = RobotAutomaton()
         self._track = make_controller(cfg.control.track, **cfg.control.track_gains)
@@ -191,10 +188,13 @@ class Agent:
         self._lost_since = now
         self._peers.clear()
         self._odom, self._scan, self._gnss_unsent = None, None, None
-        p = self.cfg.initial_pose
-        fusion = self.cfg.fusion.params()
-        estimator = PoseEkf if fusion.estimator == "ekf" else PoseFusion
-        self.fusion = estimator(Pose(p.x_m, p.y_m, p.yaw_rad), fusion)
+        self.fusion = self._new_fusion()
+
+    def _new_fusion(self):
+        """The configured localisation filter (S11's or the EKF), at the initial pose."""
+        p, params = self.cfg.initial_pose, self.cfg.fusion.params()
+        estimator = PoseEkf if params.estimator == "ekf" else PoseFusion
+        return estimator(Pose(p.x_m, p.y_m, p.yaw_rad), params)
 
     # -- the loop --
     def step(self, now: float, readings: SensorReadings, dropped: int = 0) -> AgentOutput:

@@ -57,7 +57,6 @@ def create_app(rt: StationRuntime) -> FastAPI:
         return _error(409, "not_allowed_in_state", str(exc), state=exc.state.value)
 
     frames = FleetFrames(rt)
-    app.state.fleet_frames = frames
 
     @api.get("/fleet", response_model=FleetOut, summary="The whole picture (built once per station step, shared).")
     def get_fleet():
