@@ -40,7 +40,7 @@ def map_view(svc: MapService, now_s: float, drone_link: str | None) -> MapOut:
     t = svc.timings
     growing, why = svc.growth(now_s, drone_link)
     out = MapOut(
-        growing=growing, not_growing_because=why, last_placed_s=svc.last_placed_s,
+        growing=growing, not_growing_because=why, restored=svc.restored, last_placed_s=svc.last_placed_s,
         available=layers is not None, version=svc.version, stamp_s=layers.stamp_s if layers else None,
         frames=MapFramesOut(received=st["frames"], seeded=st["seeded"], registered=st["registered"],
                             rejected=st["rejected"], rejected_by_reason=st["rejected_by_reason"],

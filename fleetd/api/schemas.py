@@ -209,6 +209,8 @@ class MapOut(BaseModel):
     growing: bool = Field(default=False, description="frames are being placed (the drone is there and seeing); "
                                                      "false: the mission goes on on the last map")
     not_growing_because: str | None = None
+    restored: bool = Field(default=False, description="the map was taken back from the station's data directory "
+                                                      "at start (a restarted fleetd)")
     last_placed_s: float | None = Field(default=None, description="frame time of the newest frame placed")
     stamp_s: float | None = Field(default=None, description="frame time of the current layers")
     version: int

@@ -73,13 +73,18 @@ class Mosaic:
         self.tiles: dict[tuple[int, int], Tile] = {}
         self.frames_blended = 0
 
-    def _pack(self, tile: Tile) -> None:
-        acc = tile.acc
+    def _encode(self, acc: np.ndarray) -> bytes:
+        """A tile's accumulators as the PNG of (B, G, R, weight / max_weight * 255) in 8 bits."""
         w = acc[..., 3]
         colour = acc[..., :3] / np.maximum(w, 1e-6)[..., None]
         q = np.dstack([colour, w * (255.0 / self.max_weight)])
         ok, buf = cv2.imencode(".png", np.clip(q + 0.5, 0, 255).astype(np.uint8), [cv2.IMWRITE_PNG_COMPRESSION, 1])
-        tile.packed, tile.acc = buf.tobytes(), None
+        if not ok:
+            raise ValueError("PNG encoding of a mosaic tile failed")
+        return buf.tobytes()
+
+    def _pack(self, tile: Tile) -> None:
+        tile.packed, tile.acc = self._encode(tile.acc), None
 
     def _acc(self, tile: Tile) -> np.ndarray:
         """The tile's float accumulators (unpacked from its cold form when needed)."""
@@ -132,6 +137,23 @@ class Mosaic:
                 touched += 1
         self._cool_down()
         return touched
+
+    # -- keeping -------------------------------------------------------------------------
+    def changed_since(self, frames_blended: int) -> list[tuple[int, int]]:
+        """Keys (tu, tv) of the tiles blended into after the ``frames_blended``-th frame."""
+        return [k for k, t in self.tiles.items() if t.updated > frames_blended]
+
+    def tile_png(self, key: tuple[int, int]) -> bytes:
+        """Tile ``key`` in its 8-bit PNG form (the cold form; a hot tile stays hot)."""
+        tile = self.tiles[key]
+        return tile.packed if tile.acc is None else self._encode(tile.acc)
+
+    def load_tile(self, key: tuple[int, int], png: bytes, updated: int = 0) -> None:
+        """Put back a tile kept by `tile_png` (cold); raises ValueError if ``png`` is not such a tile."""
+        q = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_UNCHANGED)
+        if q is None or q.shape != (self.tile_px, self.tile_px, 4) or q.dtype != np.uint8:
+            raise ValueError(f"tile {key} is not a {self.tile_px}x{self.tile_px} BGRA PNG")
+        self.tiles[key] = Tile(None, updated, bytes(png))
 
     # -- reading -------------------------------------------------------------------------
     def extent_px(self) -> tuple[int, int, int, int] | None:

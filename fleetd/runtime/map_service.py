@@ -8,6 +8,10 @@ newest `MapLayers`, which are immutable, so readers never wait for a frame.  Aft
 re-derivation, when ``mapping.tie.period_s`` has passed, `tie_to_slam` matches the leader's
 SLAM map on it (S5) and ties the map to the robots' world from the next layers on.
 
+With a `MissionStore`, the map outlives the process: after each re-derivation (at most every
+``KEEP_PERIOD_S`` of wall time) the tiles blended into since the last save and the builder's
+state are written to it, and a new service starts from what it kept.
+
 The frame source keeps only the newest few frames: when the machine is slower than the
 camera, or the camera faster than ``max_frame_hz``, old frames are skipped rather than
 queued (the map stays current and the station keeps its CPU for the fleet).
@@ -28,10 +32,13 @@ from fleetd.perception.camera_model import CameraModel
 from fleetd.frames import Frame, FrameSource
 from fleetd.mapping.map_tie import MapTie, TieOutcome
 from fleetd.mapping.occupancy import OccupancyGrid
+from fleetd.runtime.mission_store import MissionStore
 from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.map_builder import FramePlacement, MapBuilder, MapLayers
 
 log = logging.getLogger(__name__)
+
+KEEP_PERIOD_S = 2.0        # wall seconds between two saves of the map at most
 
 
 @dataclass
@@ -62,9 +69,10 @@ class MapService:
     def __init__(self, cfg: StationConfig, source: FrameSource,
                  on_placement: Callable[[Frame, FramePlacement], None] | None = None,
                  robots_xy: Callable[[], list[tuple[float, float]]] | None = None,
-                 on_layers: Callable[[MapLayers], None] | None = None):
+                 on_layers: Callable[[MapLayers], None] | None = None, store: MissionStore | None = None):
         """``robots_xy`` says where the robots report themselves (world metres), to keep them out of the map;
-        ``on_layers`` receives each re-derived map (obstacles, occupancy) on the map thread."""
+        ``on_layers`` receives each re-derived map (obstacles, occupancy) on the map thread; ``store`` keeps
+        the map across restarts (and gives back the one kept by the last run)."""
         camera = None
         if cfg.drone is not None:
             c = cfg.drone.camera
@@ -86,12 +94,59 @@ class MapService:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.last_placed_s: float | None = None    # frame time of the newest frame placed in the map
+        self.store = store
+        self.restored = False                      # the map was taken back from the store at start
+        self._kept_blended = 0                     # the mosaic's frame count at the last save
+        self._kept_at = -float("inf")
+        if store is not None:
+            self._restore()
+
+    # -- keeping -------------------------------------------------------------------------
+    def _restore(self) -> None:
+        kept = self.store.load_map()
+        if kept is None:
+            return
+        state, tiles = kept
+        try:
+            self.builder.restore(state["builder"], tiles)
+            stamp_s, version = float(state["stamp_s"]), int(state["version"])
+        except (ValueError, KeyError, TypeError) as exc:
+            log.warning("the drone map kept in %s is not used: %s", self.store.path, exc)
+            self.store.forget_map()
+            return
+        self._kept_blended = self.builder.mosaic.frames_blended
+        self.layers, self.version, self.restored = self.builder.layers(stamp_s), version, True
+        log.info("the drone map is restored from %s: %d tiles, %d frames", self.store.path, len(tiles),
+                 self.frames_used)
+
+    def keep(self, force: bool = False) -> None:
+        """Save the tiles blended into since the last save and the builder's state (at most every
+        ``KEEP_PERIOD_S`` unless ``force``); a failure is logged, the map goes on."""
+        wall = time.monotonic()
+        if self.store is None or (not force and wall - self._kept_at < KEEP_PERIOD_S):
+            return
+        with self._lock:
+            blended = self.builder.mosaic.frames_blended
+            if blended == self._kept_blended:
+                return
+            mosaic = self.builder.mosaic
+            tiles = {k: mosaic.tile_png(k) for k in mosaic.changed_since(self._kept_blended)}
+            state = {"builder": self.builder.state(), "version": self.version,
+                     "stamp_s": self.layers.stamp_s if self.layers is not None else 0.0}
+        try:
+            self.store.save_map(state, tiles)
+        except Exception as exc:            # a full disk must not stop the map
+            log.error("could not keep the drone map in %s: %s", self.store.path, exc)
+            return
+        self._kept_blended, self._kept_at = blended, wall
 
     def growth(self, now_s: float, drone_link: str | None) -> tuple[bool, str | None]:
         """Whether the map is growing now, and if not, why (the mission goes on on the last map)."""
         if drone_link == "lost":
             return False, "the drone's link is lost: the map is the last one built"
         if self.last_placed_s is None:
+            if self.restored:
+                return False, "the map was restored after a restart: no frame placed since"
             return False, "no frame placed yet"
         quiet = now_s - self.last_placed_s
         if quiet > self.cfg.growing_within_s:
@@ -110,6 +165,7 @@ class MapService:
         self.timings.add_frame((time.perf_counter() - t0) * 1000.0)
         if placement.status != "rejected" and frame.stamp_s - self._layers_at >= self.cfg.layers_period_s:
             self.refresh_layers(frame.stamp_s)
+            self.keep()
         if placement.status == "rejected":
             log.debug("frame %d rejected: %s", frame.seq, placement.reason)
         if self.on_placement is not None:
@@ -190,6 +246,7 @@ class MapService:
         if self._thread is not None:
             self._thread.join(timeout=3.0)
         self.source.close()
+        self.keep(force=True)
 
     # -- reading -------------------------------------------------------------------------
     @property

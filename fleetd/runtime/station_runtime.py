@@ -66,7 +66,7 @@ class StationRuntime:
             from fleetd.runtime.map_service import MapService
 
             self.map = MapService(cfg, self._frame_source(cfg), self._on_placement, self._robot_positions,
-                                  self._on_map_layers)
+                                  self._on_map_layers, self.store)
 
     def _on_map_layers(self, layers) -> None:
         """The drone map's obstacles go into the planning layer (routes through them are re-planned);

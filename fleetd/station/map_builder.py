@@ -203,6 +203,50 @@ class MapBuilder:
         """The survey -> world transform from now on (S5's answer); the next layers use it."""
         self.tie = tie
 
+    # -- keeping (the station survives its restart) -----------------------------------------
+    def state(self) -> dict:
+        """What the builder knows besides the mosaic's tiles, as JSON-able values: the grid it was built
+        on, the georeference fit and the tie, the placement chain's variances, the counts."""
+        prev = self._prev_work_to_px
+        return {"res_m": self.cfg.res_m, "tile_px": self.mosaic.tile_px, "anchor_m": [self.grid.x_ref, self.grid.y_ref],
+                "frames_blended": self.mosaic.frames_blended,
+                "fit": [self.fit.sum_dx, self.fit.sum_dy, self.fit.count],
+                "georef": [self.georef.theta_rad, self.georef.tx_m, self.georef.ty_m],
+                "tie": [self.tie.theta_rad, self.tie.tx_m, self.tie.ty_m, self.tie.scale],
+                "chain_var": [self._chain_var, self._chain_var_yaw],
+                "prev_work_to_px": None if prev is None else prev.tolist(),
+                "stats": {"frames": self.stats.frames, "seeded": self.stats.seeded, "registered": self.stats.registered,
+                          "rejected": dict(self.stats.rejected), "markers_seen": self.stats.markers_seen}}
+
+    def restore(self, state: dict, tiles: dict[tuple[int, int], bytes]) -> None:
+        """Take back a `state` and the mosaic's tiles (``Mosaic.tile_png``).  Raises ValueError, and
+        keeps what it had, when they were built on another grid (``mapping.res_m``, ``tile_px``, the
+        world's corner) or do not read back."""
+        try:
+            grid = (float(state["res_m"]), int(state["tile_px"]), tuple(float(v) for v in state["anchor_m"]))
+            if grid != (self.cfg.res_m, self.mosaic.tile_px, (self.grid.x_ref, self.grid.y_ref)):
+                raise ValueError(f"the kept mosaic was built at {grid[0]} m/px, {grid[1]} px tiles, corner {grid[2]}; "
+                                 f"this station maps at {self.cfg.res_m} m/px, {self.mosaic.tile_px} px tiles, "
+                                 f"corner {(self.grid.x_ref, self.grid.y_ref)}")
+            mosaic = Mosaic(self.grid, self.mosaic.tile_px, self.cfg.max_weight, self.cfg.max_hot_tiles)
+            for key, png in tiles.items():
+                mosaic.load_tile(key, png)
+            mosaic.frames_blended = int(state["frames_blended"])
+            dx, dy, n = state["fit"]
+            fit = GeoreferenceFit(float(dx), float(dy), int(n))
+            georef = Rigid2D(*(float(v) for v in state["georef"]))
+            tie = Similarity2D(*(float(v) for v in state["tie"]))
+            chain_var, chain_var_yaw = (float(v) for v in state["chain_var"])
+            prev = state["prev_work_to_px"]
+            prev = None if prev is None else np.array(prev, float).reshape(3, 3)
+            st = state["stats"]
+            stats = MapStats(int(st["frames"]), int(st["seeded"]), int(st["registered"]),
+                             Counter({str(k): int(v) for k, v in st["rejected"].items()}), int(st["markers_seen"]))
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise ValueError(f"the kept map state does not read back: {exc!r}") from exc
+        self.mosaic, self.fit, self.georef, self.tie, self.stats = mosaic, fit, georef, tie, stats
+        self._chain_var, self._chain_var_yaw, self._prev_work_to_px = chain_var, chain_var_yaw, prev
+
     # -- frames --------------------------------------------------------------------------
     def add_frame(self, frame: Frame, robots_xy: Sequence[tuple[float, float]] = ()) -> FramePlacement:
         """Place, register and blend one frame.  ``robots_xy`` are where the robots are believed to be

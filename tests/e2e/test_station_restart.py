@@ -2,7 +2,10 @@
 and no transitions.  Now it restores the mission from its data directory and holds the group in
 `stop`; the agents, held after losing the station for long (`await_release`), stay still until
 the operator resumes; then the group finishes the mission."""
+import json
 import signal
+import sqlite3
+import urllib.request
 
 import pytest
 
@@ -43,6 +46,46 @@ def test_a_restarted_fleetd_restores_the_mission_and_waits_for_the_operator(stac
         return fleet["coordinator_state"] == "initial" and fleet["mission"]["goals_reached"] == len(before["goals"])
     wait_for(finished, stack.scenario.scenario.time_limit_s / stack.speed + 60, "the mission to finish", poll_s=0.5)
     assert not observer.collisions and all(observer.states.get(r) for r in ids)
+
+
+def kept_map_frames(stack) -> int:
+    """Frames in the drone map as fleetd last wrote it to its data directory (read-only, beside it)."""
+    path = stack.run_dir / "data" / "mission.sqlite"
+    if not path.exists():
+        return 0
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        row = db.execute("SELECT state FROM map_state").fetchone()
+    except sqlite3.OperationalError:       # fleetd has not made the table yet
+        row = None
+    finally:
+        db.close()
+    if row is None:
+        return 0
+    stats = json.loads(row[0])["builder"]["stats"]
+    return stats["seeded"] + stats["registered"]
+
+
+@pytest.mark.with_drone
+def test_a_restarted_fleetd_serves_the_drone_map_it_had(stack):
+    """Killed while the drone maps, fleetd comes back with the mosaic it had kept, before any new
+    frame: the same frames, tiles and obstacles, and says the map was restored."""
+    stack.wait_online(timeout_s=60)
+    wait_for(lambda: stack.request("GET", "/drone")[1].get("link") == "connected", 30, "the drone's link", poll_s=0.3)
+    status, body = stack.request("POST", "/drone/escort", {"arm_and_takeoff": True})
+    assert status == 200, body
+    wait_for(lambda: kept_map_frames(stack) >= 5, 180, "five frames in the map fleetd keeps", poll_s=0.5)
+    kept = kept_map_frames(stack)
+    stack.kill("fleetd", signal.SIGKILL)
+    stack.start(["fleetd"])
+    stack.wait_online(timeout_s=60)
+    _, after = stack.request("GET", "/map")
+    assert after["available"] and after["restored"], after
+    assert after["frames"]["seeded"] + after["frames"]["registered"] >= kept
+    assert after["tiles"] > 0 and after["mosaic"]["width_px"] > 0
+    req = urllib.request.Request(stack.api + "/map/mosaic.png", headers={"Authorization": f"Bearer {stack.token}"})
+    with urllib.request.urlopen(req, timeout=10) as resp:
+        assert resp.status == 200 and resp.read(8) == b"\x89PNG\r\n\x1a\n"
 
 
 def test_a_restarted_simulator_freezes_nobody(stack, observer):

@@ -33,11 +33,16 @@ def flight():
     return frames[:10], cam
 
 
+def mapping_station(bus_mesh, **extra) -> StationConfig:
+    """A station on the test's bus mapping the default scenario's world, a new map every frame."""
+    return StationConfig.model_validate({
+        "bus": bus_mesh.config().model_dump(), "map": {"bounds_m": list(SCENARIO.world.bounds_m)},
+        "mapping": {"layers_period_s": 0.0, "pose_std_m": 0.1, "yaw_std_deg": 0.3}, **extra})
+
+
 @pytest.fixture
 def station(bus_mesh):
-    cfg = StationConfig.model_validate({
-        "bus": bus_mesh.config().model_dump(), "map": {"bounds_m": list(SCENARIO.world.bounds_m)},
-        "mapping": {"layers_period_s": 0.0, "pose_std_m": 0.1, "yaw_std_deg": 0.3}})
+    cfg = mapping_station(bus_mesh)
     rt = StationRuntime(cfg)
     rt.start()
     peer = bus_mesh()
@@ -134,9 +139,7 @@ def test_obstacles_the_drone_maps_block_planning(bus_mesh, flight):
     """The station is told of no obstacle; the drone's frames show three.  Once the map is derived
     they are in the planning grid: a goal on one is refused naming the drone map."""
     frames, cam = flight
-    cfg = StationConfig.model_validate({
-        "bus": bus_mesh.config().model_dump(), "map": {"bounds_m": list(SCENARIO.world.bounds_m)},
-        "planner": "jump_point", "mapping": {"layers_period_s": 0.0, "pose_std_m": 0.1, "yaw_std_deg": 0.3}})
+    cfg = mapping_station(bus_mesh, planner="jump_point")
     rt = StationRuntime(cfg)
     rt.start()
     peer = bus_mesh()
@@ -183,3 +186,53 @@ def test_the_map_to_map_transform_is_served(station):
     assert rt.map.builder.tie == outcome.tie                       # the map's next layers use it
     # not due again before mapping.tie.period_s of frame time
     assert rt.map.tie_to_slam(drone_layers(pair.boxes, survey), lambda keyframes: pair.local) is None
+
+
+def test_the_drone_map_survives_a_station_restart(bus_mesh, flight):
+    """Issue 13 part 6: the mosaic, its georeference and its obstacles are kept in the data directory;
+    a new fleetd serves the same map at once (no drone needed) and says it was restored."""
+    frames, cam = flight
+    cfg = mapping_station(bus_mesh)
+    rt = StationRuntime(cfg)
+    rt.start()
+    peer = bus_mesh()
+    client = api_client(rt)
+    try:
+        assert client.get("/api/v1/map").json()["restored"] is False
+        time.sleep(0.5)
+        for k, f in enumerate(frames[:6]):
+            send_frame(peer, k, f, cam)
+            wait_for(lambda: rt.map.stats()["frames"] >= k + 1, 20, f"frame {k} processed")
+        before = client.get("/api/v1/map").json()
+        png_before = client.get("/api/v1/map/mosaic.png").content
+        obstacles_before = client.get("/api/v1/map/obstacles").json()["obstacles"]
+    finally:
+        client.close()
+        rt.close()
+    assert before["available"] and before["frames"]["registered"] == 5
+    rt = StationRuntime(cfg)          # the same data directory: the test's HOME
+    client = api_client(rt)
+    try:
+        after = client.get("/api/v1/map").json()
+        assert after["available"] and after["restored"] and after["version"] == before["version"]
+        assert after["frames"] == before["frames"] and after["tiles"] == before["tiles"]
+        assert after["mosaic"]["px_to_world"] == before["mosaic"]["px_to_world"]
+        assert after["growing"] is False and "restored" in after["not_growing_because"]
+        a = cv2.imdecode(np.frombuffer(png_before, np.uint8), cv2.IMREAD_UNCHANGED)
+        b = cv2.imdecode(np.frombuffer(client.get("/api/v1/map/mosaic.png").content, np.uint8), cv2.IMREAD_UNCHANGED)
+        assert a.shape == b.shape
+        both = (a[..., 3] > 0) & (b[..., 3] > 0)
+        assert both.sum() > 0.99 * (a[..., 3] > 0).sum()
+        assert np.abs(a[both].astype(int) - b[both].astype(int)).max() <= 1
+        assert len(client.get("/api/v1/map/obstacles").json()["obstacles"]) == len(obstacles_before)
+        # and it grows on from there
+        rt.start()
+        peer = bus_mesh()
+        time.sleep(0.5)
+        send_frame(peer, 6, frames[6], cam)
+        wait_for(lambda: rt.map.stats()["frames"] >= before["frames"]["received"] + 1, 20, "frame 6 processed")
+        grown = client.get("/api/v1/map").json()
+        assert grown["frames"]["registered"] == 6 and grown["version"] > before["version"]
+    finally:
+        client.close()
+        rt.close()

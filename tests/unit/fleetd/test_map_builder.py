@@ -14,8 +14,9 @@ import pytest
 from fleetd.config import MappingConfig
 from fleetd.perception.camera_model import ground_homography
 from fleetd.mapping.frame import Frame
-from fleetd.station.map_builder import MapBuilder
+from fleetd.station.map_builder import SEEN_WEIGHT, MapBuilder
 from fleetd.mapping.occupancy import FREE, OCCUPIED, UNKNOWN
+from fleetd.perception.obstacles import polygon_area
 from sim_backends.cli.survey_frames import PoseNoise, robot_marks, survey_frames
 from sim_backends.config.scenario import load_scenario
 from tests.conftest import raster_polygons
@@ -146,3 +147,64 @@ def test_frames_without_poses_chain_by_registration(shared_data):
     got = second.image_to_plane @ np.array([500.0, 400.0, 1.0])
     want = first_to_plane @ np.array([513.0, 608.0, 1.0])
     assert math.hypot(*(got[:2] / got[2] - want[:2])) < 5.0
+
+
+def kept(builder: MapBuilder) -> tuple[dict, dict]:
+    """What the station keeps of a builder (issue 13 part 6): its state and every tile's PNG, through JSON."""
+    import json
+
+    return json.loads(json.dumps(builder.state())), {k: builder.mosaic.tile_png(k) for k in builder.mosaic.tiles}
+
+
+def test_a_restored_builder_has_the_same_map_and_carries_on_as_the_original():
+    """The mosaic, georeference and counts survive a restart: the restored builder's layers match the
+    original's (tiles come back in 8 bits), and the next frames land where the original puts them."""
+    frames, cam = survey_frames(SCENARIO, 30.0, np.random.default_rng(7), PoseNoise())
+    cfg = MappingConfig(pose_std_m=0.3, yaw_std_deg=0.5)
+    original = MapBuilder(cfg, SCENARIO.world.bounds_m, cam)
+
+    def add(builder, k):
+        r = frames[k].reported
+        return builder.add_frame(Frame(k * 0.5, frames[k].image, r.x, r.y, r.z, r.yaw, seq=k, camera=cam))
+
+    for k in range(10):
+        add(original, k)
+    assert original.mosaic.hot_tiles > 0 and original.fit.count == 10
+    state, tiles = kept(original)
+    restored = MapBuilder(cfg, SCENARIO.world.bounds_m, cam)
+    restored.restore(state, tiles)
+    assert restored.georef == original.georef and restored.fit == original.fit and restored.tie == original.tie
+    assert restored.stats == original.stats and set(restored.mosaic.tiles) == set(original.mosaic.tiles)
+    a, b = original.layers(5.0), restored.layers(5.0)
+    assert np.array_equal(a.px_to_world, b.px_to_world) and a.seen.shape == b.seen.shape
+    # a tile's weight comes back in 8 bits (as a cold tile's does): pixels at the seen threshold may flip
+    _image, weight, _corner = original.mosaic.image()
+    flipped = a.seen != b.seen
+    assert np.abs(weight[flipped] - SEEN_WEIGHT).max() <= original.cfg.max_weight / 255
+    both = a.seen & b.seen
+    assert np.abs(a.image[both].astype(int) - b.image[both].astype(int)).max() <= 1
+    assert len(a.obstacles_m) == len(b.obstacles_m) > 0
+    assert a.occupancy.cells.shape == b.occupancy.cells.shape
+    assert (a.occupancy.cells != b.occupancy.cells).mean() < 0.005   # the same flips, at the edge
+    areas = sorted(polygon_area(p) for p in a.obstacles_m), sorted(polygon_area(p) for p in b.obstacles_m)
+    assert np.allclose(*areas, rtol=0.05), areas
+    for k in range(10, 14):
+        pa, pb = add(original, k), add(restored, k)
+        assert pa.status == pb.status == "registered"
+        centre = np.array([(cam.width_px - 1) / 2, (cam.height_px - 1) / 2, 1.0])
+        ca, cb = pa.image_to_world @ centre, pb.image_to_world @ centre
+        assert math.dist(ca[:2] / ca[2], cb[:2] / cb[2]) < 0.02        # 2 cm: a fifth of a mosaic pixel
+
+
+def test_a_map_kept_on_another_grid_is_refused_and_the_builder_keeps_its_own(sim_telemetry):
+    state, tiles = kept(sim_telemetry[2])
+    other = MapBuilder(MappingConfig(res_m=0.2), SCENARIO.world.bounds_m)
+    with pytest.raises(ValueError, match="0.1 m/px"):
+        other.restore(state, tiles)
+    assert not other.mosaic.tiles and other.stats.frames == 0
+    same = MapBuilder(sim_telemetry[2].cfg, SCENARIO.world.bounds_m)
+    with pytest.raises(ValueError, match="BGRA PNG"):
+        same.restore(state, {(0, 0): b"not a png"})
+    with pytest.raises(ValueError, match="does not read back"):
+        same.restore({k: v for k, v in state.items() if k != "fit"}, tiles)
+    assert not same.mosaic.tiles
