@@ -126,6 +126,14 @@ class MissionConfig(FrozenConfig):
     # robot, the leader included: the only one that never drove through the leader turned around).
     reform_mode: Literal["direct", "yield", "capt", "guarded"] = "guarded"
     reform_safety_m: float = Field(default=1.0, gt=0)
+    # At a goal where the way on turns by more than this from the leader's heading, the group
+    # re-forms round the leader facing the next goal before it moves on (180: never): kept rigid
+    # through a turn, the slots swing round the leader and a leader turned back drives through
+    # its own followers (experiments/turn_sweep.py).
+    reform_turn_deg: float = Field(default=60.0, ge=0, le=180)
+    # A re-form in which no follower has come nearer its slot for this long (simulated or wall s)
+    # ends with those short of their slots named (event reform_stalled); formation keeping goes on.
+    reform_stall_s: float = Field(default=15.0, gt=0)
 
     @field_validator("formation_preference")
     @classmethod

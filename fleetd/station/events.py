@@ -152,6 +152,35 @@ class PlanFailed(Event):
 
 
 @dataclass(frozen=True)
+class ReformStalled(Event):
+    """A re-form ended with ``robot_ids`` short of their slots: none had come nearer for ``stall_s``
+    (a slot behind an obstacle, a robot boxed in); keeping formation takes them the rest of the way."""
+
+    kind: ClassVar[str] = "reform_stalled"
+    level: ClassVar[str] = "warning"
+    robot_ids: tuple[str, ...]
+    stall_s: float
+
+    def summary(self) -> str:
+        return (f"re-form ended with {', '.join(self.robot_ids)} short of the slot: no progress for "
+                f"{self.stall_s:g} s; the group moves on")
+
+
+@dataclass(frozen=True)
+class TurnReform(Event):
+    """A goal reached, the way on turns by ``turn_deg`` (more than ``mission.reform_turn_deg``): the
+    group re-forms round the leader facing goal ``index`` before it moves on."""
+
+    kind: ClassVar[str] = "turn_reform"
+    index: int
+    goal: tuple[float, float]
+    turn_deg: float
+
+    def summary(self) -> str:
+        return f"the way to goal {self.index} {_pt(self.goal)} turns {self.turn_deg:.0f} deg: the group re-forms first"
+
+
+@dataclass(frozen=True)
 class FormationChosen(Event):
     """The group's shape changed; ``by`` is "operator" or "auto" (the room the choice saw, m)."""
 

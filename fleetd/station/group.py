@@ -149,9 +149,16 @@ class Group:
         self._record_errors(followers, slots)
         return slots
 
-    def reform_done(self, now: float) -> bool:
-        """CAPT's synchronised lines (if any) have arrived."""
-        return self.reform is not None and self.reform.finished(now)
+    def reform_done(self, followers: list[RobotRecord], now: float) -> tuple[bool, tuple[str, ...]]:
+        """Whether the re-form is over, and who is still short of its slot: over when CAPT's lines (if
+        any) have arrived and every follower is at its final slot, or when nobody has come nearer
+        its slot for ``mission.reform_stall_s`` (keeping formation takes the rest of the way)."""
+        if self.reform is None or not self.reform.finished(now):
+            return False, ()
+        here = {rec.robot_id: rec.xy for rec in followers}
+        stalled = self.reform.stalled(now, here, self.cfg.reform_stall_s)
+        short = self.reform.short_of_slot(here)
+        return not short or stalled, short
 
     def formation_slots(self, leader: RobotRecord, followers: list[RobotRecord], now: float,
                         reachable: Callable[[Point, Point, list[Point]], Point] | None = None) -> dict[str, Slot]:

@@ -36,6 +36,7 @@ from fleetd.formation.reforming import capt_condition, guarded_steps, obstacle_w
 
 Point = tuple[float, float]
 LEADER = "__leader__"      # guarded: the key of the leader's position in `ReformMotion.targets`
+PROGRESS_M = 0.05          # nearer its slot by this much is progress (`ReformMotion.stalled`)
 GUARD_HORIZON_S = 0.5      # guarded: how far ahead (in travel time) each follower's next point is
 STANDING_SHARE = 0.5       # guarded: a standing robot is kept 2R + this share of (safety_m - 2R) from
 
@@ -66,6 +67,8 @@ class ReformMotion:
         longest = float(np.linalg.norm(self.g - self.s, axis=1).max()) if self.ids else 0.0
         self.duration_s = longest / speed_mps if mode == "capt" else 0.0
         self._yielder: dict[tuple[int, int], int] = {}
+        self._least: np.ndarray | None = None     # each follower's least distance to its slot so far
+        self._progress_at = t0_s
 
     def _lines_clear(self) -> bool:
         """Every straight line from start to slot keeps ``obstacle_m`` from the obstacles (sampled every 0.1 m)."""
@@ -83,7 +86,33 @@ class ReformMotion:
         return min(1.0, max(0.0, (now_s - self.t0) / self.duration_s))
 
     def finished(self, now_s: float) -> bool:
+        """CAPT's synchronised lines (if any) have arrived."""
         return self.progress(now_s) >= 1.0
+
+    def arrived(self, positions: dict[str, Point]) -> bool:
+        """Every follower is within ``arrived_m`` of its final slot, where it reports itself.  (The
+        agents' ``at_slot`` is about the point they are sent: a follower told to hold, or sent the
+        next point of a guarded step, is at it long before it is at its slot.)"""
+        return not self.short_of_slot(positions)
+
+    def short_of_slot(self, positions: dict[str, Point]) -> tuple[str, ...]:
+        """The followers farther than ``arrived_m`` from their final slots."""
+        far = np.linalg.norm(self.g - self._here(positions), axis=1) > self.arrived_m
+        return tuple(rid for rid, f in zip(self.ids, far) if f)
+
+    def stalled(self, now_s: float, positions: dict[str, Point], stall_s: float) -> bool:
+        """No follower has come ``PROGRESS_M`` nearer its slot than it had been for ``stall_s``: the
+        rest of the way is left to keeping formation (a slot nobody can reach must not hold the group
+        for good).  Called each tick; it keeps each follower's least distance so far."""
+        d = np.linalg.norm(self.g - self._here(positions), axis=1)
+        if self._least is None or len(self._least) != len(d):
+            self._least, self._progress_at = d, now_s
+        elif (d < self._least - PROGRESS_M).any():
+            self._least, self._progress_at = np.minimum(self._least, d), now_s
+        return now_s - self._progress_at >= stall_s
+
+    def _here(self, positions: dict[str, Point]) -> np.ndarray:
+        return np.array([positions.get(rid, tuple(self.s[k])) for k, rid in enumerate(self.ids)], float).reshape(-1, 2)
 
     def targets(self, now_s: float, positions: dict[str, Point]) -> dict[str, Target]:
         out: dict[str, Target] = {}

@@ -54,7 +54,7 @@ from fleetd.mapping.map_tie import TieOutcome
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, goals_text
+from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, ReformStalled, TurnReform, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -413,8 +413,11 @@ class Station:
 
     def _reform(self, leader: RobotRecord, now: float) -> dict[str, Slot]:
         slots = self.group.reform_slots(leader, self.fleet.followers(), self.mission.current, now, self.route.seen())
-        if self.group.reform_done(now) and all(r.state.automaton is RobotAutomatonState.REFORMING and r.state.at_slot
-                                               for r in self.fleet.active()):
+        done, short = self.group.reform_done(self.fleet.followers(), now)
+        if done and all(r.state.automaton is RobotAutomatonState.REFORMING and (r.state.at_slot or r.robot_id in short)
+                        for r in self.fleet.active()):
+            if short:
+                self.events.record(ReformStalled(short, self.cfg.mission.reform_stall_s), now)
             self._fire(CI.SUCCESS_P, now)
         return slots
 
@@ -426,6 +429,11 @@ class Station:
             self.mission.advance(now)
             self.route.clear()
             goal = self.mission.current
+            turn = math.degrees(math.remainder(math.atan2(goal[1] - lp.y, goal[0] - lp.x) - lp.yaw, math.tau))
+            if abs(turn) > m.reform_turn_deg and lp.distance_to(*goal) > m.goal_tolerance_m:
+                self.events.record(TurnReform(self.mission.index, goal, round(turn, 1)), now)
+                self._fire(CI.TRANSFORMATION, now)
+                return self._reform(leader, now)
         if goal is None:   # goals replaced by an empty list mid-mission: hold here
             goal = (lp.x, lp.y)
         followers = self.fleet.followers()

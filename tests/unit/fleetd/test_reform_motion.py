@@ -101,3 +101,15 @@ def test_guarded_sends_followers_round_the_leader_not_through_it():
         if math.dist(here["a"], goals["a"]) < 0.25:
             break
     assert math.dist(here["a"], goals["a"]) < 0.25, here["a"]
+
+
+def test_a_re_form_has_arrived_only_when_every_follower_is_at_its_final_slot():
+    """A follower told to hold, or sent the next point of a guarded step, is at the point it is sent
+    (its agent says ``at_slot``) long before it is at its slot: that had ended re-forms early."""
+    goals = {"a": (4.0, 0.0), "b": (0.0, 3.0)}
+    for mode in ("guarded", "yield", "direct"):
+        rm = ReformMotion(mode, {"a": (0.0, 0.0), "b": (0.0, 1.0)}, goals, 0.0, 0.5, 1.0, 0.3)
+        assert rm.finished(0.0)                                     # no synchronised lines to wait for
+        assert not rm.arrived({"a": (0.0, 0.0), "b": (0.0, 1.0)})
+        assert not rm.arrived({"a": (4.0, 0.0), "b": (0.0, 2.5)})   # b 0.5 m short
+        assert rm.arrived({"a": (3.9, 0.1), "b": (0.1, 3.0)})       # within arrived_m (0.25 m)

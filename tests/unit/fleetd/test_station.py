@@ -214,12 +214,13 @@ def test_a_scan_is_dropped_while_a_robot_online_has_not_said_where_it_is():
 
 
 def form_up(st, t_step, t_report):
-    """Step the re-form at ``t_step``; every robot then reports at its slot, and the station moves on."""
-    targets = {c.robot_id: c.target for c in st.step(t_step).commands}
-    for rid, tg in targets.items():
+    """Step the re-form at ``t_step``; every robot then reports at its final slot (the leader at the
+    anchor it holds), and the station moves on."""
+    targets = {c.robot_id: (c.target.x_m, c.target.y_m) for c in st.step(t_step).commands}
+    targets.update(zip(st.group.reform.ids, map(tuple, st.group.reform.g)))
+    for rid, (x, y) in targets.items():
         role = RobotRole.LEADER if rid == "r1" else RobotRole.FOLLOWER
-        st.on_robot_state(state(rid, tg.x_m, tg.y_m, role=role, automaton=RA.REFORMING, at_slot=True, t=t_report),
-                          t_report)
+        st.on_robot_state(state(rid, x, y, role=role, automaton=RA.REFORMING, at_slot=True, t=t_report), t_report)
     st.step(t_report)
 
 
@@ -388,3 +389,82 @@ def test_the_lidars_local_map_comes_back_after_a_restart():
     again.restore(st.snapshot(), 0.0)
     assert np.array_equal(again.route.layer.lidar_mask(), layer.lidar_mask())
     assert np.allclose(again.route.layer.lidar.l, layer.lidar.l)
+
+
+def test_a_guarded_re_form_waits_for_every_follower_at_its_final_slot():
+    st = station_with_fleet()
+    st.set_goals([(10, 0)])
+    st.start(0.0)
+    out = st.step(0.1)
+    targets = {c.robot_id: c.target for c in out.commands}
+    # every follower reports at the point it was sent (half a second ahead, or where it holds)
+    for rid in ("r2", "r3", "r4"):
+        t = targets[rid]
+        st.on_robot_state(state(rid, t.x_m, t.y_m, automaton=RA.REFORMING, at_slot=True, t=0.2), 0.2)
+    st.on_robot_state(state("r1", 0, 0, role=RobotRole.LEADER, automaton=RA.REFORMING, at_slot=True, t=0.2), 0.2)
+    st.step(0.2)
+    assert st.coordinator.state is CS.REFORM
+    form_up(st, 0.3, 0.4)
+    assert st.coordinator.state is CS.KEEP_FORMATION
+
+
+def turn_at_first_goal(second_goal, reform_turn_deg=60.0):
+    """Form up facing goal (10, 0), reach it, and step once with ``second_goal`` next."""
+    cfg = CFG.model_copy(update={"mission": CFG.mission.model_copy(update={"reform_turn_deg": reform_turn_deg})})
+    st = station_with_fleet(cfg=cfg)
+    st.set_goals([(10, 0), second_goal])
+    st.start(0.0)
+    form_up(st, 0.1, 0.2)
+    st.step(0.25)
+    assert st.coordinator.state is CS.KEEP_FORMATION
+    st.on_robot_state(state("r1", 9.9, 0.0, role=RobotRole.LEADER, automaton=RA.FORMATION, v=0.5, t=0.3), 0.3)
+    return st, st.step(0.3)
+
+
+def test_a_sharp_turn_at_a_goal_re_forms_the_group_facing_the_next_goal():
+    """Kept rigid through a turn back, the wedge's slots swung round the leader and the leader drove
+    into its own followers (experiments/turn_sweep.py: 13 collisions in one run of ten robots)."""
+    from fleetd.station.events import TurnReform
+
+    st, out = turn_at_first_goal((0, 0))                            # straight back: 180 degrees
+    assert st.mission.index == 1 and st.coordinator.state is CS.REFORM
+    turn = st.events.of(TurnReform)[0].event
+    assert turn.index == 1 and abs(turn.turn_deg) == pytest.approx(180.0)
+    assert st.group.anchor.x == pytest.approx(9.9) and abs(st.group.anchor.yaw) == pytest.approx(math.pi)
+    leader = next(c for c in out.commands if c.robot_id == "r1")
+    assert (leader.target.x_m, leader.target.y_m) == pytest.approx((9.9, 0.0))   # the leader holds the anchor
+    assert all(c.mode is AutomatonInput.TRANSFORM for c in out.commands)
+    form_up(st, 0.35, 0.4)
+    assert st.coordinator.state is CS.KEEP_FORMATION                # and then it goes on
+
+
+@pytest.mark.parametrize("second_goal, limit", [((20, 5), 60.0), ((10, 10), 180.0)])
+def test_a_gentle_turn_or_a_turn_limit_of_180_keeps_formation(second_goal, limit):
+    from fleetd.station.events import TurnReform
+
+    st, _ = turn_at_first_goal(second_goal, limit)                  # 27 degrees; 90 with re-forming off
+    assert st.mission.index == 1 and st.coordinator.state is CS.KEEP_FORMATION
+    assert not st.events.of(TurnReform)
+
+
+def test_a_re_form_nobody_progresses_in_ends_after_the_stall_time_and_names_who_is_short():
+    from fleetd.station.events import ReformStalled
+
+    st = station_with_fleet()
+    st.set_goals([(10, 0)])
+    st.start(0.0)
+    st.step(0.1)
+    slots = dict(zip(st.group.reform.ids, map(tuple, st.group.reform.g)))
+    def report(t, r4_at):
+        st.on_robot_state(state("r1", 0, 0, role=RobotRole.LEADER, automaton=RA.REFORMING, at_slot=True, t=t), t)
+        for rid, (x, y) in slots.items():
+            at = r4_at if rid == "r4" else (x, y)
+            st.on_robot_state(state(rid, *at, automaton=RA.REFORMING, at_slot=True, t=t), t)
+        st.step(t)
+    stuck = (slots["r4"][0] - 3.0, slots["r4"][1])                     # r4 held 3 m short (a rock, say)
+    for k in range(1, 20):
+        report(0.1 + k, (stuck[0] - 0.5 + 0.1 * (k % 2), stuck[1]))    # it fidgets but comes no nearer
+        if k < 16:
+            assert st.coordinator.state is CS.REFORM, k
+    assert st.coordinator.state is CS.KEEP_FORMATION
+    assert st.events.of(ReformStalled)[0].event.robot_ids == ("r4",)
