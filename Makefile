@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-dev
 LOG    := $(VENV)/install.log
 
-.PHONY: demo test bench install clean
+.PHONY: demo test bench install clean web web-check
 
 # The first run creates .venv and installs fleetd with its dependencies from wheels (about a
 # minute or two); pip's own output goes to .venv/install.log and is shown only if the install fails.
@@ -31,5 +31,19 @@ bench: $(STAMP)
 	@$(PY) -m pip install -e ".[bench]" >> $(LOG) 2>&1 || { tail -n 40 $(LOG); exit 1; }
 	$(PY) -m bench.run
 
+# The dashboard (web/, TypeScript): `make web` builds it into fleetd/dashboard/static, which is
+# committed (a station installed from the wheel needs no Node.js); `make web-check` type-checks the
+# sources and fails if the committed bundle is not their build.
+web/node_modules/.installed: web/package.json web/package-lock.json
+	cd web && npm ci --no-audit --no-fund
+	@touch $@
+
+web: web/node_modules/.installed
+	cd web && npx tsc --noEmit -p . && node build.mjs
+
+web-check: web/node_modules/.installed
+	cd web && npx tsc --noEmit -p . && rm -rf ../build/web-check && node build.mjs ../build/web-check
+	diff -r fleetd/dashboard/static build/web-check || { echo "fleetd/dashboard/static is not the build of web/src: run make web and commit it"; exit 1; }
+
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) runs .pytest_cache web/node_modules build/web-check

@@ -1,4 +1,4 @@
-"""The FastAPI application: REST under /api/v1, the state stream on /api/v1/stream.
+"""The FastAPI application: REST under /api/v1, the state stream on /api/v1/stream, the dashboard at /.
 
 Every error is JSON (`ErrorOut`) naming the problem: a bad field -> 422 with the field,
 a goal the map refuses -> 422 naming the point, an unknown robot -> 404, a command the
@@ -15,13 +15,15 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi_offline import FastAPIOffline
 
-from fleetd.api import drone_routes, formation_routes, map_routes
+from fleetd import dashboard
+from fleetd.api import drone_routes, formation_routes, map_routes, session_routes
 from fleetd.api.fleet_frames import FleetFrames
 from fleetd.api.guard import ApiGuard
 from fleetd.api.schemas import ErrorOut, Point, EventsOut, FleetOut, GoalsOut, GoalsRequest, MissionOut, PlanOut, RobotOut
 from fleetd.api.views import event_view, events_view, fleet_view, mission_view, plan_view, robot_view
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.runtime.station_runtime import StationRuntime
+from fleetd.security.api_sessions import SessionSigner
 from fleetd.security.api_users import UserStore
 from fleetd.station import CommandRefused
 from fleetd.station.events import EVENT_KINDS, goals_text
@@ -161,10 +163,14 @@ def create_app(rt: StationRuntime) -> FastAPI:
         except Exception as exc:  # the client went away mid-send
             log.debug("stream client gone: %s", exc)
 
+    cfg = rt.cfg.api
+    users = UserStore(rt.cfg.data_path()) if cfg.auth.enabled else None
+    sessions = SessionSigner(rt.cfg.data_path(), users) if users is not None else None
     drone_routes.install(app, api, rt)
     map_routes.install(api, rt)
     formation_routes.install(api, rt)
+    session_routes.install(api, rt, users, sessions)
     app.include_router(api)
-    cfg = rt.cfg.api
-    app.add_middleware(ApiGuard, hosts=cfg.hosts(), users=UserStore(rt.cfg.data_path()) if cfg.auth.enabled else None)
+    dashboard.install(app)           # the operator's dashboard at /, after every API route
+    app.add_middleware(ApiGuard, hosts=cfg.hosts(), users=users, sessions=sessions)
     return app

@@ -55,6 +55,8 @@ class RobotOut(BaseModel):
     at_slot: bool | None = None
     halt: str | None = None
     slot_error_m: float | None = None
+    slot: Point | None = Field(default=None, description="its formation slot in the world now (while re-forming: "
+                                                         "the slot it is re-forming to)")
     stamp_s: float | None = None
     dropped_messages: int | None = None
     marker_id: int | None = None
@@ -157,6 +159,8 @@ class FleetOut(BaseModel):
     coordinator_state: str
     simulator_online: bool
     robots_online: int
+    bounds_m: tuple[float, float, float, float] = Field(description="the area the station plans in: x_min, y_min, "
+                                                                    "x_max, y_max (world m)")
     robots: list[RobotOut]
     collisions: int
     bus_dropped: dict[str, int]

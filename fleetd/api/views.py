@@ -31,10 +31,16 @@ def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:
         pose=PoseOut(x_m=s.pose.x_m, y_m=s.pose.y_m, yaw_rad=s.pose.yaw_rad),
         v_mps=s.v_mps, omega_radps=s.omega_radps, var_x_m2=s.var_x_m2, var_y_m2=s.var_y_m2,
         var_yaw_rad2=s.var_yaw_rad2, automaton=s.automaton.value, at_slot=s.at_slot, halt=s.halt.value,
-        slot_error_m=rt.station.group.slot_errors.get(rec.robot_id), stamp_s=s.stamp_s, dropped_messages=s.dropped_messages,
+        slot_error_m=rt.station.group.slot_errors.get(rec.robot_id), slot=_slot(rt, rec.robot_id),
+        stamp_s=s.stamp_s, dropped_messages=s.dropped_messages,
         marker_id=s.marker_id, camera=camera_view(rt.camera_fixes.get(rec.robot_id)),
         camera_fixes_fused=s.camera_fixes, camera_fixes_refused=s.camera_fixes_refused,
         neighbours=s.neighbours)
+
+
+def _slot(rt: StationRuntime, robot_id: str) -> Point | None:
+    xy = rt.station.group.slot_targets.get(robot_id)
+    return None if xy is None else Point(x_m=xy[0], y_m=xy[1])
 
 
 def camera_view(fix: CameraFix | None) -> CameraSightingOut | None:
@@ -116,6 +122,6 @@ def fleet_view(rt: StationRuntime) -> FleetOut:
     robots = [robot_view(rt, r) for r in sorted(st.fleet.robots.values(), key=lambda r: r.robot_id)]
     return FleetOut(
         fleet=rt.keys.fleet, station_id=st.cfg.station_id, clock_s=rt.now(),
-        coordinator_state=st.coordinator.state.value, simulator_online=rt.sim_online,
+        coordinator_state=st.coordinator.state.value, simulator_online=rt.sim_online, bounds_m=st.cfg.map.bounds_m,
         robots_online=sum(r.online for r in robots), robots=robots, collisions=st.events.counts["collision"],
         bus_dropped=rt.bus.drops.by_reason(), mission=mission_view(rt), drone=drone_view(rt))

@@ -25,6 +25,8 @@ class ApiAuthConfig(FrozenConfig):
     kept hashed in ``<data_dir>/users.json`` and managed with ``fleetd users`` (docs/security.md)."""
 
     enabled: bool = True
+    # How long a browser session lasts (the dashboard trades its token for a cookie: POST /api/v1/session).
+    session_h: float = Field(default=12.0, gt=0, le=24 * 30)
 
 
 class ApiConfig(FrozenConfig):

@@ -61,6 +61,8 @@ class Group:
         self.anchor: Pose | None = None          # where the group re-forms (the leader, facing the goal)
         self.reform: ReformMotion | None = None   # how the followers move while re-forming
         self.slot_errors: dict[str, float] = {}  # each follower's distance to its slot (m)
+        # each follower's slot in the world (m): while re-forming its final slot, not the point it is sent
+        self.slot_targets: dict[str, tuple[float, float]] = {}
         self._chosen_at = -math.inf
         self._assigned: dict[str, tuple[float, float]] = {}
 
@@ -147,6 +149,7 @@ class Group:
             yaw = by_id[rid].state.pose.yaw_rad if t.hold else anchor.yaw if t.yaw is None else t.yaw
             slots[rid] = Slot(Pose(t.x, t.y, yaw), t.v_ref, 0.0, m.follower_speed_mps)
         self._record_errors(followers, slots)
+        self.slot_targets = {rid: (float(g[0]), float(g[1])) for rid, g in goals.items()}
         return slots
 
     def reform_done(self, followers: list[RobotRecord], now: float) -> tuple[bool, tuple[str, ...]]:
@@ -188,6 +191,9 @@ class Group:
     def _record_errors(self, followers: list[RobotRecord], slots: dict[str, Slot]) -> None:
         self.slot_errors = {rec.robot_id: pose_of(rec).distance_to(slots[rec.robot_id].pose.x, slots[rec.robot_id].pose.y)
                             for rec in followers if rec.robot_id in slots}
+        self.slot_targets = {rec.robot_id: (slots[rec.robot_id].pose.x, slots[rec.robot_id].pose.y)
+                             for rec in followers if rec.robot_id in slots}
 
     def clear_errors(self) -> None:
         self.slot_errors = {}
+        self.slot_targets = {}

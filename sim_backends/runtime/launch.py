@@ -247,6 +247,9 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
     collisions = 0
     try:
         stack.wait_online()
+        token = stack.token_file.read_text().strip() if stack.token_file.exists() else ""
+        print(f"dashboard:       http://127.0.0.1:{api_port}/  (signed in as the operator by this link: "
+              f"http://127.0.0.1:{api_port}/#token={token})", flush=True)
         print(f"fleetd API:      {stack.api}/fleet", flush=True)
         print(f"OpenAPI docs:    http://127.0.0.1:{api_port}/docs", flush=True)
         print(f"state stream:    ws://127.0.0.1:{api_port}/api/v1/stream", flush=True)

@@ -49,7 +49,9 @@ def test_no_generated_request_gets_a_server_error(station):
             if response.status_code >= 400 and ctype[0].startswith("application/json"):
                 assert "error" in response.json(), f"{where}: {response.text[:300]}"
             tried.append(where)
-            codes[response.status_code] = codes.get(response.status_code, 0) + 1
+            # POST /session checks the token in its body: a generated one is refused (401), as it should be
+            if not (response.status_code == 401 and case.method == "POST" and case.path == "/api/v1/session"):
+                codes[response.status_code] = codes.get(response.status_code, 0) + 1
 
         run()
     print(f"{len(tried)} requests, by status: {dict(sorted(codes.items()))}")

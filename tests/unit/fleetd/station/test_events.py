@@ -49,6 +49,8 @@ def test_every_kind_has_a_name_a_summary_and_plain_data():
         "plan_failed": ev.PlanFailed((1.0, 2.0), "astar", "new goal", "no_path: none"),
         "formation_chosen": ev.FormationChosen("column", "wedge", "auto", 1.0, 1.2),
         "robots_assigned": ev.RobotsAssigned("wedge", (("r2", -2.0, 2.0),)),
+        "turn_reform": ev.TurnReform(1, (0.0, 4.0), 156.0),
+        "reform_stalled": ev.ReformStalled(("r4",), 15.0),
         "robot_joined": ev.RobotJoined("r1"),
         "robot_lost": ev.RobotLost("r1"),
         "robot_refused": ev.RobotRefused("r9"),
