@@ -13,7 +13,7 @@ import socket
 import time
 from pathlib import Path
 
-from bench import cpu, formation, latency, mapping, planning, registration, runtime_speed, stream_load
+from bench import cpu, dashboard, formation, latency, mapping, planning, registration, runtime_speed, stream_load
 
 GROUPS = {
     "runtime_speed": runtime_speed.run,
@@ -26,6 +26,7 @@ GROUPS = {
     "planning": planning.run,
     "formation": formation.run,
     "stream_load": stream_load.run,
+    "dashboard": dashboard.run,
 }
 
 

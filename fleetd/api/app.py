@@ -16,7 +16,7 @@ from fastapi.responses import JSONResponse, Response
 from fastapi_offline import FastAPIOffline
 
 from fleetd import dashboard
-from fleetd.api import drone_routes, formation_routes, map_routes, session_routes
+from fleetd.api import camera_routes, drone_routes, formation_routes, map_routes, session_routes
 from fleetd.api.fleet_frames import FleetFrames
 from fleetd.api.guard import ApiGuard
 from fleetd.api.schemas import ErrorOut, Point, EventsOut, FleetOut, GoalsOut, GoalsRequest, MissionOut, PlanOut, RobotOut
@@ -168,6 +168,7 @@ def create_app(rt: StationRuntime) -> FastAPI:
     sessions = SessionSigner(rt.cfg.data_path(), users) if users is not None else None
     drone_routes.install(app, api, rt)
     map_routes.install(api, rt)
+    camera_routes.install(api, rt)
     formation_routes.install(api, rt)
     session_routes.install(api, rt, users, sessions)
     app.include_router(api)

@@ -14,6 +14,8 @@ from fastapi.responses import JSONResponse
 
 from fleetd.api.schemas import (
     ErrorOut,
+    KnownMapOut,
+    KnownObstacleOut,
     MapFramesOut,
     MapImageOut,
     MapOut,
@@ -129,6 +131,13 @@ def install(api: APIRouter, rt: StationRuntime) -> None:
         if rt.map is None:
             return _err("mapping_disabled", disabled)
         return transform_view(rt.map)
+
+    @api.get("/map/known", response_model=KnownMapOut,
+             summary="What the station knew beforehand: the area it plans in and the obstacles of its config.")
+    def get_known_map() -> KnownMapOut:
+        m = rt.cfg.map
+        return KnownMapOut(bounds_m=m.bounds_m, obstacles=[KnownObstacleOut(name=o.name, polygon_m=list(o.polygon_m))
+                                                           for o in m.obstacles])
 
     @api.get("/map/obstacles", response_model=ObstaclesOut, responses=ERRORS,
              summary="Obstacles seen from the drone, as polygons in world metres.")

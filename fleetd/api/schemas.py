@@ -128,6 +128,9 @@ class DroneOut(BaseModel):
     behaviour: str
     reconnects: int = 0
     last_error: str = ""
+    footprint_m: list[tuple[float, float]] | None = Field(
+        default=None, description="the camera's footprint on the ground (world m), the newest placed frame's corners, "
+                                  "while the map grows")
 
 
 class SurveyRequest(BaseModel):
@@ -264,6 +267,16 @@ class ObstacleOut(BaseModel):
 class ObstaclesOut(BaseModel):
     stamp_s: float | None
     obstacles: list[ObstacleOut]
+
+
+class KnownObstacleOut(BaseModel):
+    name: str
+    polygon_m: list[tuple[float, float]]
+
+
+class KnownMapOut(BaseModel):
+    bounds_m: tuple[float, float, float, float] = Field(description="the area the station plans in (world m)")
+    obstacles: list[KnownObstacleOut] = Field(description="the obstacles the station was told of beforehand (map.obstacles)")
 
 
 class PlanOut(BaseModel):

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from agents.wire.messages import CameraFix
 from fleetd.api.schemas import (
     CameraSightingOut,
@@ -87,6 +89,19 @@ def events_view(rt: StationRuntime, after: int, limit: int, kinds: set[str] | No
                      last_seq=log.last_seq, missed=missed)
 
 
+def footprint(rt: StationRuntime, link: str | None) -> list[tuple[float, float]] | None:
+    """The camera's footprint on the ground (world m): the newest placed frame's corners, while the
+    map is growing (an old frame's footprint is not where the camera looks now)."""
+    m = rt.map
+    if m is None or m.last_placement is None or m.last_placement.image_to_world is None or m.last_frame is None:
+        return None
+    if not m.growth(rt.now(), link)[0]:
+        return None
+    h, w = m.last_frame.image.shape[:2]
+    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float) @ m.last_placement.image_to_world.T
+    return [(round(float(x / z), 2), round(float(y / z), 2)) for x, y, z in corners]
+
+
 def drone_view(rt: StationRuntime) -> DroneOut | None:
     if rt.drone is None:
         return None
@@ -99,7 +114,7 @@ def drone_view(rt: StationRuntime) -> DroneOut | None:
                     position=PoseOut(x_m=t.x_m, y_m=t.y_m, yaw_rad=t.yaw_rad) if fin else None,
                     alt_m=t.alt_m if fin else None, battery_v=t.battery_v if math.isfinite(t.battery_v) else None,
                     battery_pct=t.battery_pct if t.battery_pct >= 0 else None, behaviour=sup.behaviour,
-                    reconnects=t.reconnects, last_error=sup.last_error)
+                    reconnects=t.reconnects, last_error=sup.last_error, footprint_m=footprint(rt, t.link.value))
 
 
 def plan_view(rt: StationRuntime) -> PlanOut:

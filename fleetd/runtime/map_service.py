@@ -88,6 +88,7 @@ class MapService:
         self.layers: MapLayers | None = None
         self.version = 0
         self.last_placement: FramePlacement | None = None
+        self.last_frame: Frame | None = None
         self._lock = threading.Lock()          # guards the builder's stats read by the API, and the caches
         self._png: dict[str, tuple[int, bytes]] = {}
         self._layers_at = -float("inf")
@@ -160,6 +161,7 @@ class MapService:
         with self._lock:
             placement = self.builder.add_frame(frame, robots)
             self.last_placement = placement
+            self.last_frame = frame            # the camera's newest frame, for the API
             if placement.status != "rejected":
                 self.last_placed_s = frame.stamp_s
         self.timings.add_frame((time.perf_counter() - t0) * 1000.0)

@@ -99,6 +99,9 @@ def test_an_operator_runs_the_mission_from_the_dashboard(stack, page):
         page.wait_for_selector(".drone-label", timeout=30_000)
         assert page.locator("#robot-list li").count() == 4
         assert page.inner_text("#user") == "operator (operator)"
+        # the drone up from the page: it escorts the group while the mission runs
+        wait_for(lambda: "link connected" in page.inner_text("#drone-status"), 30, "the drone's link in the page")
+        page.click("#drone-controls button:has-text('Escort')")
 
         # a goal in a rock the station knows: refused, the reason beside the point
         click_world(page, 14.0, 11.0)
@@ -135,6 +138,14 @@ def test_an_operator_runs_the_mission_from_the_dashboard(stack, page):
         wait_for(lambda: "mission complete" in mission_text(page), limit, "the page to report the mission's success")
         assert "2/2 goals" in mission_text(page)
         assert page.locator(".goal-item.goal-reached").count() == 2
+        # the drone flew over the group; its camera's newest frame is in the panel
+        drone = stack.request("GET", "/drone")[1]
+        assert drone["alt_m"] > 5.0
+        wait_for(lambda: len(stack.request("GET", "/drone")[1]["footprint_m"] or []) == 4, 30,
+                 "the camera's footprint on the ground")
+        page.click("#camera-panel summary")
+        page.wait_for_function("document.getElementById('camera').naturalWidth > 0", timeout=30_000)
+        assert page.inner_text("#camera-caption").startswith("frame ")
         OUTPUT.mkdir(exist_ok=True)
         page.screenshot(path=str(OUTPUT / "dashboard-after-mission.png"))
 

@@ -118,4 +118,5 @@ def test_a_restarted_simulator_freezes_nobody(stack, observer):
     wait_for(going, 60, "every robot released and commanded")
     t = observer.latest_truth().stamp_s
     wait_for(lambda: any(abs(r.v_mps) > 0.05 for r in observer.latest_truth().robots), 60, "the group to move again")
-    assert observer.latest_truth().stamp_s > t
+    # and the new clock runs on (a robot may have been moving already in the truth read at t)
+    wait_for(lambda: observer.latest_truth().stamp_s > t + 1.0, 30, "the simulator's clock to run on")

@@ -8,17 +8,20 @@ import { get } from "./api/client";
 import { Stream } from "./api/stream";
 import type { StationEvent, StreamFrame } from "./api/types";
 import { askForToken, currentSession, signOut, tradeToken } from "./auth/signin";
+import { mountDroneControls } from "./controls/drone";
 import { mountEstop } from "./controls/estop";
 import { mountFormation } from "./controls/formation";
 import { GoalEditor } from "./controls/goals";
 import { mountMissionControls } from "./controls/mission";
 import { DroneLayer } from "./map/layers/drone";
 import { GoalsLayer } from "./map/layers/goals";
+import { KnownMapLayer } from "./map/layers/known_map";
 import { MapImagesLayer } from "./map/layers/map_images";
 import { RobotsLayer } from "./map/layers/robots";
 import { RouteLayer } from "./map/layers/route";
 import { TrailsLayer } from "./map/layers/trails";
 import { createMap } from "./map/view";
+import { mountCamera } from "./panels/camera";
 import { mountEvents } from "./panels/events";
 import { mountRobotList } from "./panels/robots";
 import { Store } from "./state/store";
@@ -48,13 +51,15 @@ async function start(store: Store): Promise<void> {
 
   const view = createMap($("map"));
   const images = new MapImagesLayer();
+  const known = new KnownMapLayer();
   const trails = new TrailsLayer(), route = new RouteLayer(), robots = new RobotsLayer(), drone = new DroneLayer();
   const editor = new GoalEditor(store, (p, why) => goals.refused(p, why), say);
   const goals = new GoalsLayer((k, to) => void editor.move(k, to), () => store.canCommand);
   view.addLayer("drone mosaic", images.mosaic.overlay);
+  view.addLayer("known obstacles", known.group);
   view.addLayer("occupancy (inflated)", images.occupancy.overlay, true);
   view.addLayer("lidar map", images.lidar.overlay);
-  view.addLayer("obstacles", images.obstacles);
+  view.addLayer("drone map obstacles", images.obstacles);
   view.addLayer("trails", trails.group);
   view.addLayer("route", route.group);
   view.addLayer("slots", robots.slots);
@@ -71,6 +76,9 @@ async function start(store: Store): Promise<void> {
   });
   mountMissionControls($("mission-controls"), store, say);
   mountEstop($<HTMLButtonElement>("estop"), store, say);
+  mountDroneControls($("drone-controls"), $("drone-status"), view.map, store, say);
+  mountCamera($<HTMLImageElement>("camera"), $<HTMLDetailsElement>("camera-panel"), $("camera-caption"));
+  void known.load().catch(() => undefined);
   mountFormation($<HTMLSelectElement>("formation"), store, say);
   editor.mountList($("goal-list"));
   mountRobotList($("robot-list"), store, (id) => {

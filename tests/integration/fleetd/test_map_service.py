@@ -75,6 +75,7 @@ def test_frames_on_the_bus_build_the_map_and_robots_get_their_camera_fixes(stati
     frames, cam = flight
     assert client.get("/api/v1/map").json()["available"] is False
     assert client.get("/api/v1/map/mosaic.png").status_code == 404
+    assert client.get("/api/v1/camera/latest.jpg").json()["error"] == "no_frame"
     fixes = peer.inbox(KEYS.robot_camera_fix("*"), CameraFix, capacity=64)
     time.sleep(0.5)   # let the subscriptions reach each other
     wait_for(lambda: (announce_robots(peer), len(rt.station.fleet.robots) == 4)[1], 10, "robot states at the station")
@@ -122,6 +123,18 @@ def test_frames_on_the_bus_build_the_map_and_robots_get_their_camera_fixes(stati
     later = client.get("/api/v1/map").json()        # the station's wall clock is far past the frames' times
     assert later["available"] and later["growing"] is False and "no frame placed" in later["not_growing_because"]
     assert later["obstacles"] == meta["obstacles"]
+    # the camera's newest frame, the markers it recognised outlined and named by robot: the first
+    # frame (the robots in view) once more, as the newest
+    n = len(frames)
+    send_frame(peer, n, frames[0], cam)
+    wait_for(lambda: rt.map.stats()["frames"] >= n + 1, 20, "the repeated frame processed")
+    cam_frame = client.get("/api/v1/camera/latest.jpg")
+    assert cam_frame.status_code == 200 and cam_frame.headers["content-type"] == "image/jpeg"
+    assert cam_frame.headers["x-frame-seq"] == str(n)
+    shown = cv2.imdecode(np.frombuffer(cam_frame.content, np.uint8), cv2.IMREAD_COLOR)
+    assert shown.shape == frames[0].image.shape
+    outlined = (shown[..., 0] < 60) & (shown[..., 1] > 200) & (shown[..., 2] > 200)     # the yellow outlines
+    assert outlined.sum() > 100
 
 
 def test_mapping_can_be_disabled(bus_mesh):

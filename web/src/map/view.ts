@@ -4,6 +4,8 @@
 
 import * as L from "leaflet";
 
+export const RASTER_PANE = "rasters";
+
 /** A world point (metres) as Leaflet's LatLng. */
 export function ll(x: number, y: number): L.LatLng { return L.latLng(y, x); }
 
@@ -18,6 +20,8 @@ export function createMap(el: HTMLElement): MapView {
     crs: L.CRS.Simple, minZoom: -3, maxZoom: 6, zoomSnap: 0.25, attributionControl: false,
     preferCanvas: true, keyboard: false,       // keys belong to the page (the e-stop), not the map
   });
+  // the rasters (mosaic, occupancy, lidar map) below every vector layer, whatever order they load in
+  map.createPane(RASTER_PANE).style.zIndex = "350";
   map.setView(ll(0, 0), 3);
   L.control.scale({ metric: true, imperial: false, maxWidth: 160 }).addTo(map);
   const switcher = L.control.layers(undefined, {}, { collapsed: false, position: "topright" }).addTo(map);

@@ -5,6 +5,7 @@ import type { Fleet, Session, StationEvent } from "../api/types";
 import type { Link } from "../api/stream";
 
 export const EVENTS_KEPT = 500;
+const APPLY_KEPT = 1000;
 
 export interface State {
   fleet: Fleet | null;
@@ -20,11 +21,15 @@ export class Store {
   readonly state: State = { fleet: null, link: "connecting", linkWhy: "", session: null, events: [] };
   private listeners: Listener[] = [];
   private pending = false;
+  /** How long each redraw took (ms, the newest APPLY_KEPT) and the stream frames taken: for `make bench`. */
+  readonly applyMs: number[] = [];
+  framesIn = 0;
 
   subscribe(fn: Listener): void { this.listeners.push(fn); }
 
   update(patch: Partial<State>, newEvents: StationEvent[] = []): void {
     Object.assign(this.state, patch);
+    if (patch.fleet) this.framesIn++;
     if (newEvents.length) {
       const all = this.state.events.concat(newEvents);
       this.state.events = all.length > EVENTS_KEPT ? all.slice(all.length - EVENTS_KEPT) : all;
@@ -34,7 +39,10 @@ export class Store {
       this.pending = true;
       requestAnimationFrame(() => {
         this.pending = false;
+        const t0 = performance.now();
         for (const fn of this.listeners) fn(this.state);
+        this.applyMs.push(performance.now() - t0);
+        if (this.applyMs.length > APPLY_KEPT) this.applyMs.shift();
       });
     }
   }

@@ -26,6 +26,7 @@ export class DroneLayer {
     const c = Math.cos(p.yaw_rad), s = Math.sin(p.yaw_rad);
     const at = (f: number, l: number) => ll(p.x_m + f * c - l * s, p.y_m + f * s + l * c);
     this.body.setLatLngs([at(1.2, 0), at(-0.8, 0.7), at(-0.4, 0), at(-0.8, -0.7)]);
+    this.label.setLatLng(ll(p.x_m, p.y_m));        // a permanent tooltip does not follow new points by itself
     this.label.setContent(`drone ${d.mode ?? "?"} · ${d.alt_m == null ? "?" : d.alt_m.toFixed(0)} m` +
                           (d.link !== "connected" ? ` · link ${d.link}` : ""));
     const fp = (d as Drone & { footprint_m?: [number, number][] }).footprint_m;

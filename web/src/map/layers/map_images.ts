@@ -6,7 +6,7 @@
 import * as L from "leaflet";
 import { API, get } from "../../api/client";
 import type { MapMeta, Obstacle } from "../../api/types";
-import { ll } from "../view";
+import { ll, RASTER_PANE } from "../view";
 
 const MAP_POLL_MS = 2000;
 
@@ -14,7 +14,7 @@ class SwappedImage {
   readonly overlay: L.ImageOverlay;
   constructor(opacity: number, className: string) {
     this.overlay = L.imageOverlay("data:,", L.latLngBounds(ll(0, 0), ll(0, 0)), { opacity, className,
-                                                                                   interactive: false });
+                                                                                   interactive: false, pane: RASTER_PANE });
   }
   /** Load ``url`` off-screen; when it is there, show it over ``box`` (x0, y0, x1, y1 m) or the box ``fit`` gives. */
   swap(url: string, box: [number, number, number, number] | ((img: HTMLImageElement) => [number, number, number, number])): void {
@@ -28,10 +28,31 @@ class SwappedImage {
   }
 }
 
+/** The lidar map (ROS map_server greys: 0 occupied, 254 free, 205 unknown) as a picture with
+ *  unknown cells transparent, free ones a faint blue and occupied ones dark, as an object URL. */
+async function lidarColours(png: Blob): Promise<string> {
+  const bitmap = await createImageBitmap(png);
+  const canvas = document.createElement("canvas");
+  canvas.width = bitmap.width; canvas.height = bitmap.height;
+  const ctx = canvas.getContext("2d")!;
+  ctx.drawImage(bitmap, 0, 0);
+  const img = ctx.getImageData(0, 0, canvas.width, canvas.height);
+  const px = img.data;
+  for (let i = 0; i < px.length; i += 4) {
+    const v = px[i];
+    if (v < 100) { px[i] = 33; px[i + 1] = 37; px[i + 2] = 41; px[i + 3] = 255; }        // occupied
+    else if (v > 230) { px[i] = 116; px[i + 1] = 192; px[i + 2] = 252; px[i + 3] = 45; } // free
+    else px[i + 3] = 0;                                                                  // unknown
+  }
+  ctx.putImageData(img, 0, 0);
+  const blob = await new Promise<Blob>((done) => canvas.toBlob((b) => done(b!), "image/png"));
+  return URL.createObjectURL(blob);
+}
+
 export class MapImagesLayer {
   readonly mosaic = new SwappedImage(1.0, "layer-mosaic");
   readonly occupancy = new SwappedImage(0.45, "layer-occupancy");
-  readonly lidar = new SwappedImage(0.55, "layer-lidar");
+  readonly lidar = new SwappedImage(1.0, "layer-lidar");
   readonly obstacles = L.layerGroup();
   private version = -1;
   meta: MapMeta | null = null;
@@ -78,7 +99,7 @@ export class MapImagesLayer {
     if (!res || !res.ok) return;
     const r = Number(res.headers.get("X-Map-Resolution"));
     const [x0, y0] = (res.headers.get("X-Map-Origin") ?? "0,0").split(",").map(Number);
-    const url = URL.createObjectURL(await res.blob());
+    const url = await lidarColours(await res.blob());
     const previous = this.lidarUrl;
     this.lidarUrl = url;
     this.lidar.swap(url, (img) => [x0, y0, x0 + img.naturalWidth * r, y0 + img.naturalHeight * r]);

@@ -1,5 +1,6 @@
 // The robots: a disc with a heading tick, coloured by role, ringed red when it holds itself or
-// is offline (with why in its tooltip); a line from each robot to its formation slot.
+// is offline (with why in its tooltip); its formation slot as a dashed ring, with a dashed line to
+// it (while re-forming: the straight line to the slot it re-forms to).
 
 import * as L from "leaflet";
 import type { Robot } from "../../api/types";
@@ -16,7 +17,7 @@ export function robotProblem(r: Robot): string | null {
 export class RobotsLayer {
   readonly group = L.layerGroup();
   readonly slots = L.layerGroup();
-  private drawn = new Map<string, { body: L.Circle; nose: L.Polyline; label: L.Tooltip; slot: L.Polyline }>();
+  private drawn = new Map<string, { body: L.Circle; nose: L.Polyline; label: L.Tooltip; slot: L.Polyline; ring: L.Circle }>();
 
   draw(robots: Robot[]): void {
     const seen = new Set<string>();
@@ -36,7 +37,9 @@ export class RobotsLayer {
         const label = L.tooltip({ permanent: true, direction: "right", offset: [8, 0], className: "robot-label" });
         body.bindTooltip(label);
         d = { body, label, nose: L.polyline(nose, { color: "#212529", weight: 2 }).addTo(this.group),
-              slot: L.polyline([], { color: "#495057", weight: 1, dashArray: "3 4" }).addTo(this.slots) };
+              slot: L.polyline([], { color: "#495057", weight: 1, dashArray: "3 4" }).addTo(this.slots),
+              ring: L.circle(ll(x, y), { radius: ROBOT_RADIUS_M, color: "#495057", weight: 1, fill: false,
+                                         dashArray: "2 3", interactive: false }) };
         this.drawn.set(r.robot_id, d);
       }
       d.body.setLatLng(ll(x, y));
@@ -45,10 +48,13 @@ export class RobotsLayer {
       d.label.setContent(text);
       d.body.getElement?.()?.setAttribute("data-robot", r.robot_id);
       d.slot.setLatLngs(r.slot ? [ll(x, y), ll(r.slot.x_m, r.slot.y_m)] : []);
+      if (r.slot) { d.ring.setLatLng(ll(r.slot.x_m, r.slot.y_m)); this.slots.addLayer(d.ring); }
+      else this.slots.removeLayer(d.ring);
     }
     for (const [id, d] of this.drawn) {
       if (!seen.has(id)) {
-        this.group.removeLayer(d.body); this.group.removeLayer(d.nose); this.slots.removeLayer(d.slot);
+        this.group.removeLayer(d.body); this.group.removeLayer(d.nose);
+        this.slots.removeLayer(d.slot); this.slots.removeLayer(d.ring);
         this.drawn.delete(id);
       }
     }
