@@ -11,17 +11,8 @@ from starlette.websockets import WebSocketDisconnect
 from agents.config.loading import ConfigError, parse_config
 from fleetd.api.app import create_app
 from fleetd.config import StationConfig
-from fleetd.runtime.station_runtime import StationRuntime
 from fleetd.security.api_users import UserStore
 from tests.conftest import api_client
-
-
-@pytest.fixture
-def rt(bus_mesh, tmp_path):
-    rt = StationRuntime(StationConfig.model_validate({"bus": bus_mesh.config().model_dump(), "data_dir": str(tmp_path)}))
-    rt.start()
-    yield rt
-    rt.close()
 
 
 def test_without_a_valid_token_nothing_but_the_documentation_answers(rt):

@@ -8,21 +8,11 @@ from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from fleetd.api.app import create_app
-from fleetd.config import StationConfig
 from fleetd.dashboard import STATIC_DIR
-from fleetd.runtime.station_runtime import StationRuntime
 from fleetd.security.api_sessions import COOKIE
 from fleetd.security.api_users import UserStore
 
 JSON = {"Content-Type": "application/json"}
-
-
-@pytest.fixture
-def rt(bus_mesh, tmp_path):
-    rt = StationRuntime(StationConfig.model_validate({"bus": bus_mesh.config().model_dump(), "data_dir": str(tmp_path)}))
-    rt.start()
-    yield rt
-    rt.close()
 
 
 def browser(rt) -> TestClient:
