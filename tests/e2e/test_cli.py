@@ -103,6 +103,8 @@ def test_demo_runs_the_mission_and_shuts_every_child_down(tmp_path, how):
             proc.kill()
     assert proc.returncode == 0
     assert "http://127.0.0.1" in output and "mission started" in output and str(token_file) in output
+    # the dashboard's URL, and a link that signs it in as the operator (the token after '#')
+    assert f"/#token={token_file.read_text().strip()}" in output and "dashboard:" in output
     assert (token_file.stat().st_mode & 0o777) == 0o600
     assert "stopped: sim=0, fleetd=0, r1=0, r2=0, r3=0, r4=0" in output
     gone = wait_for(lambda: not any(c.is_running() and c.status() != psutil.STATUS_ZOMBIE for c in children), 10,

@@ -81,6 +81,18 @@ def click_world(page, x: float, y: float) -> None:
     page.mouse.click(box["x"] + px, box["y"] + py)
 
 
+def drag_goal(page, k: int, x: float, y: float) -> None:
+    """Drag the k-th goal marker on the map to the world point (x, y) with the mouse."""
+    box = page.locator(".goal").nth(k).bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    px, py = page.evaluate("([x, y]) => { const p = fleetd.map.latLngToContainerPoint([y, x]); return [p.x, p.y]; }",
+                           [x, y])
+    m = page.locator("#map").bounding_box()
+    page.mouse.move(m["x"] + px, m["y"] + py, steps=8)
+    page.mouse.up()
+
+
 def mission_text(page) -> str:
     return page.inner_text("#mission")
 
@@ -120,6 +132,19 @@ def test_an_operator_runs_the_mission_from_the_dashboard(stack, page):
         page.wait_for_function("document.querySelectorAll('.goal-item').length === 1", timeout=10_000)
         click_world(page, 34.0, 8.0)
         page.wait_for_function("document.querySelectorAll('.goal-item').length === 2", timeout=10_000)
+        # a third goal, moved up the list, then deleted; B dragged 2 m south and back
+        click_world(page, 28.0, -4.0)
+        page.wait_for_function("document.querySelectorAll('.goal-item').length === 3", timeout=10_000)
+        page.click("[data-goal=C] button[title^=earlier]")
+        wait_for(lambda: [round(g["x_m"]) for g in stack.request("GET", "/mission")[1]["goals"]] == [20, 28, 34], 10,
+                 "the goal moved up the queue")
+        page.click("[data-goal=B] button[title^=delete]")
+        page.wait_for_function("document.querySelectorAll('.goal-item').length === 2", timeout=10_000)
+        drag_goal(page, 1, 34.0, 6.0)
+        wait_for(lambda: round(stack.request("GET", "/mission")[1]["goals"][1]["y_m"]) == 6, 10, "goal B dragged")
+        wait_for(lambda: ", 6.0)" in page.inner_text("[data-goal=B]"), 10, "the page to show goal B moved")
+        drag_goal(page, 1, 34.0, 8.0)
+        wait_for(lambda: round(stack.request("GET", "/mission")[1]["goals"][1]["y_m"]) == 8, 10, "goal B back")
         goals = stack.request("GET", "/mission")[1]["goals"]
         assert [(round(g["x_m"]), round(g["y_m"])) for g in goals] == [(20, 2), (34, 8)]
         assert page.is_disabled("[data-action=resume]") and "paused" in page.get_attribute("[data-action=resume]", "title")

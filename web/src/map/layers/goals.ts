@@ -24,12 +24,13 @@ export class GoalsLayer {
   private markers: L.Marker[] = [];
   private line = L.polyline([], { color: "#2b8a3e", weight: 1, dashArray: "2 4" }).addTo(this.group);
   private key = "";
+  private dragging = false;          // no redraw under the operator's hand
 
   constructor(private readonly onMove: (k: number, to: Point) => void, private readonly editable: () => boolean) {}
 
   draw(m: Mission): void {
     const key = JSON.stringify([m.goals, m.current_goal_index, m.goals_reached, m.state, this.editable()]);
-    if (key === this.key) return;
+    if (key === this.key || this.dragging) return;
     this.key = key;
     for (const mk of this.markers) this.group.removeLayer(mk);
     this.markers = m.goals.map((g, k) => {
@@ -37,7 +38,12 @@ export class GoalsLayer {
       const icon = L.divIcon({ className: `goal goal-${state}`, html: goalLetter(k), iconSize: [22, 22] });
       const mk = L.marker(ll(g.x_m, g.y_m), { icon, draggable: state === "queued" && this.editable(),
                                               keyboard: false, title: `goal ${goalLetter(k)}: ${state}` });
-      mk.on("dragend", () => { const p = mk.getLatLng(); this.onMove(k, { x_m: p.lng, y_m: p.lat }); });
+      mk.on("dragstart", () => { this.dragging = true; });
+      mk.on("dragend", () => {
+        this.dragging = false;
+        const p = mk.getLatLng();
+        this.onMove(k, { x_m: p.lng, y_m: p.lat });
+      });
       mk.on("click", (e) => L.DomEvent.stopPropagation(e));
       return mk.addTo(this.group);
     });
