@@ -186,6 +186,21 @@ def test_an_operator_runs_the_mission_from_the_dashboard(stack, page):
                  "every robot to report the e-stop")
         assert stack.request("GET", "/mission")[1]["state"] == "initial"
         assert not observer.collisions
+
+        # the drone: a survey of a rectangle drawn on the map, then home
+        page.click("#drone-controls button:has-text('Survey')")
+        m = page.locator("#map").bounding_box()
+        corners = [page.evaluate("([x, y]) => { const p = fleetd.map.latLngToContainerPoint([y, x]); "
+                                 "return [p.x, p.y]; }", xy) for xy in ([10.0, -8.0], [30.0, 8.0])]
+        page.mouse.move(m["x"] + corners[0][0], m["y"] + corners[0][1])
+        page.mouse.down()
+        page.mouse.move(m["x"] + corners[1][0], m["y"] + corners[1][1], steps=10)
+        page.mouse.up()
+        wait_for(lambda: stack.request("GET", "/drone")[1]["behaviour"] == "survey", 20, "the drone to survey")
+        assert "survey" in page.inner_text("#message")
+        page.click("#drone-controls button:has-text('Return')")
+        wait_for(lambda: stack.request("GET", "/drone")[1]["behaviour"] == "return", 20, "the drone to return")
+        wait_for(lambda: "return" in page.inner_text("#drone-status"), 10, "the page to show the return")
     finally:
         observer.close()
 
