@@ -198,6 +198,8 @@ def test_an_operator_runs_the_mission_from_the_dashboard(stack, page):
         page.mouse.up()
         wait_for(lambda: stack.request("GET", "/drone")[1]["behaviour"] == "survey", 20, "the drone to survey")
         assert "survey" in page.inner_text("#message")
+        time.sleep(1.0)         # drawing the area is not a click for a goal (it had added one)
+        assert len(stack.request("GET", "/mission")[1]["goals"]) == 1
         page.click("#drone-controls button:has-text('Return')")
         wait_for(lambda: stack.request("GET", "/drone")[1]["behaviour"] == "return", 20, "the drone to return")
         wait_for(lambda: "return" in page.inner_text("#drone-status"), 10, "the page to show the return")

@@ -52,7 +52,7 @@ async function start(store: Store): Promise<void> {
   const view = createMap($("map"));
   const images = new MapImagesLayer();
   const known = new KnownMapLayer();
-  const trails = new TrailsLayer(), route = new RouteLayer(), robots = new RobotsLayer(), drone = new DroneLayer();
+  const trails = new TrailsLayer(), route = new RouteLayer(), robots = new RobotsLayer(), droneLayer = new DroneLayer();
   const editor = new GoalEditor(store, (p, why) => goals.refused(p, why), say);
   const goals = new GoalsLayer((k, to) => void editor.move(k, to), () => store.canCommand);
   view.addLayer("drone mosaic", images.mosaic.overlay);
@@ -64,19 +64,21 @@ async function start(store: Store): Promise<void> {
   view.addLayer("route", route.group);
   view.addLayer("slots", robots.slots);
   view.addLayer("goals", goals.group);
-  view.addLayer("drone", drone.group);
+  view.addLayer("drone", droneLayer.group);
   view.addLayer("robots", robots.group);
   images.start((meta) => {
     $("map-state").textContent = !meta ? "no map" : !meta.available ? "map: none yet"
       : meta.growing ? `map v${meta.version}, growing` : `map v${meta.version}: ${meta.not_growing_because ?? "not growing"}`;
   });
 
-  view.map.on("click", (e: L.LeafletMouseEvent) => {
-    if (store.canCommand && store.state.link === "live") void editor.add({ x_m: e.latlng.lng, y_m: e.latlng.lat });
-  });
   mountMissionControls($("mission-controls"), store, say);
   mountEstop($<HTMLButtonElement>("estop"), store, say);
-  mountDroneControls($("drone-controls"), $("drone-status"), view.map, store, say);
+  const drone = mountDroneControls($("drone-controls"), $("drone-status"), view.map, store, say);
+  view.map.on("click", (e: L.LeafletMouseEvent) => {
+    if (store.canCommand && store.state.link === "live" && !drone.drawing()) {
+      void editor.add({ x_m: e.latlng.lng, y_m: e.latlng.lat });
+    }
+  });
   mountCamera($<HTMLImageElement>("camera"), $<HTMLDetailsElement>("camera-panel"), $("camera-caption"));
   void known.load().catch(() => undefined);
   mountFormation($<HTMLSelectElement>("formation"), store, say);
@@ -104,7 +106,7 @@ async function start(store: Store): Promise<void> {
     const leader = f.robots.find((r) => r.role === "leader")?.pose ?? null;
     route.draw(f.mission.route, leader);
     goals.draw(f.mission);
-    drone.draw(f.drone);
+    droneLayer.draw(f.drone);
     if (!framed) {          // the first frame: the whole area the station plans in, outlined
       framed = true;
       const [x0, y0, x1, y1] = f.bounds_m;

@@ -18,8 +18,11 @@ export function droneStatus(d: Drone | null): string {
   return bits.filter(Boolean).join(" · ") + (d.last_error ? ` — ${d.last_error}` : "");
 }
 
+/** ``drawing()``: the operator is drawing a survey area, so a click on the map is not a goal. */
+export interface DroneControls { drawing(): boolean }
+
 export function mountDroneControls(el: HTMLElement, status: HTMLElement, map: L.Map, store: Store,
-                                   say: (t: string, bad?: boolean) => void): void {
+                                   say: (t: string, bad?: boolean) => void): DroneControls {
   const act = async (path: string, body: unknown, what: string) => {
     try {
       await send(path, body);
@@ -42,7 +45,9 @@ export function mountDroneControls(el: HTMLElement, status: HTMLElement, map: L.
   ];
 
   let drawing: L.Rectangle | null = null;
+  let drawingUntil = 0;      // the click that ends the drawing comes after its mouseup
   const drawSurvey = () => {
+    drawingUntil = Infinity;
     say("survey: press and drag on the map to draw the area");
     map.dragging.disable();
     map.getContainer().style.cursor = "crosshair";
@@ -52,6 +57,7 @@ export function mountDroneControls(el: HTMLElement, status: HTMLElement, map: L.
       const move = (ev: L.LeafletMouseEvent) => drawing?.setBounds(L.latLngBounds(a, ev.latlng));
       map.on("mousemove", move);
       map.once("mouseup", (up: L.LeafletMouseEvent) => {
+        drawingUntil = performance.now() + 500;
         map.off("mousemove", move);
         map.dragging.enable();
         map.getContainer().style.cursor = "";
@@ -74,4 +80,5 @@ export function mountDroneControls(el: HTMLElement, status: HTMLElement, map: L.
       if (why) b.title = why;
     }
   });
+  return { drawing: () => performance.now() < drawingUntil };
 }
