@@ -15,14 +15,15 @@ What the group does in each coordinator state:
 * initial / stop: every robot is told ``pause`` and to hold where it is.
 * reform: the formation is anchored at the leader's pose, facing the current goal; the
   followers are assigned to its slots and told ``transform`` towards them, moving as
-  ``mission.reform_mode`` says; when all report ``at_slot`` (and CAPT's lines are done) ->
-  success_p.
+  ``mission.reform_mode`` says; when all report themselves at their final slots (and CAPT's
+  lines are done), or none has come nearer for ``mission.reform_stall_s`` -> success_p.
 * keep_formation: the leader is sent along its route to the current goal at a speed that
   drops while followers lag; followers are told ``movement`` towards their slots around the
   leader (rigid, or along its trail), each moved, when it must be, to a place clear of the
   obstacles the station knows and in its follower's sight (``mission.slot_clearance_m``: a slot
   in or behind a rock would stall the follower, and the leader waiting for it).  With
-  ``mission.formation_auto`` the shape is chosen from the room ahead; a change fires ``transformation`` (back to reform).  At the last
+  ``mission.formation_auto`` the shape is chosen from the room ahead; a change fires ``transformation`` (back to reform),
+  and so does a goal reached where the way to the next turns by more than ``mission.reform_turn_deg``.  At the last
   goal, once every robot holds its slot -> success_m, the mission is done.
 """
 from __future__ import annotations
