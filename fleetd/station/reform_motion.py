@@ -130,7 +130,7 @@ class ReformMotion:
             return out
         waits = np.zeros(len(self.ids), bool)
         if self.mode == "yield" and self.ids:
-            here = np.array([positions.get(rid, tuple(self.s[k])) for k, rid in enumerate(self.ids)], float)
+            here = self._here(positions)
             waits = yield_waits(here, self.g, self.safety_m, self._yielder)
             if self.clearance is not None:
                 waits |= obstacle_waits(here, self.g, self.clearance, self.obstacle_m)
@@ -143,7 +143,7 @@ class ReformMotion:
         return out
 
     def _guarded(self, positions: dict[str, Point]) -> dict[str, Target]:
-        here = np.array([positions.get(rid, tuple(self.s[k])) for k, rid in enumerate(self.ids)], float).reshape(-1, 2)
+        here = self._here(positions)
         goals = self.g
         standing = np.linalg.norm(goals - here, axis=1) <= self.arrived_m
         keep = np.full(len(self.ids), 2 * self.radius_m + STANDING_SHARE * max(0.0, self.safety_m - 2 * self.radius_m))
