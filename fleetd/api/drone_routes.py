@@ -1,7 +1,10 @@
 """Drone endpoints under /api/v1/drone: state, survey, escort, land, return.
 
 A command the vehicle refuses -> 409 with the vehicle's reason; link down (or no answer)
--> 503; no drone configured -> 404; a bad survey area -> 422.
+-> 503; no drone configured -> 404; a bad survey area -> 422.  A survey or escort that
+must first take off from the ground answers 202: the take-off is under way, and the
+drone's ``phase`` / ``progress`` (GET /drone) and the event log say how it goes and, if it
+fails, why (``phase`` "failed", ``last_error``, a ``drone_failed`` event).
 """
 from __future__ import annotations
 
@@ -57,21 +60,28 @@ def install(app: FastAPI, api: APIRouter, rt: StationRuntime) -> None:
         supervisor()
         return drone_view(rt)
 
-    @api.post("/drone/survey", response_model=SurveyOut, responses=ERRORS)
+    def answer(body, sup) -> JSONResponse:
+        """200 when done; 202 while the vehicle still has to take off."""
+        return JSONResponse(status_code=202 if sup.launching else 200, content=body.model_dump(mode="json"))
+
+    @api.post("/drone/survey", response_model=SurveyOut, responses={**ERRORS, 202: {"model": SurveyOut}})
     def post_survey(req: SurveyRequest):
+        sup = supervisor()
         try:
-            s = supervisor().start_survey([(p.x_m, p.y_m) for p in req.area], req.alt_m, req.side_overlap,
-                                          req.front_overlap, req.arm_and_takeoff)
+            s = sup.start_survey([(p.x_m, p.y_m) for p in req.area], req.alt_m, req.side_overlap,
+                                 req.front_overlap, req.arm_and_takeoff)
         except ValueError as exc:
             return JSONResponse(status_code=422, content=ErrorOut(error="invalid_area", message=str(exc),
                                                                   field="body.area").model_dump())
-        return SurveyOut(waypoints=[Point(x_m=x, y_m=y) for x, y, _ in s.waypoints], alt_m=req.alt_m,
-                         line_spacing_m=s.line_spacing_m, trigger_spacing_m=s.trigger_spacing_m, drone=drone_view(rt))
+        return answer(SurveyOut(waypoints=[Point(x_m=x, y_m=y) for x, y, _ in s.waypoints], alt_m=req.alt_m,
+                                line_spacing_m=s.line_spacing_m, trigger_spacing_m=s.trigger_spacing_m,
+                                drone=drone_view(rt)), sup)
 
-    @api.post("/drone/escort", response_model=DroneOut, responses=ERRORS)
-    def post_escort(req: EscortRequest | None = None) -> DroneOut:
-        supervisor().start_escort((req or EscortRequest()).arm_and_takeoff)
-        return drone_view(rt)
+    @api.post("/drone/escort", response_model=DroneOut, responses={**ERRORS, 202: {"model": DroneOut}})
+    def post_escort(req: EscortRequest | None = None):
+        sup = supervisor()
+        sup.start_escort((req or EscortRequest()).arm_and_takeoff)
+        return answer(drone_view(rt), sup)
 
     @api.post("/drone/land", response_model=DroneOut, responses=ERRORS)
     def post_land() -> DroneOut:

@@ -116,16 +116,47 @@ class EventsOut(BaseModel):
     missed: int = Field(description="events after your cursor that were dropped before this read")
 
 
+class DroneStreamOut(BaseModel):
+    message: str
+    requested_hz: float
+    state: str = Field(description="requested, ok, missing (accepted but not arriving), refused, unsupported, "
+                                   "no_answer, not_asked")
+    measured_hz: float | None = None
+    age_s: float | None = None
+
+
+class HomeOut(BaseModel):
+    x_m: float
+    y_m: float
+    alt_m: float = Field(description="above the local frame's origin altitude")
+
+
 class DroneOut(BaseModel):
     link: str
     mode: str | None = None
     armed: bool | None = None
-    landed: bool | None = None
+    landed: bool | None = Field(default=None, description="null when unknown (see unavailable.landed)")
+    flight: str | None = Field(default=None, description="on_ground, taking_off, in_air, landing or unknown")
+    landed_source: str | None = Field(default=None, description="extended_sys_state, or inferred from arming, "
+                                                                "height above home and vertical speed")
     position: PoseOut | None = None
     alt_m: float | None = None
+    rel_alt_m: float | None = Field(default=None, description="height above home")
     battery_v: float | None = None
     battery_pct: int | None = None
+    gps_fix: int | None = Field(default=None, description="GPS_RAW_INT fix type (3 = 3D)")
+    satellites: int | None = None
+    ekf_flags: int | None = None
+    prearm_ok: bool | None = Field(default=None, description="the vehicle's pre-arm checks pass (where reported)")
+    home: HomeOut | None = None
+    ages_s: dict[str, float] = Field(default_factory=dict, description="seconds since each part of the telemetry "
+                                                                        "last arrived")
+    unavailable: dict[str, str] = Field(default_factory=dict, description="why a telemetry field is null")
+    streams: list[DroneStreamOut] = Field(default_factory=list, description="the telemetry fleetd asked for")
+    gcs_failsafe: str | None = Field(default=None, description="the vehicle's FS_GCS_ENABLE: off, or its action")
     behaviour: str
+    phase: str = Field(default="", description="waiting_for_vehicle, taking_off, flying, returning, landing, failed")
+    progress: str = Field(default="", description="what the behaviour waits for or does, with the vehicle's words")
     reconnects: int = 0
     last_error: str = ""
     footprint_m: list[tuple[float, float]] | None = Field(

@@ -9,6 +9,8 @@ from agents.wire.messages import CameraFix
 from fleetd.api.schemas import (
     CameraSightingOut,
     DroneOut,
+    DroneStreamOut,
+    HomeOut,
     EventOut,
     EventsOut,
     FleetOut,
@@ -102,19 +104,37 @@ def footprint(rt: StationRuntime, link: str | None) -> list[tuple[float, float]]
     return [(round(float(x / z), 2), round(float(y / z), 2)) for x, y, z in corners]
 
 
+GCS_FAILSAFE = {0: "off", 1: "RTL", 2: "RTL or continue the mission", 3: "SmartRTL or RTL", 4: "SmartRTL or LAND",
+                5: "LAND", 6: "AUTO DO_LAND_START or RTL", 7: "brake or LAND", 100: "LOITER"}
+
+
+def _finite(v: float) -> float | None:
+    return v if math.isfinite(v) else None
+
+
 def drone_view(rt: StationRuntime) -> DroneOut | None:
     if rt.drone is None:
         return None
-    t = rt.drone_link.telemetry()
-    sup = rt.drone
+    link, sup = rt.drone_link, rt.drone
+    t = link.telemetry()
+    behaviour = dict(behaviour=sup.behaviour, phase=sup.phase, progress=sup.progress, last_error=sup.last_error)
     if t is None:
-        return DroneOut(link="connecting", behaviour=sup.behaviour, last_error=sup.last_error)
-    fin = math.isfinite(t.x_m)
-    return DroneOut(link=t.link.value, mode=t.mode, armed=t.armed, landed=t.landed,
-                    position=PoseOut(x_m=t.x_m, y_m=t.y_m, yaw_rad=t.yaw_rad) if fin else None,
-                    alt_m=t.alt_m if fin else None, battery_v=t.battery_v if math.isfinite(t.battery_v) else None,
-                    battery_pct=t.battery_pct if t.battery_pct >= 0 else None, behaviour=sup.behaviour,
-                    reconnects=t.reconnects, last_error=sup.last_error, footprint_m=footprint(rt, t.link.value))
+        return DroneOut(link="connecting", **behaviour)
+    streams = [DroneStreamOut(message=s.name, requested_hz=s.requested_hz, state=s.state, measured_hz=s.measured_hz,
+                         age_s=s.age_s) for s in link.streams()]
+    fs = link.params.get("FS_GCS_ENABLE") if hasattr(link, "params") else None
+    fin = t.has_position
+    yaw = t.yaw_rad if math.isfinite(t.yaw_rad) else 0.0
+    return DroneOut(link=t.link.value, mode=t.mode, armed=t.armed, landed=t.landed, flight=t.flight.value,
+                    landed_source=t.landed_source or None,
+                    position=PoseOut(x_m=t.x_m, y_m=t.y_m, yaw_rad=yaw) if fin else None,
+                    alt_m=_finite(t.alt_m), rel_alt_m=_finite(t.rel_alt_m), battery_v=_finite(t.battery_v),
+                    battery_pct=t.battery_pct if t.battery_pct >= 0 else None, gps_fix=t.gps_fix,
+                    satellites=t.satellites, ekf_flags=t.ekf_flags, prearm_ok=t.prearm_ok,
+                    home=HomeOut(x_m=t.home[0], y_m=t.home[1], alt_m=t.home[2]) if t.home else None,
+                    ages_s=t.ages_s, unavailable=t.unavailable, streams=streams,
+                    gcs_failsafe=None if fs is None else GCS_FAILSAFE.get(int(fs), f"action {int(fs)}"),
+                    reconnects=t.reconnects, footprint_m=footprint(rt, t.link.value), **behaviour)
 
 
 def plan_view(rt: StationRuntime) -> PlanOut:

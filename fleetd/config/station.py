@@ -15,6 +15,7 @@ from fleetd.perception.obstacles import ObstacleModel
 from agents.config.params import config_model
 from fleetd.mapping.map_tie import MapTieParams
 from fleetd.slam.leader import LeaderSlamParams
+from fleetd.drone.streams import DEFAULT_STREAMS, message_id
 
 
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
@@ -197,6 +198,29 @@ class DroneConfig(FrozenConfig):
     takeoff_alt_m: float = Field(default=15.0, gt=0.5, le=120)
     camera: CameraConfig = CameraConfig()
     escort: EscortConfig = EscortConfig()
+    # The telemetry fleetd asks the vehicle for on every connect (MAV_CMD_SET_MESSAGE_INTERVAL),
+    # message name -> Hz in the vehicle's time; the vehicle needs no MAVn_* stream parameters.
+    streams: dict[str, Annotated[float, Field(gt=0, le=50)]] = Field(
+        default_factory=lambda: dict(DEFAULT_STREAMS))
+    # A telemetry value older than this (s) is reported null, with the reason.
+    stale_after_s: float = Field(default=3.0, gt=0)
+    # Taking off from the ground: how long to wait for the vehicle to be ready to arm (EKF
+    # origin, position, pre-arm checks: 36-42 s on ArduCopter after boot), how long it may take
+    # to climb to ``airborne_alt_m`` above home once armed, and that height, above which the
+    # escort's setpoints start (a setpoint while still landed cancels ArduCopter's take-off).
+    ready_timeout_s: float = Field(default=120.0, gt=0)
+    climb_timeout_s: float = Field(default=30.0, gt=0)
+    airborne_alt_m: float = Field(default=2.0, gt=0.2, le=50)
+    # Where home is: ArduCopter moves it to wherever it arms.  Set this (x_m, y_m, world frame)
+    # and fleetd sets home there with MAV_CMD_DO_SET_HOME after each arming, so RTL comes back to it.
+    home_m: tuple[float, float] | None = None
+
+    @field_validator("streams")
+    @classmethod
+    def _known_messages(cls, v: dict[str, float]) -> dict[str, float]:
+        for name in v:
+            message_id(name)      # ValueError naming the message
+        return v
 
     @model_validator(mode="after")
     def _signed_off_loopback(self) -> "DroneConfig":

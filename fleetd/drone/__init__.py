@@ -12,7 +12,8 @@ the frame's origin altitude); yaw is ENU (counter-clockwise from east).
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from typing import Protocol
 
 LAYER = "adapter"
@@ -24,25 +25,55 @@ class LinkState(str, enum.Enum):
     LOST = "lost"                 # no heartbeat within the timeout
 
 
+class Flight(str, enum.Enum):
+    """Where the vehicle is between ground and air (MAV_LANDED_STATE, or inferred)."""
+
+    ON_GROUND = "on_ground"
+    TAKING_OFF = "taking_off"
+    IN_AIR = "in_air"
+    LANDING = "landing"
+    UNKNOWN = "unknown"
+
+
 @dataclass(frozen=True)
 class DroneTelemetry:
+    """A snapshot of what the vehicle last said (`fleetd.drone.telemetry_book`).
+
+    A value the vehicle has not given, gave too long ago (``stale_after_s``) or gave without
+    meaning (a position with no fix or no EKF origin) is NaN / None, and ``unavailable``
+    says why, by field group: position, attitude, battery, gps, landed, ekf, home, mission.
+    ``ages_s`` is how long ago each group last arrived (station seconds)."""
+
     link: LinkState
     armed: bool
     mode: str
     x_m: float
     y_m: float
-    alt_m: float
+    alt_m: float            # above the local frame's origin altitude
     vx_mps: float
     vy_mps: float
     vz_mps: float
     yaw_rad: float
     battery_v: float
     battery_pct: int
-    landed: bool
+    landed: bool | None
     home: tuple[float, float, float] | None
     mission_seq: int
-    stamp_s: float          # station wall time of the last position update
+    stamp_s: float          # station wall time of the last valid position
     reconnects: int
+    rel_alt_m: float = math.nan          # above home (GLOBAL_POSITION_INT.relative_alt)
+    flight: Flight = Flight.UNKNOWN
+    landed_source: str = ""              # "extended_sys_state", "inferred" or "" (unknown)
+    gps_fix: int | None = None           # GPS_FIX_TYPE (3 = 3D)
+    satellites: int | None = None
+    ekf_flags: int | None = None
+    prearm_ok: bool | None = None        # SYS_STATUS's pre-arm check bit, where the vehicle reports it
+    ages_s: dict = field(default_factory=dict)
+    unavailable: dict = field(default_factory=dict)
+
+    @property
+    def has_position(self) -> bool:
+        return math.isfinite(self.x_m) and math.isfinite(self.y_m)
 
 
 class DroneLinkError(Exception):
@@ -67,10 +98,34 @@ class CommandTimeout(DroneLinkError):
     """No COMMAND_ACK within the timeout, retries included."""
 
 
+@dataclass(frozen=True)
+class StreamStatus:
+    """One telemetry message fleetd asked the vehicle for (MAV_CMD_SET_MESSAGE_INTERVAL).
+
+    ``state``: "requested" (asked, not seen yet), "ok", "missing" (asked and accepted, not
+    arriving), "refused" (the vehicle said no), "unsupported", "no_answer"."""
+
+    name: str
+    requested_hz: float
+    state: str
+    measured_hz: float | None = None
+    age_s: float | None = None
+
+
 class DroneLink(Protocol):
     def telemetry(self) -> DroneTelemetry | None: ...
 
+    def streams(self) -> list[StreamStatus]: ...
+
+    def vehicle_text(self, since_s: float, prefixes: tuple[str, ...] = ()) -> str: ...
+
     def arm(self) -> None: ...
+
+    def disarm(self) -> None: ...
+
+    def mission_start(self) -> None: ...
+
+    def set_home(self, x_m: float, y_m: float) -> None: ...
 
     def takeoff(self, alt_m: float) -> None: ...
 

@@ -1,12 +1,18 @@
 """`MavlinkDroneLink`: the station's `DroneLink` over MAVLink 2 (pymavlink), for ArduPilot vehicles.
 
-A reader thread keeps the telemetry (in the local ENU frame, through the world's
-`LocalFrame`), sends the station's GCS heartbeat at 1 Hz and supervises the vehicle's
-heartbeat: CONNECTING until the first one, LOST after ``heartbeat_timeout_s`` without one,
-CONNECTED again when it returns (``reconnects`` counts the returns).  Actions send a
-COMMAND_LONG, wait for its COMMAND_ACK (retrying with the confirmation counter, as GCSes
-do) and raise `CommandDenied` with the vehicle's STATUSTEXT reason, `CommandTimeout`, or
-`LinkDown`.  It never arms or takes off by itself: only the calls below do.
+A reader thread feeds every message to the `TelemetryBook` (local ENU frame through the
+world's `LocalFrame`), sends the station's GCS heartbeat and supervises the vehicle's:
+CONNECTING until the first one, LOST after ``heartbeat_timeout_s`` without one, CONNECTED
+again when it returns (``reconnects`` counts the returns and the reboots it notices).
+A second thread asks for the telemetry on every transition to connected: ArduCopter sends
+nothing but its heartbeat unless asked, so each stream of ``streams`` is requested with
+MAV_CMD_SET_MESSAGE_INTERVAL, HOME_POSITION with MAV_CMD_REQUEST_MESSAGE (until it comes,
+and after each arming), FS_GCS_ENABLE is read; a stream that does not arrive is asked
+for once more, then reported missing (`streams`).  Actions send a COMMAND_LONG, wait for
+its COMMAND_ACK (retrying with the confirmation counter, as GCSes do) and raise
+`CommandDenied` with the vehicle's STATUSTEXT reason (the relevant one: a warning or
+worse, for that command), `CommandTimeout`, or `LinkDown`.  It never arms or takes off by
+itself: only the calls below do.
 
 The connection URL is pymavlink's: ``udpin:0.0.0.0:14550`` (listen, as a GCS does for
 SITL or a MAVLink router), ``udpout:HOST:PORT``, ``tcp:HOST:PORT``, or a serial device
@@ -21,15 +27,19 @@ import threading
 import time
 from pathlib import Path
 
-from agents.geometry.geodesy import LocalFrame, enu_yaw_to_heading, heading_to_enu_yaw
+from agents.geometry.geodesy import LocalFrame, enu_yaw_to_heading
 from fleetd.drone import (
     CommandDenied,
     CommandTimeout,
+    DroneLinkError,
     DroneTelemetry,
     LinkDown,
     LinkState,
+    StreamStatus,
 )
 from fleetd.drone.mavlink_io import mav, mavutil
+from fleetd.drone.streams import DEFAULT_STREAMS, OPTIONAL, StreamWatch, message_id
+from fleetd.drone.telemetry_book import TelemetryBook
 
 log = logging.getLogger(__name__)
 
@@ -37,6 +47,13 @@ COPTER_MODES = {"STABILIZE": 0, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER":
 MODE_NAMES = {v: k for k, v in COPTER_MODES.items()}
 RESULTS = {mav.MAV_RESULT_DENIED: "DENIED", mav.MAV_RESULT_FAILED: "FAILED",
            mav.MAV_RESULT_UNSUPPORTED: "UNSUPPORTED", mav.MAV_RESULT_TEMPORARILY_REJECTED: "TEMPORARILY_REJECTED"}
+# Which of the vehicle's texts explain a refusal of which command (ArduPilot's wording).
+REASON_PREFIXES = {mav.MAV_CMD_COMPONENT_ARM_DISARM: ("Arm", "PreArm", "Disarm"),
+                   mav.MAV_CMD_DO_SET_MODE: ("Mode change", "Flight mode", "Auto:"),
+                   mav.MAV_CMD_MISSION_START: ("Mode change", "Auto:", "Mission"),
+                   mav.MAV_CMD_NAV_TAKEOFF: ("Takeoff",)}
+HOME_ASK_PERIOD_S = 5.0
+READ_PARAMS = ("FS_GCS_ENABLE",)
 
 
 def load_signing_key(path: str | Path) -> bytes:
@@ -57,7 +74,8 @@ def load_signing_key(path: str | Path) -> bytes:
 class MavlinkDroneLink:
     def __init__(self, url: str, frame: LocalFrame, target_system: int = 1, heartbeat_timeout_s: float = 3.0,
                  ack_timeout_s: float = 1.5, retries: int = 3, signing_key: bytes | None = None,
-                 source_system: int = 255, source_component: int = 190, gcs_heartbeat_hz: float = 1.0):
+                 source_system: int = 255, source_component: int = 190, gcs_heartbeat_hz: float = 1.0,
+                 streams: dict[str, float] | None = None, stale_after_s: float = 3.0, stream_grace_s: float = 3.0):
         self.frame = frame
         self.target = target_system
         self.heartbeat_timeout_s = heartbeat_timeout_s
@@ -72,20 +90,27 @@ class MavlinkDroneLink:
             self.conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=None)
         self.state = LinkState.CONNECTING
         self.reconnects = 0
+        self.book = TelemetryBook(frame, stale_after_s)
+        wanted = dict(DEFAULT_STREAMS if streams is None else streams)
+        self._stream_ids = {name: message_id(name) for name in wanted}
+        self.watch = StreamWatch(wanted, stream_grace_s)
+        self.params: dict[str, float] = {}         # vehicle parameters read on connect (READ_PARAMS)
         self._cond = threading.Condition()
         # pymavlink connections are not thread-safe (a udpin link's client set changes as it reads):
         # every read and write of `conn` holds this lock; the reader waits on the socket outside it.
         self._io = threading.Lock()
+        self._cmd_lock = threading.Lock()          # one command in flight at a time, as a GCS does
         self._acks: dict[int, int] = {}
-        self._texts: list[tuple[float, str]] = []
+        self._texts: list[tuple[float, int, str]] = []   # (station time, severity, text)
         self._last_vehicle_hb: float | None = None
-        self._fields: dict = {"armed": False, "mode": "UNKNOWN", "x": math.nan, "y": math.nan, "alt": math.nan,
-                              "vx": 0.0, "vy": 0.0, "vz": 0.0, "yaw": 0.0, "volt": math.nan, "pct": -1,
-                              "landed": True, "home": None, "seq": 0, "stamp": 0.0}
+        self._epoch = 0                            # +1 on every (re)connection or reboot: ask for streams again
+        self._armed_epoch = 0                      # +1 on every arming: ask for HOME_POSITION again
         self._mission_requests: list = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="drone-link", daemon=True)
         self._thread.start()
+        self._setup = threading.Thread(target=self._maintain, name="drone-link-streams", daemon=True)
+        self._setup.start()
 
     # ------------------------------------------------------------------ reading
     def _run(self) -> None:
@@ -137,7 +162,6 @@ class MavlinkDroneLink:
 
     def _on_message(self, msg, now: float) -> None:
         kind = msg.get_type()
-        f = self._fields
         with self._cond:
             if kind == "HEARTBEAT":
                 if msg.type == mav.MAV_TYPE_GCS:
@@ -150,67 +174,150 @@ class MavlinkDroneLink:
                     else:
                         log.info("drone link connected")
                     self.state = LinkState.CONNECTED
-                    self._cond.notify_all()
-                f["armed"] = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
-                f["mode"] = MODE_NAMES.get(msg.custom_mode, f"MODE_{msg.custom_mode}")
-            elif kind == "GLOBAL_POSITION_INT":
-                x, y, _ = self.frame.to_local(msg.lat / 1e7, msg.lon / 1e7, self.frame.alt_m)
-                f.update(x=x, y=y, alt=msg.alt / 1000.0 - self.frame.alt_m, vx=msg.vy / 100.0, vy=msg.vx / 100.0,
-                         vz=-msg.vz / 100.0, stamp=time.time())
-                if msg.hdg != 65535:
-                    f["yaw"] = heading_to_enu_yaw(math.radians(msg.hdg / 100.0))
-            elif kind == "SYS_STATUS":
-                f.update(volt=msg.voltage_battery / 1000.0, pct=msg.battery_remaining)
-            elif kind == "EXTENDED_SYS_STATE":
-                f["landed"] = msg.landed_state in (mav.MAV_LANDED_STATE_ON_GROUND, mav.MAV_LANDED_STATE_UNDEFINED)
-            elif kind == "HOME_POSITION":
-                hx, hy, hz = self.frame.to_local(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0)
-                f["home"] = (hx, hy, hz)
-            elif kind == "MISSION_CURRENT":
-                f["seq"] = msg.seq
+                    self.book.reset()                 # nothing from before the loss passes for new
+                    self._new_epoch()
+                was_armed = self.book.armed
+                self.book.update(msg, now)
+                self.book.mode = MODE_NAMES.get(msg.custom_mode, f"MODE_{msg.custom_mode}")
+                if self.book.armed and not was_armed:
+                    self._armed_epoch += 1
+                self._cond.notify_all()
             elif kind == "COMMAND_ACK":
                 self._acks[msg.command] = msg.result
                 self._cond.notify_all()
             elif kind == "STATUSTEXT":
-                self._texts.append((now, msg.text))
+                self._texts.append((now, msg.severity, msg.text))
                 del self._texts[:-50]
                 log.info("vehicle: %s", msg.text)
             elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"):
                 self._mission_requests.append(msg)
                 self._cond.notify_all()
+            elif kind == "PARAM_VALUE":
+                self.params[msg.param_id] = msg.param_value
+            else:
+                if self.book.update(msg, now) and self.state is LinkState.CONNECTED:
+                    self.reconnects += 1
+                    log.warning("the vehicle rebooted (its time since boot went back): asking for its streams again")
+                    self._new_epoch()
+                self.watch.seen(kind, now)
+
+    def _new_epoch(self) -> None:
+        self._epoch += 1
+        self.watch.restart()
+        self._cond.notify_all()
 
     def telemetry(self) -> DroneTelemetry | None:
         with self._cond:
-            f = self._fields
             if self.state is LinkState.CONNECTING:
                 return None
-            return DroneTelemetry(self.state, f["armed"], f["mode"], f["x"], f["y"], f["alt"], f["vx"], f["vy"],
-                                  f["vz"], f["yaw"], f["volt"], f["pct"], f["landed"], f["home"], f["seq"],
-                                  f["stamp"], self.reconnects)
+            return self.book.snapshot(time.monotonic(), self.state, self.reconnects, wall_s=time.time())
+
+    def streams(self) -> list[StreamStatus]:
+        with self._cond:
+            return self.watch.status(time.monotonic())
+
+    def vehicle_text(self, since_s: float = 0.0, prefixes: tuple[str, ...] = ()) -> str:
+        """The vehicle's most telling STATUSTEXT since ``since_s`` (station monotonic s): a warning
+        or worse starting with one of ``prefixes``, else any warning or worse, else ""."""
+        with self._cond:
+            recent = [(sev, text) for at, sev, text in self._texts if at >= since_s]
+        bad = [text for sev, text in recent if sev <= mav.MAV_SEVERITY_WARNING]
+        for text in reversed(bad):
+            if not prefixes or text.startswith(prefixes):
+                return text
+        return bad[-1] if bad else ""
 
     def wait_connected(self, timeout_s: float) -> bool:
         with self._cond:
             return self._cond.wait_for(lambda: self.state is LinkState.CONNECTED, timeout_s)
 
-    # ------------------------------------------------------------------ commands
-    def _command(self, name: str, command: int, *params: float) -> None:
-        p = [float(v) for v in params] + [0.0] * (7 - len(params))
-        for confirmation in range(self.retries):
+    # ------------------------------------------------------------------ asking for telemetry
+    def _maintain(self) -> None:
+        """On each new connection: ask for every stream, HOME_POSITION and the parameters; then keep watching."""
+        done_epoch = done_armed = 0
+        next_home = 0.0
+        while not self._stop.wait(0.2):
             with self._cond:
                 if self.state is not LinkState.CONNECTED:
-                    raise LinkDown(f"{name}: the drone link is {self.state.value}")
-                self._acks.pop(command, None)
-                sent_at = time.monotonic()
-            self._send("command_long_send", self.target, 1, command, confirmation, *p)
+                    continue
+                epoch, armed_epoch = self._epoch, self._armed_epoch
+                has_home = self.book.snapshot(time.monotonic(), self.state, 0).home is not None
+            try:
+                now = time.monotonic()
+                if epoch != done_epoch:
+                    self._ask_streams(list(self.watch.wanted), now)
+                    self._read_params()
+                    done_epoch, next_home = epoch, 0.0
+                if armed_epoch != done_armed:     # ArduCopter moves home to where it armed
+                    done_armed, next_home = armed_epoch, 0.0
+                if (not has_home or next_home == 0.0) and now >= next_home:
+                    self.request_message(mav.MAVLINK_MSG_ID_HOME_POSITION)
+                    next_home = now + HOME_ASK_PERIOD_S
+                with self._cond:
+                    again, missing = self.watch.check(time.monotonic())
+                if again:
+                    self._ask_streams(again, time.monotonic())
+                for name in missing:
+                    log.warning("the vehicle does not send %s although it accepted %.1f Hz", name,
+                                self.watch.wanted[name])
+            except LinkDown:
+                done_epoch = -1                   # asked again once the link is back
+            except DroneLinkError as exc:         # e.g. HOME_POSITION refused: the streams still stand
+                log.info("drone link: asking for telemetry: %s", exc)
+
+    def _ask_streams(self, names: list[str], now: float) -> None:
+        for name in names:
+            hz = self.watch.wanted[name]
+            try:
+                self._command(f"stream {name}", mav.MAV_CMD_SET_MESSAGE_INTERVAL, self._stream_ids[name], 1e6 / hz)
+                result = "accepted"
+            except CommandDenied as exc:
+                result = "unsupported" if exc.result == "UNSUPPORTED" else "refused"
+                level = logging.INFO if name in OPTIONAL else logging.WARNING
+                log.log(level, "the vehicle refused %s at %.1f Hz: %s", name, hz, exc)
+            except CommandTimeout:
+                result = "no_answer"
             with self._cond:
-                if self._cond.wait_for(lambda: command in self._acks, self.ack_timeout_s):
-                    result = self._acks.pop(command)
-                    if result in (mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_IN_PROGRESS):
-                        return
-                    self._cond.wait(0.05)   # the reason's STATUSTEXT may trail the ACK
-                    reason = next((t for at, t in reversed(self._texts) if at >= sent_at), "")
-                    raise CommandDenied(name, RESULTS.get(result, str(result)), reason)
-        raise CommandTimeout(f"{name}: no COMMAND_ACK after {self.retries} tries")
+                self.watch.asked(name, result, now)
+
+    def _read_params(self) -> None:
+        for name in READ_PARAMS:
+            self._send("param_request_read_send", self.target, 1, name.encode(), -1)
+
+    def request_message(self, message_id_: int) -> None:
+        """MAV_CMD_REQUEST_MESSAGE: the vehicle sends that message once (if it has it)."""
+        self._command("request message", mav.MAV_CMD_REQUEST_MESSAGE, message_id_)
+
+    # ------------------------------------------------------------------ commands
+    def _command(self, name: str, command: int, *params: float, frame: int | None = None) -> None:
+        """COMMAND_LONG, or COMMAND_INT in ``frame`` (params 5 and 6 then go as degE7 integers: a
+        position in COMMAND_LONG's float32 degrees is ~0.3 m coarse)."""
+        p = [float(v) for v in params] + [0.0] * (7 - len(params))
+        with self._cmd_lock:
+            sent_at = time.monotonic()
+            for confirmation in range(self.retries):
+                with self._cond:
+                    if self.state is not LinkState.CONNECTED:
+                        raise LinkDown(f"{name}: the drone link is {self.state.value}")
+                    self._acks.pop(command, None)
+                if frame is None:
+                    self._send("command_long_send", self.target, 1, command, confirmation, *p)
+                else:
+                    self._send("command_int_send", self.target, 1, frame, command, 0, 0, *p[:4],
+                               int(round(p[4] * 1e7)), int(round(p[5] * 1e7)), p[6])
+                with self._cond:
+                    if self._cond.wait_for(lambda: command in self._acks or self._stop.is_set(), self.ack_timeout_s):
+                        if self._stop.is_set():
+                            raise LinkDown(f"{name}: the drone link is closed")
+                        result = self._acks.pop(command)
+                        if result in (mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_IN_PROGRESS):
+                            return
+                        self._cond.wait(0.1)   # the reason's STATUSTEXT may trail the ACK
+                        break
+            else:
+                raise CommandTimeout(f"{name}: no COMMAND_ACK after {self.retries} tries")
+        reason = self.vehicle_text(sent_at, REASON_PREFIXES.get(command, ()))
+        raise CommandDenied(name, RESULTS.get(result, str(result)), reason)
 
     def set_mode(self, mode: str) -> None:
         number = COPTER_MODES.get(mode.upper())
@@ -223,6 +330,17 @@ class MavlinkDroneLink:
 
     def disarm(self) -> None:
         self._command("disarm", mav.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+
+    def mission_start(self) -> None:
+        """MAV_CMD_MISSION_START: fly the uploaded mission (ArduCopter needs it to start AUTO on the ground)."""
+        self._command("mission start", mav.MAV_CMD_MISSION_START, 0, 0)
+
+    def set_home(self, x_m: float, y_m: float) -> None:
+        """MAV_CMD_DO_SET_HOME at (x_m, y_m) on the ground (the local frame's origin altitude)."""
+        lat, lon, _ = self.frame.to_geodetic(x_m, y_m, 0.0)
+        self._command("set home", mav.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, lat, lon, self.frame.alt_m,
+                      frame=mav.MAV_FRAME_GLOBAL)
+        self.request_message(mav.MAVLINK_MSG_ID_HOME_POSITION)
 
     def takeoff(self, alt_m: float) -> None:
         """Take off to ``alt_m`` above home (the vehicle must be armed and in GUIDED)."""
@@ -281,6 +399,9 @@ class MavlinkDroneLink:
 
     def close(self) -> None:
         self._stop.set()
+        with self._cond:
+            self._cond.notify_all()
         self._thread.join(timeout=2.0)
+        self._setup.join(timeout=2.0 + self.ack_timeout_s * self.retries)
         with self._io:
             self.conn.close()

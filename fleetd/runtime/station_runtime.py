@@ -21,7 +21,7 @@ from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotStat
 from fleetd.config import StationConfig
 from fleetd.runtime.mission_store import MissionStore
 from fleetd.station import Station
-from fleetd.station.events import CollisionReported, DroneModeChanged
+from fleetd.station.events import CollisionReported, DroneModeChanged, DroneTelemetryProblem
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +42,7 @@ class StationRuntime:
         self._events_logged = 0     # the station's event log, read with a cursor
         self.ticks = 0              # station steps so far: the API builds its /fleet body once per step
         self._drone_seen: tuple = ()
+        self._drone_problems: dict[str, str] = {}     # what was last reported per stream / setting
         # The mission outlives the process: restored (held in stop) from the data directory.
         self.store = MissionStore(cfg.data_path(), cfg.station_id)
         self._saved_seq, self._saved_at = -1, -float("inf")
@@ -115,16 +116,19 @@ class StationRuntime:
         from fleetd.perception.camera_model import CameraModel
         from fleetd.drone_guidance.escort import EscortParams
         from fleetd.drone.mavlink_link import MavlinkDroneLink, load_signing_key
-        from fleetd.runtime.drone_supervisor import DroneSupervisor
+        from fleetd.runtime.drone_supervisor import DroneSupervisor, TakeoffLimits
 
         d, o = cfg.drone, cfg.map.origin
         key = load_signing_key(d.signing_key_file) if d.signing_key_file else None
         self.drone_link = MavlinkDroneLink(d.url, LocalFrame(o.lat_deg, o.lon_deg, o.alt_m), target_system=d.system_id,
                                            heartbeat_timeout_s=d.heartbeat_timeout_s,
-                                           gcs_heartbeat_hz=d.gcs_heartbeat_hz, signing_key=key)
+                                           gcs_heartbeat_hz=d.gcs_heartbeat_hz, signing_key=key, streams=d.streams,
+                                           stale_after_s=d.stale_after_s)
         cam = CameraModel(d.camera.width_px, d.camera.height_px, d.camera.fx_px, d.camera.fy_px)
         self.drone = DroneSupervisor(self.drone_link, cam, self._group_for_escort, EscortParams(**d.escort.model_dump()),
-                                     setpoint_hz=d.setpoint_hz, takeoff_alt_m=d.takeoff_alt_m)
+                                     setpoint_hz=d.setpoint_hz, takeoff_alt_m=d.takeoff_alt_m,
+                                     limits=TakeoffLimits(d.ready_timeout_s, d.climb_timeout_s, d.airborne_alt_m),
+                                     home_m=d.home_m)
 
     def _group_for_escort(self) -> tuple[list[tuple[float, float]], float]:
         """Positions of the online robots and the leader's heading (ENU yaw)."""
@@ -168,13 +172,27 @@ class StationRuntime:
                 self.station.on_presence(rid, alive, self.now())
 
     def _note_drone(self, now: float) -> None:
-        """Record the drone's link, mode, arming and behaviour when any of them changed."""
+        """Record the drone's link, mode, arming, behaviour and phase when any of them changed, the
+        supervisor's progress and failures, and telemetry that does not come (once per change)."""
         t = self.drone_link.telemetry()
         seen = (t.link.value, t.mode, t.armed) if t is not None else ("connecting", None, None)
-        seen += (self.drone.behaviour,)
+        seen += (self.drone.behaviour, self.drone.phase)
         if seen != self._drone_seen:
             self._drone_seen = seen
             self.station.events.record(DroneModeChanged(*seen), now)
+        for event in self.drone.take_events():
+            self.station.events.record(event, now)
+        problems = {s.name: s.state for s in self.drone_link.streams() if s.state in ("missing", "refused", "no_answer")}
+        fs_gcs = self.drone_link.params.get("FS_GCS_ENABLE")
+        if fs_gcs == 0:
+            problems["FS_GCS_ENABLE"] = "off"
+        for name, state in problems.items():
+            if self._drone_problems.get(name) != state:
+                what = ("FS_GCS_ENABLE is 0 on the vehicle: it has no failsafe if fleetd goes away (docs/drone.md)"
+                        if name == "FS_GCS_ENABLE" else f"{name} is {state.replace('_', ' ')}: asked for "
+                        f"{self.drone_link.watch.wanted[name]:g} Hz")
+                self.station.events.record(DroneTelemetryProblem(what), now)
+        self._drone_problems = problems
 
     @staticmethod
     def _log_events(new) -> None:

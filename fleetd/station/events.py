@@ -341,18 +341,6 @@ class EStop(Event):
 
 
 @dataclass(frozen=True)
-class DroneModeChanged(Event):
-    kind: ClassVar[str] = "drone_mode"
-    link: str
-    mode: str | None
-    armed: bool | None
-    behaviour: str
-
-    def summary(self) -> str:
-        return f"drone link {self.link}, mode {self.mode}, {'armed' if self.armed else 'disarmed'}, {self.behaviour}"
-
-
-@dataclass(frozen=True)
 class MapUpdated(Event):
     """The drone map's layers were re-derived (obstacles, occupancy)."""
 
@@ -414,6 +402,13 @@ class CollisionReported(Event):
             return f"collision: robot {self.a} hit obstacle {self.b}"
         return f"collision: robot {self.a} hit the world's edge"
 
+
+from fleetd.station.drone_events import (  # noqa: E402  (the drone's kinds, registered with the rest)
+    DroneBehaviourFailed,
+    DroneModeChanged,
+    DroneProgress,
+    DroneTelemetryProblem,
+)
 
 EVENT_KINDS: dict[str, type[Event]] = {cls.kind: cls for cls in Event.__subclasses__()}
 

@@ -3,6 +3,10 @@
 Conventions converted here: local ENU (x east, y north, z up) -> MAVLink NED (x north,
 y east, z down); ENU yaw -> heading clockwise from north; positions -> WGS84 through the
 world's `LocalFrame`.  The EKF origin (LOCAL_POSITION_NED's zero) is the world origin.
+
+As ArduCopter does before its EKF has an origin: GLOBAL_POSITION_INT is all zeros, there is
+no LOCAL_POSITION_NED and no HOME_POSITION (a builder returns None: nothing is sent), and
+GPS_RAW_INT has no fix until the receiver has one.
 """
 from __future__ import annotations
 
@@ -24,6 +28,13 @@ SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCE
            | mav.MAV_SYS_STATUS_SENSOR_YAW_POSITION | mav.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
            | mav.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
            | mav.MAV_SYS_STATUS_SENSOR_BATTERY)
+# EKF_STATUS_REPORT flags (ESTIMATOR_STATUS_FLAGS): before the origin ArduPilot's EKF is in
+# constant-position mode with attitude and vertical states only; with GPS it has them all.
+EKF_NO_ORIGIN = (mav.ESTIMATOR_ATTITUDE | mav.ESTIMATOR_VELOCITY_VERT | mav.ESTIMATOR_POS_VERT_ABS
+                 | mav.ESTIMATOR_CONST_POS_MODE)
+EKF_USING_GPS = (mav.ESTIMATOR_ATTITUDE | mav.ESTIMATOR_VELOCITY_HORIZ | mav.ESTIMATOR_VELOCITY_VERT
+                 | mav.ESTIMATOR_POS_HORIZ_REL | mav.ESTIMATOR_POS_HORIZ_ABS | mav.ESTIMATOR_POS_VERT_ABS
+                 | mav.ESTIMATOR_PRED_POS_HORIZ_REL | mav.ESTIMATOR_PRED_POS_HORIZ_ABS)
 
 
 class Telemetry:
@@ -53,10 +64,16 @@ class Telemetry:
 
     def sys_status(self) -> mav.MAVLink_sys_status_message:
         b = self.ap.battery
-        return mav.MAVLink_sys_status_message(SENSORS, SENSORS, SENSORS, 150, int(b.voltage_v * 1000),
+        # The pre-arm bit is present and enabled always, healthy when the pre-arm checks pass.
+        prearm = mav.MAV_SYS_STATUS_PREARM_CHECK
+        health = SENSORS | (prearm if self.ap.prearm_ok else 0)
+        return mav.MAVLink_sys_status_message(SENSORS | prearm, SENSORS | prearm, health, 150, int(b.voltage_v * 1000),
                                               int(b.current_a * 100), int(round(b.remaining * 100)), 0, 0, 0, 0, 0, 0)
 
     def gps_raw_int(self, boot_ms: int) -> mav.MAVLink_gps_raw_int_message:
+        if not self.ap.gps_fixed:
+            return mav.MAVLink_gps_raw_int_message(boot_ms * 1000, mav.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, 9999, 9999,
+                                                   0, 65535, 0)
         s = self.ap.state
         lat, lon, alt = self.geodetic(s.x, s.y, s.z)
         speed = math.hypot(s.vx, s.vy)
@@ -66,12 +83,21 @@ class Telemetry:
 
     def global_position_int(self, boot_ms: int) -> mav.MAVLink_global_position_int_message:
         s = self.ap.state
-        lat, lon, alt = self.geodetic(s.x, s.y, s.z)
         hdg = int(math.degrees(enu_yaw_to_heading(s.yaw)) * 100) % 36000
-        return mav.MAVLink_global_position_int_message(boot_ms, lat, lon, alt, int(round(s.z * 1000)),
+        if not self.ap.position_ok:   # no EKF origin yet: ArduCopter sends zeros
+            return mav.MAVLink_global_position_int_message(boot_ms, 0, 0, 0, 0, 0, 0, 0, hdg)
+        lat, lon, alt = self.geodetic(s.x, s.y, s.z)
+        return mav.MAVLink_global_position_int_message(boot_ms, lat, lon, alt, int(round((s.z - self.ap.home[2]) * 1000)),
                                                        int(s.vy * 100), int(s.vx * 100), int(-s.vz * 100), hdg)
 
-    def local_position_ned(self, boot_ms: int) -> mav.MAVLink_local_position_ned_message:
+    def ekf_status_report(self) -> mav.MAVLink_ekf_status_report_message:
+        flags = EKF_USING_GPS if self.ap.position_ok else EKF_NO_ORIGIN
+        pos = 0.05 if self.ap.position_ok else 0.0
+        return mav.MAVLink_ekf_status_report_message(flags, 0.05, pos, 0.05, 0.03, 0.0, 0.0)
+
+    def local_position_ned(self, boot_ms: int) -> mav.MAVLink_local_position_ned_message | None:
+        if not self.ap.position_ok:
+            return None
         s = self.ap.state
         # The world frame's origin is at ground level: height above home is height in the frame.
         return mav.MAVLink_local_position_ned_message(boot_ms, s.y, s.x, -s.z, s.vy, s.vx, -s.vz)
@@ -83,14 +109,16 @@ class Telemetry:
             heading -= 2 * math.pi
         return mav.MAVLink_attitude_message(boot_ms, s.roll, s.pitch, heading, 0.0, 0.0, 0.0)
 
-    def home_position(self) -> mav.MAVLink_home_position_message:
+    def home_position(self) -> mav.MAVLink_home_position_message | None:
+        if not self.ap.home_set:
+            return None
         hx, hy, hz = self.ap.home
         lat, lon, alt = self.geodetic(hx, hy, hz)
         return mav.MAVLink_home_position_message(lat, lon, alt, hy, hx, -hz, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0)
 
     def extended_sys_state(self) -> mav.MAVLink_extended_sys_state_message:
         ap = self.ap
-        if not ap.armed or ap.state.on_ground:
+        if not ap.armed or ap.land_complete:
             landed = mav.MAV_LANDED_STATE_ON_GROUND
         elif ap.landing:
             landed = mav.MAV_LANDED_STATE_LANDING

@@ -1,6 +1,9 @@
 """`MavlinkVehicle`: the simulated drone's MAVLink 2 face, speaking like an ArduCopter vehicle.
 
-It streams telemetry at rates a GCS can change (SET_MESSAGE_INTERVAL), answers
+Like ArduCopter with no MAVn_* stream parameters set, it sends only HEARTBEAT until a GCS
+asks: MAV_CMD_SET_MESSAGE_INTERVAL per message, or REQUEST_DATA_STREAM per ArduPilot stream
+group (`STREAM_GROUPS`; EXTENDED_SYS_STATE and HOME_POSITION are in none).  HOME_POSITION
+goes out on MAV_CMD_REQUEST_MESSAGE and whenever home changes.  It answers
 REQUEST_MESSAGE, acknowledges every COMMAND_LONG / COMMAND_INT (ACCEPTED, DENIED with a
 STATUSTEXT giving the reason, or UNSUPPORTED), takes GUIDED position targets, runs the
 mission protocol (upload, download, clear, set current) and the parameter protocol, and
@@ -26,18 +29,16 @@ from sim_backends.adapters.mavlink_telemetry import Telemetry
 
 log = logging.getLogger(__name__)
 
-# Default stream rates (Hz) of a vehicle a GCS has not configured yet.
-DEFAULT_RATES = {
-    mav.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
-    mav.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
-    mav.MAVLINK_MSG_ID_GPS_RAW_INT: 5.0,
-    mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
-    mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
-    mav.MAVLINK_MSG_ID_ATTITUDE: 10.0,
-    mav.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
-    mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
-    mav.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
-    mav.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+# Stream rates (Hz) of a vehicle no GCS has configured: ArduCopter 4.7 over a MAVLink port
+# whose MAVn_* rates are unset sends its heartbeat and nothing else.
+DEFAULT_RATES = {mav.MAVLINK_MSG_ID_HEARTBEAT: 1.0}
+# ArduPilot's stream groups (GCS_MAVLink's ``all_stream_entries``), for REQUEST_DATA_STREAM.
+STREAM_GROUPS = {
+    mav.MAV_DATA_STREAM_EXTENDED_STATUS: (mav.MAVLINK_MSG_ID_SYS_STATUS, mav.MAVLINK_MSG_ID_GPS_RAW_INT,
+                                          mav.MAVLINK_MSG_ID_MISSION_CURRENT),
+    mav.MAV_DATA_STREAM_POSITION: (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED),
+    mav.MAV_DATA_STREAM_EXTRA1: (mav.MAVLINK_MSG_ID_ATTITUDE,),
+    mav.MAV_DATA_STREAM_EXTRA3: (mav.MAVLINK_MSG_ID_BATTERY_STATUS, mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT),
 }
 NAV_ITEMS = {
     mav.MAV_CMD_NAV_WAYPOINT: ItemKind.WAYPOINT, mav.MAV_CMD_NAV_TAKEOFF: ItemKind.TAKEOFF,
@@ -49,7 +50,8 @@ ITEM_RETRIES = 5
 
 
 class MavlinkVehicle:
-    def __init__(self, autopilot: Autopilot, frame: LocalFrame, url: str, signing_key: bytes | None = None):
+    def __init__(self, autopilot: Autopilot, frame: LocalFrame, url: str, signing_key: bytes | None = None,
+                 withhold: tuple[str, ...] = ()):
         self.ap = autopilot
         self.frame = frame
         self.telemetry = Telemetry(autopilot, frame)
@@ -62,6 +64,8 @@ class MavlinkVehicle:
         self.rates = dict(DEFAULT_RATES)
         self._next_due = {mid: 0.0 for mid in self.rates}
         self.bad_messages = 0
+        # Messages it accepts to stream but never sends: a firmware fault, for tests of a GCS's checks.
+        self.withhold = {getattr(mav, f"MAVLINK_MSG_ID_{name}") for name in withhold}
         self._upload: dict | None = None     # mission upload in progress
         self._raw_mission: list = []         # the items as uploaded (home first), for download
         self._boot_ms = 0
@@ -77,6 +81,7 @@ class MavlinkVehicle:
             mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: t.extended_sys_state,
             mav.MAVLINK_MSG_ID_BATTERY_STATUS: t.battery_status,
             mav.MAVLINK_MSG_ID_MISSION_CURRENT: t.mission_current,
+            mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT: t.ekf_status_report,
             mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: t.autopilot_version,
         }
 
@@ -116,8 +121,10 @@ class MavlinkVehicle:
             self.statustext(severity, text)
         for index in events.reached:
             self.send(mav.MAVLink_mission_item_reached_message(index + 1))
+        if events.home_changed and (home := self._build(mav.MAVLINK_MSG_ID_HOME_POSITION)) is not None:
+            self.send(home)
         for mid, rate in self.rates.items():
-            if rate <= 0 or now < self._next_due[mid]:
+            if rate <= 0 or now < self._next_due[mid] or mid in self.withhold:
                 continue
             self._next_due[mid] = max(self._next_due[mid] + 1.0 / rate, now)
             msg = self._build(mid)
@@ -154,6 +161,7 @@ class MavlinkVehicle:
             "MISSION_ACK": lambda m, n: None,
             "PARAM_REQUEST_LIST": self._on_param_list, "PARAM_REQUEST_READ": self._on_param_read,
             "PARAM_SET": self._on_param_set, "SET_MODE": self._on_set_mode,
+            "REQUEST_DATA_STREAM": self._on_request_data_stream,
         }.get(kind)
         if handler is not None:
             handler(msg, now)
@@ -202,15 +210,22 @@ class MavlinkVehicle:
             elif command == mav.MAV_CMD_DO_CHANGE_SPEED:
                 ap.change_speed(float(p[1]))
             elif command == mav.MAV_CMD_MISSION_START:
-                ap.set_mode(Mode.AUTO)
+                ap.mission_start()
+            elif command == mav.MAV_CMD_DO_SET_HOME:
+                if int(p[0]) == 1:
+                    s = ap.state
+                    ap.set_home(s.x, s.y, 0.0)
+                else:
+                    ap.set_home(*self._command_position(p, frame, relative_default=False))
             elif command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
                 self._set_interval(int(p[0]), float(p[1]))
             elif command == mav.MAV_CMD_REQUEST_MESSAGE:
-                built = self._build(int(p[0]))
-                if built is None:
+                if int(p[0]) not in self._builders:
                     raise CommandDenied(f"Request message: message {int(p[0])} not available")
+                built = self._build(int(p[0]))
                 self._ack(command, mav.MAV_RESULT_ACCEPTED, msg)
-                self.send(built)
+                if built is not None:   # e.g. no HOME_POSITION before there is a home: accepted, nothing sent
+                    self.send(built)
                 return
             elif command == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
                 self._ack(command, mav.MAV_RESULT_ACCEPTED, msg)
@@ -220,17 +235,19 @@ class MavlinkVehicle:
                 self._ack(command, mav.MAV_RESULT_UNSUPPORTED, msg)
                 return
         except CommandDenied as exc:
-            self.statustext(mav.MAV_SEVERITY_WARNING, str(exc))
+            self.statustext(exc.severity, str(exc))
             self._ack(command, mav.MAV_RESULT_DENIED, msg)
             return
         self._ack(command, mav.MAV_RESULT_ACCEPTED, msg)
 
-    def _command_position(self, p: tuple, frame: int | None) -> tuple[float, float, float]:
-        """DO_REPOSITION's lat/lon/alt (COMMAND_INT: degE7; COMMAND_LONG: degrees) -> local ENU."""
+    def _command_position(self, p: tuple, frame: int | None, relative_default: bool = True) -> tuple[float, float, float]:
+        """A command's lat/lon/alt (COMMAND_INT: degE7 in ``frame``; COMMAND_LONG: degrees, altitude
+        relative to home for DO_REPOSITION, above mean sea level for DO_SET_HOME) -> local ENU."""
         lat, lon = (p[4] / 1e7, p[5] / 1e7) if frame is not None else (p[4], p[5])
-        relative = frame in (None, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-        if not (-90 <= lat <= 90 and -180 <= lon <= 180) or math.isnan(p[6]):
-            raise CommandDenied(f"Reposition: ({lat}, {lon}, {p[6]}) is not a position")
+        relative = frame in (mav.MAV_FRAME_GLOBAL_RELATIVE_ALT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) or (
+            frame is None and relative_default)
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180) or math.isnan(p[6]) or (lat == 0 and lon == 0):
+            raise CommandDenied(f"Location ({lat}, {lon}, {p[6]}) is not a position")
         return self._to_local(lat, lon, float(p[6]), relative)
 
     def _to_local(self, lat: float, lon: float, alt: float, relative: bool) -> tuple[float, float, float]:
@@ -239,7 +256,7 @@ class MavlinkVehicle:
         return x, y, z
 
     def _set_interval(self, mid: int, interval_us: float) -> None:
-        if mid not in DEFAULT_RATES and self._build(mid) is None:
+        if mid not in self._builders:
             raise CommandDenied(f"Set message interval: message {mid} not streamed")
         if interval_us == -1:
             self.rates[mid] = 0.0
@@ -251,11 +268,21 @@ class MavlinkVehicle:
             self.rates[mid] = 1e6 / interval_us
         self._next_due.setdefault(mid, 0.0)
 
+    def _on_request_data_stream(self, msg, now: float) -> None:
+        """REQUEST_DATA_STREAM: a stream group (or all) on at ``req_message_rate`` Hz, or off."""
+        groups = STREAM_GROUPS.keys() if msg.req_stream_id == mav.MAV_DATA_STREAM_ALL else (
+            [msg.req_stream_id] if msg.req_stream_id in STREAM_GROUPS else [])
+        rate = float(msg.req_message_rate) if msg.start_stop else 0.0
+        for group in groups:
+            for mid in STREAM_GROUPS[group]:
+                self.rates[mid] = rate
+                self._next_due.setdefault(mid, 0.0)
+
     def _on_set_mode(self, msg, now: float) -> None:
         try:
             self.ap.set_mode(int(msg.custom_mode))
         except CommandDenied as exc:
-            self.statustext(mav.MAV_SEVERITY_WARNING, str(exc))
+            self.statustext(exc.severity, str(exc))
 
     # ------------------------------------------------------------------ guided targets
     def _on_target_local(self, msg, now: float) -> None:
@@ -288,8 +315,8 @@ class MavlinkVehicle:
             return   # like ArduCopter: position targets are only for GUIDED
         try:
             self.ap.goto(x, y, z, yaw)
-        except CommandDenied as exc:
-            self.statustext(mav.MAV_SEVERITY_WARNING, str(exc))
+        except CommandDenied as exc:   # ArduCopter drops a target it cannot fly without a word
+            log.debug("guided target dropped: %s", exc)
 
     # ------------------------------------------------------------------ mission protocol
     def _on_mission_count(self, msg, now: float) -> None:

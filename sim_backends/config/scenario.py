@@ -146,6 +146,25 @@ class DroneCameraSpec(CameraConfig):
     marker_size_m: float = Field(default=0.4, gt=0)
 
 
+class DroneEstimatorSpec(FrozenConfig):
+    """When the simulated autopilot's GPS and EKF are ready, in simulated seconds after boot.
+
+    ArduCopter SITL 4.7 took about 15 s to set its EKF origin and 36-42 s to allow arming;
+    the defaults are shorter so tests stay quick, the order is the same: a GPS fix first,
+    then the EKF origin (until then GLOBAL_POSITION_INT is all zeros and arming in a
+    position mode is refused with "Arm: Need Position Estimate")."""
+
+    gps_fix_s: float = Field(default=2.0, ge=0)
+    origin_s: float = Field(default=6.0, ge=0)
+
+    @model_validator(mode="after")
+    def _fix_before_origin(self) -> "DroneEstimatorSpec":
+        if self.origin_s < self.gps_fix_s:
+            raise ValueError(f"drone.estimator.origin_s = {self.origin_s:g} must be >= gps_fix_s = {self.gps_fix_s:g}:"
+                             f" the EKF takes its origin from the GPS")
+        return self
+
+
 class DroneSpec(FrozenConfig):
     """The accompanying multirotor (simulated ArduCopter), started landed and disarmed."""
 
@@ -162,6 +181,20 @@ class DroneSpec(FrozenConfig):
     # them; the station's tie of the drone map to the leader's SLAM map (S5) takes them out.
     telemetry_offset_m: tuple[float, float] = (0.0, 0.0)
     telemetry_yaw_deg: float = Field(default=0.0, ge=-30, le=30)
+    estimator: DroneEstimatorSpec = DroneEstimatorSpec()
+    # Autopilot parameters set at boot, by ArduCopter name (sim_backends.models.autopilot_params):
+    # what the vehicle's owner would have configured, e.g. FS_GCS_ENABLE = 1 (its default is 0).
+    params: dict[str, float] = {}
+
+    @model_validator(mode="after")
+    def _known_params(self) -> "DroneSpec":
+        from sim_backends.models.autopilot_params import ParamSet
+
+        for name, value in self.params.items():
+            why = ParamSet().set(name, value)
+            if why:
+                raise ValueError(f"drone.params.{name}: {why}")
+        return self
 
 
 class MissionSpec(FrozenConfig):

@@ -18,8 +18,8 @@ class ParamDef:
 
 
 PARAMS: dict[str, ParamDef] = {
-    "FS_GCS_ENABLE": ParamDef(1, 0, 100, "GCS failsafe action: 0 off, 1 RTL, 5 LAND, 100 LOITER (simulator extension)",
-                              (0, 1, 5, 100)),
+    "FS_GCS_ENABLE": ParamDef(0, 0, 100, "GCS failsafe action: 0 off (ArduCopter's default), 1 RTL, 5 LAND, "
+                                         "100 LOITER (simulator extension)", (0, 1, 5, 100)),
     "FS_GCS_TIMEOUT": ParamDef(5, 2, 120, "seconds without a GCS heartbeat before the GCS failsafe"),
     "BATT_LOW_MAH": ParamDef(1000, 0, 100000, "remaining capacity (mAh) that triggers the low-battery failsafe; 0 off"),
     "BATT_FS_LOW_ACT": ParamDef(2, 0, 2, "low-battery action: 0 none, 1 LAND, 2 RTL", (0, 1, 2)),

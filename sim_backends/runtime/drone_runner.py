@@ -8,6 +8,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from typing import Callable
 
 from agents.geometry.geodesy import LocalFrame
 from fleetd.config import OriginConfig
@@ -21,10 +22,11 @@ STEP_HZ = 50.0
 
 class SimDrone:
     def __init__(self, spec: DroneSpec, origin: OriginConfig, url: str, speed_factor: float = 1.0,
-                 signing_key: bytes | None = None):
+                 signing_key: bytes | None = None, withhold: tuple[str, ...] = ()):
         self.autopilot = Autopilot(spec)
         self.frame = LocalFrame(origin.lat_deg, origin.lon_deg, origin.alt_m)
-        self.vehicle = MavlinkVehicle(self.autopilot, self.frame, url, signing_key)
+        self.vehicle = MavlinkVehicle(self.autopilot, self.frame, url, signing_key, withhold)
+        self._bystanders: list[Callable[[Autopilot, float], bool]] = []
         self.speed = speed_factor
         self.now = 0.0
         self._stop = threading.Event()
@@ -38,11 +40,17 @@ class SimDrone:
         while not self._stop.is_set():
             self.now += dt
             self.vehicle.poll(self.now)
+            self._bystanders = [b for b in list(self._bystanders) if not b(self.autopilot, self.now)]
             events = self.autopilot.step(self.now, dt)
             self.vehicle.publish(self.now, events)
             lag = self.now / self.speed - (time.perf_counter() - wall0)
             if lag > 0:
                 self._stop.wait(lag)
+
+    def bystander(self, act: Callable[[Autopilot, float], bool]) -> None:
+        """Someone else at the vehicle (a second GCS, an RC pilot): ``act(autopilot, now)`` runs in
+        the vehicle's own loop before each step until it returns True."""
+        self._bystanders.append(act)
 
     def start(self) -> threading.Thread:
         self._thread = threading.Thread(target=self.run, name="sim-drone", daemon=True)

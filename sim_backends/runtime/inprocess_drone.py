@@ -3,7 +3,9 @@ behaviour, its camera's frames mapped by the station's map service, all on the s
 
 What the distributed runtime does over MAVLink and the bus (`fleetd.runtime.drone_supervisor`,
 `fleetd.runtime.map_service`), done here by direct calls so a headless run stays
-deterministic: once the mission starts the drone arms and takes off in GUIDED; every
+deterministic: once the mission starts and the autopilot's EKF has a position, the drone arms
+and takes off in GUIDED, and is sent position targets only once airborne (ArduCopter drops a
+take-off for a target that arrives while it is still landed); every
 ``setpoint_hz`` it is sent the escort target over the group (`escort_target`, ahead of the
 leader so its camera surveys the route before the group reaches it); each camera frame
 (rendered from the world with the camera's noise) goes through the same `MapService.process`
@@ -31,6 +33,7 @@ from sim_backends.world.camera_feed import CameraFeed
 
 log = logging.getLogger(__name__)
 AUTOPILOT_HZ = 50.0
+AIRBORNE_M = 2.0       # escort targets only above this height, as fleetd's supervisor does
 
 
 class _NoSource:
@@ -90,11 +93,13 @@ class InProcessDrone:
         self._alt = hold_altitude(self._alt, target.alt_m)
         try:
             if not ap.armed:
+                if not ap.position_ok:
+                    return                      # the EKF has no origin yet: arming would be refused
                 if ap.mode is not Mode.GUIDED:
                     ap.set_mode(Mode.GUIDED)
                 ap.arm(now)
                 ap.takeoff(self._alt)
-            elif ap.flying:
+            elif ap.flying and ap.state.z >= AIRBORNE_M:
                 ap.goto(target.x_m, target.y_m, self._alt, target.yaw_rad)
         except CommandDenied as exc:          # e.g. a target while still on the ground: next time
             log.debug("drone: %s", exc)

@@ -1,70 +1,55 @@
 """`Autopilot`: an ArduCopter-like flight controller for the simulated drone (a component: no I/O).
 
-Modes follow ArduCopter's numbering and rules: the vehicle boots in STABILIZE, disarmed
-and landed; it arms only on the ground in STABILIZE / GUIDED / LOITER; takes off only in
-GUIDED and armed; GUIDED flies to position targets; AUTO flies the uploaded mission;
-LOITER holds; RTL climbs to RTL_ALT, flies home and lands; LAND descends and disarms.
-Without an RC link STABILIZE holds position (ALT_HOLD-like), a simplification.
-Failsafes: no GCS heartbeat for FS_GCS_TIMEOUT while flying -> FS_GCS_ENABLE's action;
-remaining capacity below BATT_LOW_MAH -> BATT_FS_LOW_ACT's action.
+It is as strict as ArduCopter 4.x on what a ground station meets (issue 15):
 
-Positions are in the local ENU frame; ``z`` is height above home (the ground).
+* Estimator: no GPS fix for ``estimator.gps_fix_s`` after boot, no EKF origin (so no
+  position, no home) until ``estimator.origin_s``; modes that need a position (GUIDED, AUTO,
+  LOITER, RTL) are refused until then ("Mode change to GUIDED failed: requires position"),
+  and arming in one of them with "Arm: Need Position Estimate".
+* Arming: only landed, in STABILIZE / GUIDED / LOITER; each arming moves home to where the
+  vehicle stands.  Landed and armed with nothing to do, it disarms by itself after
+  DISARM_DELAY seconds.
+* Take-off: NAV_TAKEOFF in GUIDED spools the motors up for ``SPOOL_S``, then climbs; the
+  vehicle counts as landed (ArduCopter's ``land_complete``) until the spool-up ends.  A
+  position target while it is still landed replaces the take-off, and guided position
+  control keeps a landed vehicle on the ground: it sits, then disarms.
+* AUTO: refused on the ground, armed, unless the mission starts with a take-off ("Auto:
+  Missing Takeoff Cmd"); entered on the ground it waits for MAV_CMD_MISSION_START
+  (`mission_start`, ArduCopter's ``auto_armed``).  A mission's RTL item is flown inside
+  AUTO (climb, return, land, disarm): the mode never reads RTL.
+* Failsafes: no GCS heartbeat for FS_GCS_TIMEOUT while flying -> FS_GCS_ENABLE's action
+  (0 by default, as on the real vehicle); remaining capacity below BATT_LOW_MAH ->
+  BATT_FS_LOW_ACT's action.
+* Without an RC link STABILIZE holds position (ALT_HOLD-like), a simplification.
+
+Positions are in the local ENU frame; ``z`` is height above the ground (home's level).
+Times are simulated seconds; the first `step` is the boot.
 """
 from __future__ import annotations
 
-import enum
 import math
-from dataclasses import dataclass, field
 
 from sim_backends.models.battery import BatteryState, drain
 from sim_backends.models.drone_dynamics import DroneLimits, DroneState, step, velocity_towards
 from sim_backends.models.autopilot_params import ParamSet
 from sim_backends.config.scenario import DroneSpec
 
-FORCE_DISARM_MAGIC = 21196
-
-
-class Mode(enum.IntEnum):
-    STABILIZE = 0
-    AUTO = 3
-    GUIDED = 4
-    LOITER = 5
-    RTL = 6
-    LAND = 9
-
-
-ARMABLE = (Mode.STABILIZE, Mode.GUIDED, Mode.LOITER)
-
-
-class CommandDenied(Exception):
-    """The vehicle refuses a command in its current state; the message says why."""
-
-
-class ItemKind(enum.Enum):
-    WAYPOINT = "waypoint"
-    TAKEOFF = "takeoff"
-    LAND = "land"
-    RTL = "rtl"
-    CHANGE_SPEED = "change_speed"
-
-
-@dataclass(frozen=True)
-class MissionItem:
-    """A mission step in the local frame; x, y are NaN for "wherever the vehicle is then"."""
-
-    kind: ItemKind
-    x: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
-    speed: float = 0.0
-
-
-@dataclass
-class Events:
-    """What happened during a step, for the MAVLink face to report."""
-
-    texts: list[tuple[int, str]] = field(default_factory=list)     # (severity, text)
-    reached: list[int] = field(default_factory=list)               # mission item indices
+from sim_backends.world.autopilot_vocabulary import (  # noqa: F401  (re-exported: the autopilot's words)
+    ARMABLE,
+    FORCE_DISARM_MAGIC,
+    NEEDS_POSITION,
+    PREARM_FIRST_S,
+    PREARM_PERIOD_S,
+    SEVERITY_CRITICAL,
+    SEVERITY_INFO,
+    SEVERITY_WARNING,
+    SPOOL_S,
+    CommandDenied,
+    Events,
+    ItemKind,
+    MissionItem,
+    Mode,
+)
 
 
 class Autopilot:
@@ -74,53 +59,145 @@ class Autopilot:
         self.limits = DroneLimits(lim.speed_mps, lim.accel_mps2, lim.climb_mps, lim.descent_mps, lim.yaw_rate_radps)
         hx, hy = spec.home_m
         self.home = (hx, hy, 0.0)
+        self.home_set = False                  # no home until the EKF has an origin
         self.state = DroneState(hx, hy, 0.0, yaw=spec.yaw_rad)
         b = spec.battery
         self.battery = BatteryState(b.capacity_mah, b.capacity_mah * (1.0 - b.initial_charge), b.cells)
         self.params = ParamSet()
+        for name, value in spec.params.items():
+            why = self.params.set(name, value)
+            if why:
+                raise ValueError(f"drone.params.{name}: {why}")
         self.mode = Mode.STABILIZE
         self.armed = False
+        self.land_complete = True              # ArduCopter's landed flag
+        self.auto_armed = False                # AUTO may fly its mission (set by MISSION_START, or airborne)
         self.target: tuple[float, float, float] | None = None
         self.target_yaw: float | None = None
         self.speed_override: float | None = None
         self.mission: list[MissionItem] = []
         self.mission_index = 0
+        self._spool_left_s: float | None = None   # a take-off's spool-up under way
         self._rtl_phase = "climb"
         self._landed_since: float | None = None
         self._gcs_seen_at: float | None = None
         self.gcs_failsafe = False
         self.battery_failsafe = False
+        self._boot_s: float | None = None
+        self._t = 0.0
+        self._origin_announced = False
+        self._touched_down = False
+        self._prearm_slot = -1
         self._pending = Events()
 
-    # ------------------------------------------------------------------ commands
+    # ------------------------------------------------------------------ estimator
+    @property
+    def uptime_s(self) -> float:
+        return 0.0 if self._boot_s is None else self._t - self._boot_s
+
+    @property
+    def gps_fixed(self) -> bool:
+        return self._boot_s is not None and self.uptime_s >= self.spec.estimator.gps_fix_s
+
+    @property
+    def position_ok(self) -> bool:
+        """The EKF has an origin and an absolute position (ArduCopter's ``position_ok()``)."""
+        return self._boot_s is not None and self.uptime_s >= self.spec.estimator.origin_s
+
+    def _update_estimator(self) -> None:
+        if self.position_ok and not self._origin_announced:
+            self._origin_announced = True
+            self._text(SEVERITY_INFO, "EKF3 IMU0 origin set")
+            self._text(SEVERITY_INFO, "EKF3 IMU0 is using GPS")
+            self._set_home_here()
+
+    def _set_home_here(self) -> None:
+        s = self.state
+        self.set_home(s.x, s.y, 0.0)
+
+    def set_home(self, x: float, y: float, z: float) -> None:
+        """Home in the local frame (MAV_CMD_DO_SET_HOME, the EKF origin, each arming)."""
+        if not self.position_ok:
+            raise CommandDenied("Set home: no position estimate")
+        self.home = (x, y, z)
+        self.home_set = True
+        self._pending.home_changed = True
+
+    # ------------------------------------------------------------------ state
     @property
     def landing(self) -> bool:
-        """Descending to land: LAND, or the last leg of RTL."""
-        return self.mode is Mode.LAND or (self.mode is Mode.RTL and self._rtl_phase == "land")
+        """Descending to land: LAND, the last leg of RTL (the mode, or a mission's RTL item), a LAND item."""
+        if self.mode is Mode.LAND or (self.mode is Mode.RTL and self._rtl_phase == "land"):
+            return True
+        item = self._current_item()
+        return self.mode is Mode.AUTO and item is not None and (
+            item.kind is ItemKind.LAND or (item.kind is ItemKind.RTL and self._rtl_phase == "land"))
+
+    @property
+    def taking_off(self) -> bool:
+        return self.armed and self._spool_left_s is not None
 
     @property
     def flying(self) -> bool:
-        return self.armed and not self.state.on_ground
+        return self.armed and not self.land_complete
 
+    @property
+    def prearm_ok(self) -> bool:
+        """The pre-arm checks for the current mode pass (SYS_STATUS's MAV_SYS_STATUS_PREARM_CHECK)."""
+        return self.armed or self._prearm_failure() is None
+
+    def _prearm_failure(self) -> str | None:
+        if self.mode not in ARMABLE:
+            return "Mode not armable"
+        if self._battery_low():
+            return "Battery below BATT_LOW_MAH"
+        if self.mode in NEEDS_POSITION and not self.position_ok:
+            return "Need Position Estimate"
+        return None
+
+    def _prearm_display(self) -> None:
+        """ArduCopter shows a failing pre-arm check every 30 s while disarmed (first 15 s after boot)."""
+        if self.armed:
+            return
+        slot = int((self.uptime_s - PREARM_FIRST_S) // PREARM_PERIOD_S) if self.uptime_s >= PREARM_FIRST_S else -1
+        if slot > self._prearm_slot:
+            self._prearm_slot = slot
+            why = self._prearm_failure()
+            if why:
+                self._text(SEVERITY_CRITICAL, f"PreArm: {why}")
+
+    def _current_item(self) -> MissionItem | None:
+        return self.mission[self.mission_index] if 0 <= self.mission_index < len(self.mission) else None
+
+    # ------------------------------------------------------------------ commands
     def arm(self, now: float) -> None:
         if self.armed:
             return
         if self.mode not in ARMABLE:
-            raise CommandDenied(f"Arm: mode {self.mode.name} not armable")
-        if not self.state.on_ground:
-            raise CommandDenied("Arm: vehicle is not landed")
+            raise CommandDenied("Arm: Mode not armable", SEVERITY_CRITICAL)
+        if self.mode in NEEDS_POSITION and not self.position_ok:
+            raise CommandDenied("Arm: Need Position Estimate", SEVERITY_CRITICAL)
+        if not self.land_complete:
+            raise CommandDenied("Arm: vehicle is not landed", SEVERITY_CRITICAL)
         if self._battery_low():
-            raise CommandDenied("Arm: battery below BATT_LOW_MAH")
+            raise CommandDenied("Arm: Battery below BATT_LOW_MAH", SEVERITY_CRITICAL)
         self.armed = True
+        self.auto_armed = False
         self._landed_since = now
-        self._text(6, "Arming motors")
+        self._text(SEVERITY_INFO, "Arming motors")
+        if self.position_ok:
+            self._set_home_here()                 # as ArduCopter: home is where it armed
 
     def disarm(self, force: bool = False) -> None:
-        if self.armed and not self.state.on_ground and not force:
+        if self.armed and not self.land_complete and not force:
             raise CommandDenied("Disarm: vehicle is flying (use force)")
         self.armed = False
+        self.auto_armed = False
         self.target = None
-        self._text(6, "Disarming motors")
+        self._spool_left_s = None
+        if force:
+            self.land_complete = self.state.on_ground
+        self._text(SEVERITY_INFO, "Disarming motors")
 
     def set_mode(self, mode: int) -> None:
         try:
@@ -128,14 +205,25 @@ class Autopilot:
         except ValueError:
             raise CommandDenied(f"Mode change to {mode} failed: unknown mode "
                                 f"(known: {', '.join(f'{x.value} {x.name}' for x in Mode)})") from None
-        if m is Mode.AUTO and not any(i.kind is not ItemKind.CHANGE_SPEED for i in self.mission):
-            raise CommandDenied("Mode change to AUTO failed: no mission")
         if m is self.mode:
             return   # as ArduCopter: asking for the mode it is in changes nothing (a takeoff under way goes on)
+        if m in NEEDS_POSITION and not self.position_ok:
+            raise CommandDenied(f"Mode change to {m.name} failed: requires position")
+        if m is Mode.AUTO:
+            nav = [i for i in self.mission if i.kind is not ItemKind.CHANGE_SPEED]
+            if not nav:
+                raise CommandDenied("Mode change to AUTO failed: init failed")
+            if self.armed and self.land_complete and nav[0].kind is not ItemKind.TAKEOFF:
+                self._text(SEVERITY_CRITICAL, "Auto: Missing Takeoff Cmd")
+                raise CommandDenied("Mode change to AUTO failed: init failed")
+        if m is Mode.RTL and self.land_complete:
+            raise CommandDenied("Mode change to RTL failed: init failed")
         self._enter(m)
 
     def _enter(self, m: Mode) -> None:
         s = self.state
+        if self._spool_left_s is not None and m is not Mode.GUIDED:
+            self._spool_left_s = None          # a GUIDED take-off ends with the mode
         if m is Mode.LOITER or m is Mode.STABILIZE:
             self.target = (s.x, s.y, s.z)
         elif m is Mode.GUIDED:
@@ -144,8 +232,15 @@ class Autopilot:
             self._rtl_phase = "climb"
         elif m is Mode.AUTO:
             self.mission_index = min(self.mission_index, len(self.mission) - 1) if self.mission else 0
+            self.auto_armed = self.flying      # on the ground it waits for MISSION_START
+            self._rtl_phase = "climb"
         self.mode = m
-        self._text(6, f"Mode {m.name}")
+        self._text(SEVERITY_INFO, f"Mode {m.name}")
+
+    def mission_start(self) -> None:
+        """MAV_CMD_MISSION_START: AUTO, and fly the mission even from the ground."""
+        self.set_mode(Mode.AUTO)
+        self.auto_armed = True
 
     def takeoff(self, alt_m: float) -> None:
         if not (0.5 <= alt_m <= 500.0):
@@ -154,19 +249,27 @@ class Autopilot:
             raise CommandDenied(f"Takeoff: mode {self.mode.name}, takeoff needs GUIDED")
         if not self.armed:
             raise CommandDenied("Takeoff: vehicle not armed")
-        if not self.state.on_ground:
+        if not self.land_complete:
             raise CommandDenied("Takeoff: already flying")
         s = self.state
         self.target = (s.x, s.y, alt_m)
+        self._spool_left_s = SPOOL_S
 
     def goto(self, x: float, y: float, z: float, yaw: float | None = None) -> None:
-        """A GUIDED position target (SET_POSITION_TARGET_*, DO_REPOSITION)."""
-        if not self.flying:
-            raise CommandDenied("Guided target refused: vehicle not flying")
+        """A GUIDED position target (SET_POSITION_TARGET_*, DO_REPOSITION).
+
+        While the vehicle is landed the target replaces any take-off under way and the vehicle
+        stays on the ground, as ArduCopter's guided position control does."""
+        if not self.armed:
+            raise CommandDenied("Guided target refused: vehicle not armed")
         if not (0.5 <= z <= 500.0):
             raise CommandDenied(f"Guided target refused: altitude {z:g} m out of range 0.5..500")
         if self.mode is not Mode.GUIDED:
-            self._enter(Mode.GUIDED)
+            self.set_mode(Mode.GUIDED)
+        self._spool_left_s = None
+        if self.land_complete:
+            self.target = None
+            return
         self.target = (x, y, z)
         self.target_yaw = yaw
 
@@ -181,7 +284,7 @@ class Autopilot:
     def rtl(self) -> None:
         if not self.flying:
             raise CommandDenied("RTL: vehicle not flying")
-        self._enter(Mode.RTL)
+        self.set_mode(Mode.RTL)
 
     def set_mission(self, items: list[MissionItem]) -> None:
         if self.mode is Mode.AUTO and self.flying:
@@ -193,20 +296,47 @@ class Autopilot:
         self._gcs_seen_at = now
         if self.gcs_failsafe:
             self.gcs_failsafe = False
-            self._text(6, "GCS Failsafe Cleared")
+            self._text(SEVERITY_INFO, "GCS Failsafe Cleared")
 
     # ------------------------------------------------------------------ the loop
     def step(self, now: float, dt: float) -> Events:
+        if self._boot_s is None:
+            self._boot_s = now - dt
+        self._t = now
+        self._update_estimator()
+        self._prearm_display()
         self._check_failsafes(now)
+        self._spool(dt)
         v_cmd, yaw_cmd = self._guidance(now)
-        if not self.armed:
+        if not self.armed or (self.land_complete and v_cmd[2] <= 0.0):
             v_cmd = (0.0, 0.0, min(0.0, v_cmd[2]) if not self.state.on_ground else 0.0)
         self.state = step(self.state, v_cmd, yaw_cmd, self.limits, dt)
+        self._land_detector()
         current = self._current()
         self.battery = drain(self.battery, current, dt)
         self._auto_disarm(now)
         out, self._pending = self._pending, Events()
         return out
+
+    def _spool(self, dt: float) -> None:
+        """A take-off's spool-up: landed until it ends, then the climb clears ``land_complete``."""
+        if self._spool_left_s is None:
+            return
+        if not self.armed:
+            self._spool_left_s = None
+            return
+        self._spool_left_s -= dt
+        if self._spool_left_s <= 0.0 and self.land_complete:
+            self.land_complete = False
+
+    def _land_detector(self) -> None:
+        """Landed again on touching the ground; a take-off is under way until 0.5 m up."""
+        s = self.state
+        if not self.land_complete and s.on_ground and self._spool_left_s is None:
+            self.land_complete = True
+            self._touched_down = True
+        if self._spool_left_s is not None and not self.land_complete and s.z > 0.5:
+            self._spool_left_s = None
 
     def _speed(self) -> float:
         return min(self.speed_override or self.params.get("WPNAV_SPEED") / 100.0, self.limits.speed)
@@ -218,6 +348,8 @@ class Autopilot:
         s = self.state
         if not self.armed:
             return (0.0, 0.0, 0.0), None
+        if self.land_complete and self._spool_left_s is not None:
+            return (0.0, 0.0, 0.0), None        # spooling up on the ground
         m = self.mode
         if m is Mode.LAND:
             return self._land_velocity(), None
@@ -225,8 +357,8 @@ class Autopilot:
             return self._rtl_velocity(), None
         if m is Mode.AUTO:
             return self._auto_velocity(), None
-        if self.target is None:   # GUIDED on the ground before takeoff, or nothing to do
-            return (0.0, 0.0, 0.0), None
+        if self.target is None or (self.land_complete and self._spool_left_s is None):
+            return (0.0, 0.0, 0.0), None        # landed: guided position control keeps it on the ground
         tx, ty, tz = self.target
         yaw = self.target_yaw
         if yaw is None and math.hypot(tx - s.x, ty - s.y) > 2.0:
@@ -256,6 +388,8 @@ class Autopilot:
 
     def _auto_velocity(self) -> tuple[float, float, float]:
         s = self.state
+        if not self.auto_armed:
+            return (0.0, 0.0, 0.0)              # AUTO on the ground waits for MISSION_START
         while self.mission_index < len(self.mission):
             item = self.mission[self.mission_index]
             if item.kind is ItemKind.CHANGE_SPEED:
@@ -263,6 +397,9 @@ class Autopilot:
                 self._reach()
                 continue
             if item.kind is ItemKind.TAKEOFF:
+                if self.land_complete and self._spool_left_s is None:
+                    self._spool_left_s = SPOOL_S
+                    return (0.0, 0.0, 0.0)
                 if s.z >= item.z - 0.3:
                     self._reach()
                     continue
@@ -270,19 +407,15 @@ class Autopilot:
             if item.kind is ItemKind.WAYPOINT:
                 if math.dist((s.x, s.y, s.z), (item.x, item.y, item.z)) < 1.0:
                     self._reach()
+                    self._rtl_phase = "climb"
                     continue
                 return self._fly_to(item.x, item.y, item.z)
             if item.kind is ItemKind.RTL:
-                self._reach()
-                self._enter(Mode.RTL)
+                # Flown inside AUTO, as ArduCopter does: the mode stays AUTO to the landing.
                 return self._rtl_velocity()
             if item.kind is ItemKind.LAND:
                 if not math.isnan(item.x) and math.hypot(item.x - s.x, item.y - s.y) > 0.5:
                     return self._fly_to(item.x, item.y, s.z)
-                if s.on_ground:   # like ArduCopter: a mission that lands disarms
-                    self._reach()
-                    self.disarm()
-                    return (0.0, 0.0, 0.0)
                 return self._land_velocity()
         hold = self.mission[-1] if self.mission else None
         if hold is not None and hold.kind is ItemKind.WAYPOINT:
@@ -301,11 +434,11 @@ class Autopilot:
         if (action and not self.gcs_failsafe and self._gcs_seen_at is not None
                 and now - self._gcs_seen_at > timeout):
             self.gcs_failsafe = True
-            self._text(2, "GCS Failsafe")
+            self._text(SEVERITY_CRITICAL, "GCS Failsafe")
             self._failsafe_action({1: Mode.RTL, 5: Mode.LAND, 100: Mode.LOITER}.get(action, Mode.RTL))
         if not self.battery_failsafe and self._battery_low():
             self.battery_failsafe = True
-            self._text(2, "Battery Failsafe")
+            self._text(SEVERITY_CRITICAL, "Battery Failsafe")
             act = int(self.params.get("BATT_FS_LOW_ACT"))
             if act:
                 self._failsafe_action(Mode.LAND if act == 1 else Mode.RTL)
@@ -323,24 +456,31 @@ class Autopilot:
         b = self.spec.battery
         if not self.armed:
             return 0.2
-        if self.state.on_ground:
+        if self.land_complete:
             return b.idle_current_a
         s = self.state
         return b.hover_current_a * (1.0 + 0.02 * math.hypot(s.vx, s.vy) + 0.1 * max(0.0, s.vz))
 
     def _auto_disarm(self, now: float) -> None:
-        if not self.armed or not self.state.on_ground:
+        """Landed and armed: disarm at once in LAND / RTL or after a mission's landing, else
+        after DISARM_DELAY with nothing to do (ArduCopter's auto-disarm)."""
+        touched_down, self._touched_down = self._touched_down, False
+        if not self.armed or not self.land_complete or self._spool_left_s is not None:
             self._landed_since = None
             return
-        taking_off = self.target is not None and self.target[2] > 0.3
-        if self.mode in (Mode.LAND, Mode.RTL) and self._landed_since is not None:
+        if self.mode in (Mode.LAND, Mode.RTL):
+            self.disarm()
+            return
+        if touched_down and self.mode is Mode.AUTO:
+            if self._current_item() is not None:
+                self._reach()                    # the mission's LAND / RTL item is done
             self.disarm()
             return
         if self._landed_since is None:
             self._landed_since = now
         delay = self.params.get("DISARM_DELAY")
-        if delay and not taking_off and self.mode is not Mode.AUTO and now - self._landed_since > delay:
-            self._text(6, "Auto disarm")
+        if delay and now - self._landed_since > delay:
+            self._text(SEVERITY_INFO, "Auto disarm")
             self.disarm()
 
     def _text(self, severity: int, text: str) -> None:

@@ -23,7 +23,7 @@ def test_escort_over_the_moving_group_and_frames_on_the_bus(stack, observer):
     status, body = stack.request("POST", "/drone/escort")
     assert status == 409 and "arm_and_takeoff" in body["message"]        # never arms unasked
     status, body = stack.request("POST", "/drone/escort", {"arm_and_takeoff": True})
-    assert status == 200, body
+    assert status == 202, body                                            # from the ground: under way
     stack.start_mission()
 
     def over_group():
@@ -77,3 +77,47 @@ def test_escort_over_the_moving_group_and_frames_on_the_bus(stack, observer):
         err = math.hypot(fix["x_m"] - robot.pose.x_m, fix["y_m"] - robot.pose.y_m)
         assert err < 4 * fix["std_m"] + 0.15, (r["robot_id"], err, fix, meta["frames"])
     assert stack.request("POST", "/drone/rtl")[0] == 200
+
+
+def test_from_the_ground_survey_then_escort_then_land_through_the_api(stack, observer):
+    """The whole drone day through the API, on the strict simulated ArduCopter: it asks for its
+    telemetry, waits for the EKF, arms, takes off into a survey (AUTO + MISSION_START), flies
+    the lanes, is switched to escorting the moving group, and lands; each step in the event log."""
+    stack.wait_online(timeout_s=60)
+    d = wait_for(lambda: (d := stack.request("GET", "/drone")[1]) and d.get("link") == "connected"
+                 and all(s["state"] == "ok" for s in d["streams"]) and d, 60,
+                 "fleetd's link, and every stream it asked for arriving", poll_s=0.5)
+    assert d["landed"] and not d["armed"] and d["behaviour"] == "idle"
+    hx, hy = stack.scenario.drone.home_m
+    area = [{"x_m": hx, "y_m": hy}, {"x_m": hx + 24, "y_m": hy}, {"x_m": hx + 24, "y_m": hy + 16},
+            {"x_m": hx, "y_m": hy + 16}]
+    status, body = stack.request("POST", "/drone/survey", {"area": area, "alt_m": 15, "arm_and_takeoff": True})
+    assert status == 202, body
+    d = wait_for(lambda: (d := stack.request("GET", "/drone")[1]) and d["phase"] in ("flying", "failed") and d, 90,
+                 "the survey's take-off", poll_s=0.5)
+    assert d["phase"] == "flying" and d["mode"] == "AUTO" and d["rel_alt_m"] >= 2.0, d
+    wait_for(lambda: stack.request("GET", "/drone")[1]["phase"] == "returning", 120, "the survey's lanes", poll_s=0.5)
+    # Airborne and returning in AUTO: the escort takes over at once, and the group moves.
+    status, body = stack.request("POST", "/drone/escort")
+    assert status == 200 and body["behaviour"] == "escort" and body["phase"] == "flying", body
+    stack.start_mission()
+
+    def over_leader():
+        _, d = stack.request("GET", "/drone")
+        t = observer.latest_truth()
+        if not d.get("position") or t is None or d["mode"] != "GUIDED":
+            return None
+        leader = next(r for r in t.robots if r.robot_id == stack.scenario.leader.id)
+        return d if math.hypot(d["position"]["x_m"] - leader.pose.x_m,
+                               d["position"]["y_m"] - leader.pose.y_m) < 10 else None
+    wait_for(over_leader, 90, "the drone over the moving group", poll_s=0.5)
+    status, body = stack.request("POST", "/drone/land")
+    assert status == 200 and body["phase"] == "landing"
+    wait_for(lambda: (d := stack.request("GET", "/drone")[1]) and d["behaviour"] == "idle" and d["landed"]
+             and not d["armed"], 120, "the landing, disarm and idle", poll_s=0.5)
+    _, log = stack.request("GET", "/events?kind=drone_progress")
+    said = [e["data"]["what"] for e in log["events"]]
+    assert "armed" in said and any(w.startswith("airborne") for w in said) and any("lanes are flown" in w for w in said)
+    assert any("back to idle" in w for w in said)
+    _, failed = stack.request("GET", "/events?kind=drone_failed")
+    assert failed["events"] == []

@@ -54,6 +54,18 @@ class Gcs:
                     raise
         raise AssertionError("unreachable")
 
+    def stream(self, name: str, hz: float) -> int:
+        """Ask for one message at ``hz`` (MAV_CMD_SET_MESSAGE_INTERVAL), as a GCS must with ArduCopter."""
+        return self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(mav, f"MAVLINK_MSG_ID_{name}"), 1e6 / hz)
+
+    def ask_streams(self) -> None:
+        for name in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "EXTENDED_SYS_STATE", "SYS_STATUS", "GPS_RAW_INT"):
+            assert self.stream(name, 10.0) == mav.MAV_RESULT_ACCEPTED
+
+    def wait_origin(self, timeout: float = 30.0):
+        """Wait for the EKF origin: the first GLOBAL_POSITION_INT that is not all zeros."""
+        return self.recv("GLOBAL_POSITION_INT", timeout, cond=lambda m: m.lat != 0 or m.lon != 0)
+
     def wait(self, predicate, timeout: float, what: str):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -68,6 +80,7 @@ class Gcs:
 
 @pytest.fixture
 def drone_and_gcs():
+    """A freshly booted vehicle and a GCS that has asked for nothing yet."""
     port = free_port()
     gcs = Gcs(port)
     drone = SimDrone(DroneSpec(), OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
@@ -76,3 +89,12 @@ def drone_and_gcs():
     yield drone, gcs
     drone.close()
     gcs.close()
+
+
+@pytest.fixture
+def ready_drone(drone_and_gcs):
+    """The vehicle streaming what a GCS asked for, past its EKF origin."""
+    drone, gcs = drone_and_gcs
+    gcs.ask_streams()
+    gcs.wait_origin()
+    return drone, gcs

@@ -1,5 +1,8 @@
 """Interoperability: MAVSDK (an independent ground-station implementation) flies the simulated
-drone over real UDP — the check that the simulator speaks MAVLink like a real vehicle."""
+drone over real UDP — the check that the simulator speaks MAVLink like a real vehicle.
+
+As with a real ArduPilot vehicle, MAVSDK gets no telemetry until it asks with ``set_rate_*``,
+and no position (zeros) until the vehicle's EKF has an origin."""
 import asyncio
 import math
 
@@ -31,7 +34,17 @@ async def _fly(port: int, frame) -> dict:
         await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
         system = await sdk.first_autopilot(timeout_s=15)
         telemetry, action = TelemetryAsync(system), ActionAsync(system)
-        pos = await _first(telemetry.subscribe_position(), lambda p: not math.isnan(p.latitude_deg), 15)
+        try:
+            await _first(telemetry.subscribe_position(), lambda p: True, 2.0)
+            seen["position_unasked"] = True
+        except asyncio.TimeoutError:
+            seen["position_unasked"] = False
+        # ArduPilot sends nothing unasked: these are MAVSDK's SET_MESSAGE_INTERVAL requests.
+        await telemetry.set_rate_position(10.0)     # GLOBAL_POSITION_INT
+        await telemetry.set_rate_in_air(2.0)        # EXTENDED_SYS_STATE
+        await telemetry.set_rate_battery(1.0)
+        valid = lambda p: not math.isnan(p.latitude_deg) and p.latitude_deg != 0.0   # noqa: E731 (zeros: no EKF origin)
+        pos = await _first(telemetry.subscribe_position(), valid, 30)
         seen["start"] = (pos.latitude_deg, pos.longitude_deg, pos.relative_altitude_m)
         seen["in_air_before"] = await _first(telemetry.subscribe_in_air(), lambda a: True, 10)
         await action.set_takeoff_altitude(8.0)
@@ -61,6 +74,7 @@ def test_mavsdk_arms_takes_off_goes_to_a_point_and_lands():
         drone.close()
     lat, lon, rel = seen["start"]
     x, y, _ = drone.frame.to_local(lat, lon, 0)
+    assert seen["position_unasked"] is False          # nothing until set_rate_position, as with ArduPilot
     assert math.dist((x, y), DroneSpec().home_m) < 0.5 and abs(rel) < 0.2
     assert seen["in_air_before"] is False and seen["in_air"] is True
     assert math.dist(seen["arrived"], (10, 10)) < 1.0

@@ -16,33 +16,129 @@ SPEED = 8.0
 
 
 @pytest.fixture
-def drone_api(bus_mesh):
-    port = free_port()
-    cfg = StationConfig.model_validate({
-        "bus": bus_mesh.config().model_dump(),
-        "map": {"bounds_m": [-100, -100, 100, 100]},
-        "drone": {"url": f"udpin:127.0.0.1:{port}", "gcs_heartbeat_hz": SPEED, "heartbeat_timeout_s": 2.0,
-                  "setpoint_hz": 4.0, "takeoff_alt_m": 10.0,
-                  "escort": {"min_alt_m": 12.0, "max_alt_m": 40.0}},
-    })
-    rt = StationRuntime(cfg)
-    rt.start()
-    drone = SimDrone(DroneSpec(), OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
-    drone.start()
-    client = api_client(rt)
-    wait_for(lambda: client.get("/api/v1/drone").json()["link"] == "connected", 15, "the drone link", poll_s=0.1)
-    yield client, rt, drone, bus_mesh
-    client.close()
-    drone.close()
-    rt.close()
+def make_drone_api(bus_mesh):
+    """fleetd with a strict simulated ArduCopter over real UDP; ``spec`` / ``drone`` / ``withhold``
+    change the vehicle, fleetd's [drone] table, and streams the vehicle accepts but never sends."""
+    made = []
+
+    def make(spec: DroneSpec = DroneSpec(), drone: dict | None = None, withhold: tuple[str, ...] = ()):
+        port = free_port()
+        cfg = StationConfig.model_validate({
+            "bus": bus_mesh.config().model_dump(),
+            "map": {"bounds_m": [-100, -100, 100, 100]},
+            "drone": {"url": f"udpin:127.0.0.1:{port}", "gcs_heartbeat_hz": SPEED, "heartbeat_timeout_s": 2.0,
+                      "setpoint_hz": 4.0, "takeoff_alt_m": 10.0,
+                      "escort": {"min_alt_m": 12.0, "max_alt_m": 40.0}, **(drone or {})},
+        })
+        rt = StationRuntime(cfg)
+        rt.start()
+        sim = SimDrone(spec, OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED, withhold=withhold)
+        sim.start()
+        client = api_client(rt)
+        made.append((client, sim, rt))
+        wait_for(lambda: client.get("/api/v1/drone").json()["link"] == "connected", 15, "the drone link", poll_s=0.1)
+        return client, rt, sim, bus_mesh
+
+    yield make
+    for client, sim, rt in made:
+        client.close()
+        sim.close()
+        rt.close()
+
+
+@pytest.fixture
+def drone_api(make_drone_api):
+    return make_drone_api()
+
+
+def events(client, kind):
+    return [e["data"] for e in client.get("/api/v1/events", params={"kind": kind}).json()["events"]]
 
 
 def test_drone_state_in_fleet_and_drone(drone_api):
     client, _rt, _drone, _ = drone_api
-    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["position"] and d, 10, "telemetry")
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["position"] and d, 20, "telemetry")
     assert d["armed"] is False and d["landed"] is True and d["mode"] == "STABILIZE" and d["behaviour"] == "idle"
-    assert d["battery_pct"] == 100
+    assert d["flight"] == "on_ground" and d["landed_source"] == "extended_sys_state"
+    assert d["battery_pct"] == 100 and d["gps_fix"] == 3 and d["prearm_ok"] is True and d["home"] is not None
     assert client.get("/api/v1/fleet").json()["drone"]["link"] == "connected"
+    # Everything fleetd needs arrives because fleetd asked for it: the vehicle streams nothing unasked.
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and all(
+        s["state"] == "ok" for s in d["streams"]) and d, 10, "every requested stream arriving")
+    assert {s["message"] for s in d["streams"]} >= {"GLOBAL_POSITION_INT", "EXTENDED_SYS_STATE", "SYS_STATUS"}
+    assert all(age < 3.0 for age in d["ages_s"].values() if age is not None) and "position" in d["ages_s"]
+    # ArduCopter's default FS_GCS_ENABLE = 0 is read and reported, in the API and the event log.
+    assert d["gcs_failsafe"] == "off"
+    wait_for(lambda: any("FS_GCS_ENABLE is 0" in e["what"] for e in events(client, "drone_telemetry")), 10,
+             "the GCS failsafe warning in the event log")
+
+
+def test_a_stream_the_vehicle_never_sends_is_reported_and_landed_is_inferred(make_drone_api):
+    client, _rt, drone, _ = make_drone_api(withhold=("EXTENDED_SYS_STATE",))
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and any(
+        s["message"] == "EXTENDED_SYS_STATE" and s["state"] == "missing" for s in d["streams"]) and d, 30,
+        "EXTENDED_SYS_STATE reported missing")
+    wait_for(lambda: any("EXTENDED_SYS_STATE is missing" in e["what"] for e in events(client, "drone_telemetry")), 10,
+             "the missing stream in the event log")
+    assert d["landed"] is True and d["landed_source"] == "inferred"
+    r = client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True})
+    assert r.status_code == 202, r.json()
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["phase"] == "flying" and d, 60, "airborne")
+    assert d["landed"] is False and d["landed_source"] == "inferred" and d["rel_alt_m"] >= 2.0
+
+
+def test_before_the_ekf_origin_there_is_no_position_and_the_takeoff_waits_for_it(make_drone_api):
+    spec = DroneSpec(estimator={"gps_fix_s": 8.0, "origin_s": 40.0})      # 5 s of wall time at 8x
+    client, _rt, drone, _ = make_drone_api(spec)
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and "position" in d["ages_s"] and d, 10,
+                 "GLOBAL_POSITION_INT arriving")
+    assert d["position"] is None and d["alt_m"] is None and "no EKF origin" in d["unavailable"]["position"] \
+        or "GPS fix" in d["unavailable"]["position"]
+    r = client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True})
+    assert r.status_code == 202 and r.json()["phase"] == "waiting_for_vehicle"     # not a 409, not a 200
+    d = client.get("/api/v1/drone").json()
+    assert d["phase"] == "waiting_for_vehicle" and "position" in d["progress"] and not drone.autopilot.armed
+    assert drone.autopilot.mode.name == "STABILIZE"                                # nothing asked of it yet
+    wait_for(lambda: client.get("/api/v1/drone").json()["phase"] == "flying", 60, "the take-off once ready")
+    d = client.get("/api/v1/drone").json()
+    assert d["position"] is not None and math.dist((d["position"]["x_m"], d["position"]["y_m"]),
+                                                   DroneSpec().home_m) < 3.0
+
+
+def test_a_vehicle_never_ready_fails_the_behaviour_with_its_reason_and_keeps_its_mode(make_drone_api):
+    spec = DroneSpec(params={"BATT_LOW_MAH": 6000})              # more than the 5000 mAh it has: pre-arm fails
+    client, _rt, drone, _ = make_drone_api(spec, {"ready_timeout_s": 6.0})
+    r = client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True})
+    assert r.status_code == 202
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["phase"] == "failed" and d, 30,
+                 "the behaviour to fail")
+    assert "pre-arm" in d["last_error"] and "Battery below BATT_LOW_MAH" in d["last_error"]
+    assert not drone.autopilot.armed and drone.autopilot.mode.name == "STABILIZE"
+    failed = wait_for(lambda: events(client, "drone_failed"), 10, "the failure in the event log")
+    assert failed[-1]["behaviour"] == "escort" and "Battery" in failed[-1]["reason"]
+
+
+def test_a_takeoff_cancelled_on_the_ground_is_a_failure_and_the_mode_goes_back(make_drone_api):
+    client, _rt, drone, _ = make_drone_api()
+    # A bystander's position target the moment the take-off starts: the vehicle sits, then disarms.
+    drone.bystander(lambda ap, now: ap.taking_off and ap.land_complete and ap.goto(5.0, 5.0, 10.0) is None)
+    assert client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True}).status_code == 202
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["phase"] == "failed" and d, 60,
+                 "the behaviour to fail")
+    assert "disarmed on the ground without taking off" in d["last_error"]
+    wait_for(lambda: any("disarmed on the ground" in e["reason"] for e in events(client, "drone_failed")), 10,
+             "the failure in the event log")
+    wait_for(lambda: drone.autopilot.mode.name == "STABILIZE", 10, "the mode put back as it was")
+
+
+def test_a_vehicle_that_does_not_climb_fails_and_is_landed(make_drone_api):
+    spec = DroneSpec(limits={"climb_mps": 0.05})
+    client, _rt, drone, _ = make_drone_api(spec, {"climb_timeout_s": 3.0})
+    assert client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True}).status_code == 202
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["phase"] == "failed" and d, 60,
+                 "the behaviour to fail")
+    assert "did not climb to 2 m within 3 s" in d["last_error"]
+    wait_for(lambda: not drone.autopilot.armed, 60, "the vehicle landed and disarmed")
 
 
 def test_survey_needs_consent_to_arm_then_flies_the_lanes(drone_api):
@@ -59,24 +155,30 @@ def test_survey_needs_consent_to_arm_then_flies_the_lanes(drone_api):
     assert r.status_code == 422 and r.json()["field"] == "body.area" and "more than the 200" in r.json()["message"]
     assert not drone.autopilot.armed
     r = client.post("/api/v1/drone/survey", json={"area": area, "alt_m": 15, "arm_and_takeoff": True})
-    assert r.status_code == 200, r.json()
+    assert r.status_code == 202, r.json()                  # from the ground: the take-off is under way
     body = r.json()
     assert body["drone"]["behaviour"] == "survey" and len(body["waypoints"]) >= 4 and body["line_spacing_m"] > 0
-    wait_for(lambda: client.get("/api/v1/drone").json()["mode"] == "AUTO", 10, "AUTO")
-    n = len(body["waypoints"])
-    wait_for(lambda: drone.autopilot.mission_index >= n, 120, "the survey lanes")
-    r = client.post("/api/v1/drone/land")
-    assert r.status_code == 200 and r.json()["behaviour"] == "land"
-    wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["landed"] and not d["armed"], 60, "landing")
-    # Each change of the drone's link, mode, arming or behaviour is in the event log, in order.
-    def modes():
-        return [(e["data"]["mode"], e["data"]["armed"], e["data"]["behaviour"])
-                for e in client.get("/api/v1/events", params={"kind": "drone_mode"}).json()["events"]]
-
-    seen = wait_for(lambda: (m := modes()) and m[-1][1] is False and m[-1][2] == "land" and m, 10,
-                    "the disarm after landing in the event log")
-    assert ("STABILIZE", False, "idle") in seen and ("AUTO", True, "survey") in seen
-    assert seen.index(("STABILIZE", False, "idle")) < seen.index(("AUTO", True, "survey"))
+    # GUIDED, arm, AUTO, MISSION_START: ArduCopter does not start AUTO on the ground on the mode alone.
+    wait_for(lambda: client.get("/api/v1/drone").json()["phase"] == "flying", 60, "airborne in AUTO")
+    assert client.get("/api/v1/drone").json()["mode"] == "AUTO"
+    # The lanes, then the mission's RTL item flown inside AUTO: fleetd calls it returning ...
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["phase"] == "returning" and d, 120,
+                 "the survey's lanes flown")
+    assert d["mode"] == "AUTO"
+    # ... and idle once the vehicle has landed and disarmed.
+    wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["behaviour"] == "idle" and d["landed"]
+             and not d["armed"], 120, "the return, landing and disarm")
+    assert math.dist((drone.autopilot.state.x, drone.autopilot.state.y), drone.autopilot.home[:2]) < 1.0
+    progress = [e["what"] for e in events(client, "drone_progress")]
+    assert any("home moved to the arming point" in w for w in progress)
+    assert any("lanes are flown" in w for w in progress) and any("back to idle" in w for w in progress)
+    # Each change of the drone's link, mode, arming, behaviour or phase is in the event log, in order.
+    seen = [(e["mode"], e["armed"], e["behaviour"], e["phase"]) for e in events(client, "drone_mode")]
+    order = [("STABILIZE", False, "survey", "waiting_for_vehicle"), ("AUTO", True, "survey", "taking_off"),
+             ("AUTO", True, "survey", "flying"), ("AUTO", True, "survey", "returning"), ("STABILIZE", False, "idle", "")]
+    at = [next(i for i, x in enumerate(seen) if x[:2] == o[:2] and x[2:] == o[2:]) for o in order[:-1]]
+    assert at == sorted(at), seen
+    assert seen[-1][1] is False and seen[-1][2] == "idle"
 
 
 def test_escort_follows_the_group(drone_api):
@@ -94,7 +196,7 @@ def test_escort_follows_the_group(drone_api):
     wait_for(lambda: report(10.0), 10, "the robot to be known")
     assert client.post("/api/v1/drone/escort").status_code == 409          # landed, no consent
     r = client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True})
-    assert r.status_code == 200 and r.json()["behaviour"] == "escort"
+    assert r.status_code == 202 and r.json()["behaviour"] == "escort"
     # Station over the leader, `lead_m` ahead along its heading (east).
     lead = rt.cfg.drone.escort.lead_m
 
@@ -108,7 +210,11 @@ def test_escort_follows_the_group(drone_api):
         s = drone.autopilot.state
         raise AssertionError(f"{err}; drone mode {drone.autopilot.mode.name} at ({s.x:.1f}, {s.y:.1f}, {s.z:.1f}), "
                              f"fleetd: {client.get('/api/v1/drone').json()}") from None
+    # Already flying: the escort asked again is done at once (200).
+    assert client.post("/api/v1/drone/escort").status_code == 200
     assert client.post("/api/v1/drone/rtl").json()["behaviour"] == "return"
+    wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["behaviour"] == "idle" and not d["armed"], 120,
+             "the return home, landing and idle")
 
 
 def test_link_down_is_503(drone_api):

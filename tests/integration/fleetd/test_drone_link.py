@@ -11,6 +11,7 @@ from agents.geometry.geodesy import LocalFrame
 from fleetd.config import OriginConfig
 from fleetd.drone import CommandDenied, LinkDown, LinkState
 from fleetd.drone.mavlink_link import MavlinkDroneLink, load_signing_key
+from fleetd.drone.telemetry_book import arming_readiness
 from sim_backends.runtime.drone_runner import SimDrone
 from sim_backends.config.scenario import DroneSpec
 from tests.conftest import free_port, wait_for
@@ -18,6 +19,11 @@ from tests.conftest import free_port, wait_for
 SPEED = 8.0
 ORIGIN = OriginConfig()
 FRAME = LocalFrame(ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)
+
+
+def ready(link, timeout_s=30):
+    """Wait, as any user of the link must with ArduCopter, until the vehicle can be armed and flown."""
+    return wait_for(lambda: arming_readiness(link.telemetry()) is None, timeout_s, "the vehicle ready to arm")
 
 
 def start_drone(port, key=None):
@@ -58,6 +64,7 @@ def test_a_refusal_is_a_typed_error_with_the_vehicle_reason(linked):
 
 def test_arm_takeoff_goto_survey_mission_rtl_and_land(linked):
     link, drone, _ = linked
+    ready(link)
     link.set_mode("GUIDED")
     link.arm()
     link.takeoff(10.0)
@@ -71,14 +78,19 @@ def test_arm_takeoff_goto_survey_mission_rtl_and_land(linked):
     assert len(drone.autopilot.mission) == len(lane) + 1
     link.set_mode("AUTO")
     wait_for(lambda: link.telemetry().mode == "AUTO", 10, "AUTO")
-    wait_for(lambda: drone.autopilot.mission_index >= len(lane), 90, "the survey lanes")
-    wait_for(lambda: (t := link.telemetry()) and t.landed and not t.armed, 120, "the return and landing")
+    # The lanes, then the mission's RTL item (seq 1 + lanes, home being 0) flown inside AUTO.
+    wait_for(lambda: link.telemetry().mission_seq == len(lane) + 1, 90, "the survey lanes")
+    modes = set()
+    wait_for(lambda: (t := link.telemetry()) and modes.add(t.mode) is None and t.landed and not t.armed, 120,
+             "the return and landing")
+    assert modes == {"AUTO"}
     t = link.telemetry()
-    assert math.dist((t.x_m, t.y_m), DroneSpec().home_m) < 1.0
+    assert math.dist((t.x_m, t.y_m), t.home[:2]) < 1.0
 
 
 def test_land_command(linked):
     link, drone, _ = linked
+    ready(link)
     link.set_mode("GUIDED")
     link.arm()
     link.takeoff(5.0)
@@ -109,6 +121,7 @@ def test_link_loss_and_recovery_with_the_vehicle_process():
         proc = drone_process(port)                           # and starts again
         wait_for(lambda: link.state is LinkState.CONNECTED, 30, "the link to come back")
         assert link.telemetry().reconnects == 1
+        ready(link)                                          # the new vehicle process asked for its streams again
         link.set_mode("GUIDED")
     finally:
         link.close()
@@ -118,7 +131,10 @@ def test_link_loss_and_recovery_with_the_vehicle_process():
 
 def test_losing_fleetds_heartbeats_puts_the_vehicle_in_rtl(linked):
     link, drone, _ = linked
+    wait_for(lambda: link.params.get("FS_GCS_ENABLE") == 0, 10, "FS_GCS_ENABLE read on connect")   # ArduCopter's default
+    drone.autopilot.params.set("FS_GCS_ENABLE", 1)           # as docs/drone.md tells the owner to
     drone.autopilot.params.set("FS_GCS_TIMEOUT", 3.0)
+    ready(link)
     link.set_mode("GUIDED")
     link.arm()
     link.takeoff(6.0)
@@ -135,6 +151,7 @@ def test_garbage_at_fleetds_link_is_ignored(linked):
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         for junk in (b"\xfd" * 30, bytes(range(256)), b"hello"):
             s.sendto(junk, ("127.0.0.1", port))
+    ready(link)
     link.set_mode("GUIDED")                                  # commands still go through
     wait_for(lambda: link.telemetry().mode == "GUIDED", 5, "the mode after the junk")
     assert link.state is LinkState.CONNECTED
@@ -150,6 +167,7 @@ def test_signed_link_and_a_wrong_key(tmp_path):
     drone = start_drone(port, key=key)
     try:
         assert link.wait_connected(15)
+        ready(link)
         link.set_mode("GUIDED")
         assert drone.autopilot.mode.name == "GUIDED"
     finally:
@@ -177,6 +195,7 @@ def test_tcp_link():
     link = MavlinkDroneLink(f"tcp:127.0.0.1:{port}", FRAME, gcs_heartbeat_hz=SPEED)
     try:
         assert link.wait_connected(20)
+        ready(link)
         link.set_mode("GUIDED")
         wait_for(lambda: link.telemetry().mode == "GUIDED", 10, "GUIDED over TCP")
     finally:

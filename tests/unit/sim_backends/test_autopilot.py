@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import pytest
@@ -24,28 +25,122 @@ def fly(ap: Autopilot, seconds: float, t0: float = 0.0, dt: float = 0.02, gcs: b
     return t
 
 
+def booted(spec: DroneSpec | None = None) -> tuple[Autopilot, float]:
+    """A vehicle past its EKF origin (DroneSpec's estimator timeline), landed and disarmed."""
+    spec = spec or DroneSpec()
+    ap = Autopilot(spec)
+    return ap, fly(ap, spec.estimator.origin_s + 0.5)
+
+
 def airborne(alt=10.0) -> tuple[Autopilot, float]:
-    ap = Autopilot(DroneSpec())
+    ap, t = booted()
     ap.set_mode(Mode.GUIDED)
-    ap.arm(0.0)
+    ap.arm(t)
     ap.takeoff(alt)
-    return ap, fly(ap, 8.0)
+    return ap, fly(ap, 8.0, t0=t)
 
 
 def test_boots_landed_disarmed_in_stabilize():
     ap = Autopilot(DroneSpec())
-    assert ap.mode is Mode.STABILIZE and not ap.armed and ap.state.on_ground
+    assert ap.mode is Mode.STABILIZE and not ap.armed and ap.state.on_ground and ap.land_complete
 
 
-def test_arming_rules():
-    ap = Autopilot(DroneSpec())
+def test_no_position_no_home_and_no_position_modes_before_the_ekf_origin():
+    spec = DroneSpec()
+    ap = Autopilot(spec)
+    t = fly(ap, spec.estimator.gps_fix_s + 0.1)
+    assert ap.gps_fixed and not ap.position_ok and not ap.home_set
+    with pytest.raises(CommandDenied, match="Mode change to GUIDED failed: requires position"):
+        ap.set_mode(Mode.GUIDED)
+    ap.arm(t)                                   # STABILIZE does not need a position
+    ap.disarm()
+    ap.mode = Mode.LOITER                       # (as if the position was lost in a position mode)
+    with pytest.raises(CommandDenied, match="Arm: Need Position Estimate"):
+        ap.arm(t)
+    ap.mode = Mode.STABILIZE
+    texts = []
+    for _ in range(int((spec.estimator.origin_s - t) / 0.02) + 2):
+        t += 0.02
+        texts += [text for _, text in ap.step(t, 0.02).texts]
+    assert ap.position_ok and ap.home_set and "EKF3 IMU0 origin set" in texts
+    ap.set_mode(Mode.GUIDED)
+
+
+def test_arming_rules_and_home_moves_to_each_arming_point():
+    ap, t = booted()
     ap.mission = [MissionItem(ItemKind.WAYPOINT, 0, 0, 10)]
     ap.set_mode(Mode.AUTO)
     with pytest.raises(CommandDenied, match="not armable"):
-        ap.arm(0.0)
+        ap.arm(t)
     ap.set_mode(Mode.LOITER)
-    ap.arm(0.0)
-    assert ap.armed
+    ap.state = dataclasses.replace(ap.state, x=7.0, y=3.0)   # carried somewhere else, still landed
+    ap.arm(t)
+    assert ap.armed and ap.home[:2] == (7.0, 3.0)
+
+
+def test_a_position_target_while_still_landed_cancels_the_takeoff_and_it_disarms():
+    """What fleetd met on ArduCopter: escort setpoints 0.3 s after NAV_TAKEOFF."""
+    ap, t = booted()
+    ap.set_mode(Mode.GUIDED)
+    ap.arm(t)
+    ap.takeoff(10.0)
+    t = fly(ap, 0.3, t0=t)
+    assert ap.land_complete and ap.taking_off       # still spooling up
+    ap.goto(5.0, 5.0, 15.0)
+    t = fly(ap, 5.0, t0=t)
+    assert ap.armed and ap.state.z == 0.0           # sits on the ground
+    fly(ap, ap.params.get("DISARM_DELAY") + 1.0, t0=t)
+    assert not ap.armed
+
+
+def test_a_position_target_once_airborne_is_flown():
+    ap, t = booted()
+    ap.set_mode(Mode.GUIDED)
+    ap.arm(t)
+    ap.takeoff(10.0)
+    t = fly(ap, 2.5, t0=t)
+    assert not ap.land_complete and ap.state.z > 0.5
+    ap.goto(5.0, 5.0, 15.0)
+    fly(ap, 20.0, t0=t)
+    assert math.dist((ap.state.x, ap.state.y, ap.state.z), (5.0, 5.0, 15.0)) < 0.5
+
+
+def mission(*items):
+    return [MissionItem(ItemKind.TAKEOFF, math.nan, math.nan, 8.0)] + list(items)
+
+
+def test_auto_on_the_ground_waits_for_mission_start_then_disarms_unstarted():
+    ap, t = booted()
+    ap.set_mission([MissionItem(ItemKind.WAYPOINT, 0.0, 10.0, 8.0)])
+    ap.set_mode(Mode.GUIDED)
+    ap.arm(t)
+    with pytest.raises(CommandDenied, match="init failed"):
+        ap.set_mode(Mode.AUTO)                      # armed on the ground: needs a take-off first
+    ap.set_mission(mission(MissionItem(ItemKind.WAYPOINT, 0.0, 10.0, 8.0)))
+    ap.set_mode(Mode.AUTO)
+    t = fly(ap, 5.0, t0=t)
+    assert ap.armed and ap.state.z == 0.0           # AUTO alone does not start the mission
+    fly(ap, ap.params.get("DISARM_DELAY") + 1.0, t0=t)
+    assert not ap.armed                             # and the vehicle disarms itself
+
+
+def test_mission_start_flies_it_and_the_rtl_item_is_flown_inside_auto():
+    ap, t = booted()
+    ap.set_mission(mission(MissionItem(ItemKind.WAYPOINT, 10.0, 10.0, 8.0), MissionItem(ItemKind.RTL)))
+    ap.set_mode(Mode.GUIDED)
+    ap.arm(t)
+    home = ap.home
+    ap.set_mode(Mode.AUTO)
+    ap.mission_start()
+    modes = set()
+    for _ in range(int(90 / 0.02)):
+        t = fly(ap, 0.02, t0=t)
+        modes.add(ap.mode)
+        if not ap.armed:
+            break
+    assert modes == {Mode.AUTO}                     # the RTL item never changes the mode
+    assert not ap.armed and ap.state.on_ground and math.dist((ap.state.x, ap.state.y), home[:2]) < 1.0
+    assert ap.mission_index == len(ap.mission)
 
 
 def test_takeoff_and_disarm_in_flight():
@@ -58,25 +153,32 @@ def test_takeoff_and_disarm_in_flight():
 
 
 def test_auto_disarm_after_the_delay_on_the_ground():
-    ap = Autopilot(DroneSpec())
+    ap, t = booted()
     ap.set_mode(Mode.GUIDED)
-    ap.arm(0.0)
-    fly(ap, 9.0)
+    ap.arm(t)
+    t = fly(ap, 9.0, t0=t)
     assert ap.armed
-    fly(ap, 2.0, t0=9.0)
+    fly(ap, 2.0, t0=t)
     assert not ap.armed
 
 
 def test_battery_failsafe_returns_home():
     spec = DroneSpec(battery=BatterySpec(capacity_mah=1300, initial_charge=1.0, hover_current_a=60.0))
-    ap = Autopilot(spec)
+    ap, t = booted(spec)
     ap.set_mode(Mode.GUIDED)
-    ap.arm(0.0)
+    ap.arm(t)
     ap.takeoff(10.0)
-    t = fly(ap, 25.0)   # 300 mAh at 60 A: 18 s, then below BATT_LOW_MAH = 1000
+    t = fly(ap, 25.0, t0=t)   # 300 mAh at 60 A: 18 s, then below BATT_LOW_MAH = 1000
     assert ap.battery_failsafe and ap.mode is Mode.RTL
     fly(ap, 60.0, t0=t)
     assert not ap.armed and math.dist((ap.state.x, ap.state.y), spec.home_m) < 1.0
+
+
+def test_gcs_failsafe_is_off_by_default_as_on_arducopter():
+    ap, t = airborne(8.0)
+    assert ap.params.get("FS_GCS_ENABLE") == 0
+    fly(ap, 10.0, t0=t, gcs=False)
+    assert not ap.gcs_failsafe and ap.mode is Mode.GUIDED
 
 
 def test_gcs_failsafe_only_after_a_gcs_was_seen_and_loiter_by_parameter():
@@ -120,10 +222,21 @@ def test_battery_drains_with_current():
 def test_asking_for_the_current_mode_does_not_cancel_a_takeoff():
     """A GCS that re-sends GUIDED right after TAKEOFF (its telemetry still showing the old mode)
     must not leave the vehicle armed on the ground until it auto-disarms."""
-    ap = Autopilot(DroneSpec())
+    ap, t = booted()
     ap.set_mode(Mode.GUIDED)
-    ap.arm(0.0)
+    ap.arm(t)
     ap.takeoff(10.0)
     ap.set_mode(Mode.GUIDED)
-    fly(ap, 15.0)
+    fly(ap, 15.0, t0=t)
     assert ap.armed and ap.state.z > 9.0
+
+
+def test_scenario_params_are_set_at_boot_and_bad_ones_named():
+    from pydantic import ValidationError
+
+    ap = Autopilot(DroneSpec(params={"FS_GCS_ENABLE": 1}))
+    assert ap.params.get("FS_GCS_ENABLE") == 1
+    with pytest.raises(ValidationError, match="drone.params.FS_GCS_ENABLE"):
+        DroneSpec(params={"FS_GCS_ENABLE": 7})
+    with pytest.raises(ValidationError, match="unknown parameter"):
+        DroneSpec(params={"NOPE": 1})

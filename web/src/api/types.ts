@@ -39,6 +39,8 @@ export interface Drone {
   alt_m: number | null;
   battery_pct: number | null;
   behaviour: string;
+  phase: string;                     // waiting_for_vehicle, taking_off, flying, returning, landing, failed
+  progress: string;                  // what it waits for or does, with the vehicle's own words
   last_error: string;
 }
 

@@ -14,7 +14,7 @@ export function droneStatus(d: Drone | null): string {
   if (!d) return "no drone configured";
   const bits = [`link ${d.link}`, d.mode ?? "mode ?", d.armed ? "armed" : "disarmed",
                 d.alt_m == null ? "" : `${d.alt_m.toFixed(1)} m`, d.battery_pct == null ? "" : `battery ${d.battery_pct} %`,
-                d.behaviour];
+                d.phase ? `${d.behaviour} (${d.phase.replace(/_/g, " ")})` : d.behaviour, d.progress];
   return bits.filter(Boolean).join(" · ") + (d.last_error ? ` — ${d.last_error}` : "");
 }
 
