@@ -251,8 +251,10 @@ class MavlinkDroneLink:
                 if armed_epoch != done_armed:     # ArduCopter moves home to where it armed
                     done_armed, next_home = armed_epoch, 0.0
                 if (not has_home or next_home == 0.0) and now >= next_home:
-                    self.request_message(mav.MAVLINK_MSG_ID_HOME_POSITION)
                     next_home = now + HOME_ASK_PERIOD_S
+                    if any(name not in self.params for name in READ_PARAMS):
+                        self._read_params()       # PARAM_VALUE has no ACK: asked again until it comes
+                    self.request_message(mav.MAVLINK_MSG_ID_HOME_POSITION)
                 with self._cond:
                     again, missing = self.watch.check(time.monotonic())
                 if again:

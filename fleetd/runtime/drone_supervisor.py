@@ -336,10 +336,11 @@ class DroneSupervisor:
             self.events.append(DroneBehaviourFailed(behaviour, reason))
 
     def _restore_mode(self) -> None:
-        """Put back the mode the vehicle had before fleetd started its launch (best effort)."""
+        """Put back the mode the vehicle had before fleetd started its launch (best effort; asking for the
+        mode it is in changes nothing, and the heartbeat may not show our own change yet)."""
         before = self._mode_before
         t = self.link.telemetry()
-        if before is None or t is None or t.mode == before or t.armed:
+        if before is None or t is None or t.armed:
             return
         try:
             self.link.set_mode(before)

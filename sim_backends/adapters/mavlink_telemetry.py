@@ -29,9 +29,12 @@ SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCE
            | mav.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
            | mav.MAV_SYS_STATUS_SENSOR_BATTERY)
 # EKF_STATUS_REPORT flags (ESTIMATOR_STATUS_FLAGS): before the origin ArduPilot's EKF is in
-# constant-position mode with attitude and vertical states only; with GPS it has them all.
+# constant-position mode with attitude and vertical states only; after it, a relative
+# position first, then (ready to arm) the absolute one too.
 EKF_NO_ORIGIN = (mav.ESTIMATOR_ATTITUDE | mav.ESTIMATOR_VELOCITY_VERT | mav.ESTIMATOR_POS_VERT_ABS
                  | mav.ESTIMATOR_CONST_POS_MODE)
+EKF_RELATIVE = (mav.ESTIMATOR_ATTITUDE | mav.ESTIMATOR_VELOCITY_HORIZ | mav.ESTIMATOR_VELOCITY_VERT
+                | mav.ESTIMATOR_POS_HORIZ_REL | mav.ESTIMATOR_POS_VERT_ABS | mav.ESTIMATOR_PRED_POS_HORIZ_REL)
 EKF_USING_GPS = (mav.ESTIMATOR_ATTITUDE | mav.ESTIMATOR_VELOCITY_HORIZ | mav.ESTIMATOR_VELOCITY_VERT
                  | mav.ESTIMATOR_POS_HORIZ_REL | mav.ESTIMATOR_POS_HORIZ_ABS | mav.ESTIMATOR_POS_VERT_ABS
                  | mav.ESTIMATOR_PRED_POS_HORIZ_REL | mav.ESTIMATOR_PRED_POS_HORIZ_ABS)
@@ -91,7 +94,8 @@ class Telemetry:
                                                        int(s.vy * 100), int(s.vx * 100), int(-s.vz * 100), hdg)
 
     def ekf_status_report(self) -> mav.MAVLink_ekf_status_report_message:
-        flags = EKF_USING_GPS if self.ap.position_ok else EKF_NO_ORIGIN
+        ap = self.ap
+        flags = EKF_USING_GPS if ap.ekf_ready else EKF_RELATIVE if ap.position_ok else EKF_NO_ORIGIN
         pos = 0.05 if self.ap.position_ok else 0.0
         return mav.MAVLink_ekf_status_report_message(flags, 0.05, pos, 0.05, 0.03, 0.0, 0.0)
 

@@ -151,17 +151,20 @@ class DroneEstimatorSpec(FrozenConfig):
 
     ArduCopter SITL 4.7 took about 15 s to set its EKF origin and 36-42 s to allow arming;
     the defaults are shorter so tests stay quick, the order is the same: a GPS fix first,
-    then the EKF origin (until then GLOBAL_POSITION_INT is all zeros and arming in a
-    position mode is refused with "Arm: Need Position Estimate")."""
+    then the EKF origin (until then GLOBAL_POSITION_INT is all zeros and the position modes
+    are refused), then an absolute position (until then arming in a position mode is
+    refused with "Arm: Need Position Estimate")."""
 
     gps_fix_s: float = Field(default=2.0, ge=0)
     origin_s: float = Field(default=6.0, ge=0)
+    arm_ready_s: float = Field(default=10.0, ge=0)
 
     @model_validator(mode="after")
-    def _fix_before_origin(self) -> "DroneEstimatorSpec":
-        if self.origin_s < self.gps_fix_s:
-            raise ValueError(f"drone.estimator.origin_s = {self.origin_s:g} must be >= gps_fix_s = {self.gps_fix_s:g}:"
-                             f" the EKF takes its origin from the GPS")
+    def _in_order(self) -> "DroneEstimatorSpec":
+        if not self.gps_fix_s <= self.origin_s <= self.arm_ready_s:
+            raise ValueError(f"drone.estimator: gps_fix_s ({self.gps_fix_s:g}) <= origin_s ({self.origin_s:g}) <= "
+                             f"arm_ready_s ({self.arm_ready_s:g}) is needed: the EKF takes its origin from the GPS, "
+                             f"and an absolute position after its origin")
         return self
 
 

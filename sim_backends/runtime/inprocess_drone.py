@@ -3,7 +3,7 @@ behaviour, its camera's frames mapped by the station's map service, all on the s
 
 What the distributed runtime does over MAVLink and the bus (`fleetd.runtime.drone_supervisor`,
 `fleetd.runtime.map_service`), done here by direct calls so a headless run stays
-deterministic: once the mission starts and the autopilot's EKF has a position, the drone arms
+deterministic: once the mission starts and the autopilot's EKF is ready to arm, the drone arms
 and takes off in GUIDED, and is sent position targets only once airborne (ArduCopter drops a
 take-off for a target that arrives while it is still landed); every
 ``setpoint_hz`` it is sent the escort target over the group (`escort_target`, ahead of the
@@ -93,8 +93,8 @@ class InProcessDrone:
         self._alt = hold_altitude(self._alt, target.alt_m)
         try:
             if not ap.armed:
-                if not ap.position_ok:
-                    return                      # the EKF has no origin yet: arming would be refused
+                if not ap.ekf_ready:
+                    return                      # no absolute position yet: arming would be refused
                 if ap.mode is not Mode.GUIDED:
                     ap.set_mode(Mode.GUIDED)
                 ap.arm(now)

@@ -4,8 +4,9 @@ It is as strict as ArduCopter 4.x on what a ground station meets (issue 15):
 
 * Estimator: no GPS fix for ``estimator.gps_fix_s`` after boot, no EKF origin (so no
   position, no home) until ``estimator.origin_s``; modes that need a position (GUIDED, AUTO,
-  LOITER, RTL) are refused until then ("Mode change to GUIDED failed: requires position"),
-  and arming in one of them with "Arm: Need Position Estimate".
+  LOITER, RTL) are refused until then ("Mode change to GUIDED failed: requires position").
+  Arming in one of them waits for an absolute position, at ``estimator.arm_ready_s``
+  ("Arm: Need Position Estimate" before): a GCS can be in GUIDED and still not arm.
 * Arming: only landed, in STABILIZE / GUIDED / LOITER; each arming moves home to where the
   vehicle stands.  Landed and armed with nothing to do, it disarms by itself after
   DISARM_DELAY seconds.
@@ -101,8 +102,13 @@ class Autopilot:
 
     @property
     def position_ok(self) -> bool:
-        """The EKF has an origin and an absolute position (ArduCopter's ``position_ok()``)."""
+        """The EKF has an origin and a position (enough for the position modes)."""
         return self._boot_s is not None and self.uptime_s >= self.spec.estimator.origin_s
+
+    @property
+    def ekf_ready(self) -> bool:
+        """The EKF has an absolute horizontal position: arming in a position mode is allowed."""
+        return self._boot_s is not None and self.uptime_s >= self.spec.estimator.arm_ready_s
 
     def _update_estimator(self) -> None:
         if self.position_ok and not self._origin_announced:
@@ -151,7 +157,7 @@ class Autopilot:
             return "Mode not armable"
         if self._battery_low():
             return "Battery below BATT_LOW_MAH"
-        if self.mode in NEEDS_POSITION and not self.position_ok:
+        if self.mode in NEEDS_POSITION and not self.ekf_ready:
             return "Need Position Estimate"
         return None
 
@@ -175,7 +181,7 @@ class Autopilot:
             return
         if self.mode not in ARMABLE:
             raise CommandDenied("Arm: Mode not armable", SEVERITY_CRITICAL)
-        if self.mode in NEEDS_POSITION and not self.position_ok:
+        if self.mode in NEEDS_POSITION and not self.ekf_ready:
             raise CommandDenied("Arm: Need Position Estimate", SEVERITY_CRITICAL)
         if not self.land_complete:
             raise CommandDenied("Arm: vehicle is not landed", SEVERITY_CRITICAL)

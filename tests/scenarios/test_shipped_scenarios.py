@@ -65,8 +65,9 @@ def test_in_process_runs_are_deterministic_for_a_seed():
         d.pop("speed_factor")
     assert a == b
     assert a != c
-    d1 = InProcessRuntime(sc, seed=11).run(time_limit_s=20)
-    d2 = InProcessRuntime(sc, seed=11).run(time_limit_s=20)
+    # the drone first waits ~10 s for its EKF, as ArduCopter does: 30 s give it ~20 s of frames
+    d1 = InProcessRuntime(sc, seed=11).run(time_limit_s=30)
+    d2 = InProcessRuntime(sc, seed=11).run(time_limit_s=30)
     assert (d1.goals_reached, d1.collisions, d1.formations) == (d2.goals_reached, d2.collisions, d2.formations)
     assert d1.map_frames_placed > 20 and abs(d1.map_frames_placed - d2.map_frames_placed) <= 1
     assert d1.formation_error_rms_m == pytest.approx(d2.formation_error_rms_m, rel=0.1)

@@ -59,12 +59,17 @@ class Gcs:
         return self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(mav, f"MAVLINK_MSG_ID_{name}"), 1e6 / hz)
 
     def ask_streams(self) -> None:
-        for name in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "EXTENDED_SYS_STATE", "SYS_STATUS", "GPS_RAW_INT"):
+        for name in ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "EXTENDED_SYS_STATE", "SYS_STATUS", "GPS_RAW_INT",
+                     "EKF_STATUS_REPORT"):
             assert self.stream(name, 10.0) == mav.MAV_RESULT_ACCEPTED
 
     def wait_origin(self, timeout: float = 30.0):
         """Wait for the EKF origin: the first GLOBAL_POSITION_INT that is not all zeros."""
         return self.recv("GLOBAL_POSITION_INT", timeout, cond=lambda m: m.lat != 0 or m.lon != 0)
+
+    def wait_ready(self, timeout: float = 30.0):
+        """Wait until the EKF has an absolute horizontal position: arming in GUIDED is then allowed."""
+        return self.recv("EKF_STATUS_REPORT", timeout, cond=lambda m: m.flags & mav.ESTIMATOR_POS_HORIZ_ABS)
 
     def wait(self, predicate, timeout: float, what: str):
         deadline = time.monotonic() + timeout
@@ -79,22 +84,34 @@ class Gcs:
 
 
 @pytest.fixture
-def drone_and_gcs():
+def make_drone_and_gcs():
+    made = []
+
+    def make(spec: DroneSpec = DroneSpec()):
+        port = free_port()
+        gcs = Gcs(port)
+        drone = SimDrone(spec, OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
+        drone.start()
+        made.append((drone, gcs))
+        gcs.recv("HEARTBEAT", 10)
+        return drone, gcs
+
+    yield make
+    for drone, gcs in made:
+        drone.close()
+        gcs.close()
+
+
+@pytest.fixture
+def drone_and_gcs(make_drone_and_gcs):
     """A freshly booted vehicle and a GCS that has asked for nothing yet."""
-    port = free_port()
-    gcs = Gcs(port)
-    drone = SimDrone(DroneSpec(), OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)
-    drone.start()
-    gcs.recv("HEARTBEAT", 10)
-    yield drone, gcs
-    drone.close()
-    gcs.close()
+    return make_drone_and_gcs()
 
 
 @pytest.fixture
 def ready_drone(drone_and_gcs):
-    """The vehicle streaming what a GCS asked for, past its EKF origin."""
+    """The vehicle streaming what a GCS asked for, ready to arm."""
     drone, gcs = drone_and_gcs
     gcs.ask_streams()
-    gcs.wait_origin()
+    gcs.wait_ready()
     return drone, gcs

@@ -9,6 +9,7 @@ import time
 import pytest
 
 from fleetd.drone.mavlink_io import mav
+from sim_backends.config.scenario import DroneSpec
 from sim_backends.world.autopilot import Mode
 
 GUIDED, LOITER, RTL = int(Mode.GUIDED), int(Mode.LOITER), int(Mode.RTL)
@@ -53,8 +54,9 @@ def test_heartbeat_is_an_arducopter_quad_and_nothing_else_unless_asked(drone_and
     assert "GLOBAL_POSITION_INT" not in kinds_during(gcs, 1.0) - kinds_during(gcs, 0.2)
 
 
-def test_no_position_before_the_ekf_origin_and_no_position_modes(drone_and_gcs):
-    drone, gcs = drone_and_gcs
+def test_no_position_before_the_ekf_origin_then_no_arming_before_an_absolute_position(make_drone_and_gcs):
+    # origin at 6 s, arming at 30 s: 3 s of wall time between them at 8x
+    drone, gcs = make_drone_and_gcs(DroneSpec(estimator={"gps_fix_s": 2.0, "origin_s": 6.0, "arm_ready_s": 30.0}))
     gcs.ask_streams()
     pos = gcs.recv("GLOBAL_POSITION_INT")
     if drone.autopilot.position_ok:
@@ -70,6 +72,14 @@ def test_no_position_before_the_ekf_origin_and_no_position_modes(drone_and_gcs):
     assert any("origin set" in t for t in gcs.texts)
     home(gcs)
     assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, GUIDED) == mav.MAV_RESULT_ACCEPTED
+    ekf = gcs.recv("EKF_STATUS_REPORT")
+    if drone.autopilot.ekf_ready:
+        pytest.skip("the vehicle's EKF was ready before the test could try (machine too slow)")
+    assert ekf.flags & mav.ESTIMATOR_POS_HORIZ_REL and not ekf.flags & mav.ESTIMATOR_POS_HORIZ_ABS
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED     # in GUIDED, and refused
+    assert "Arm: Need Position Estimate" in gcs.texts
+    gcs.wait_ready()
+    assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
 
 
 def test_takeoff_needs_guided_and_armed(ready_drone):

@@ -88,7 +88,7 @@ def test_a_stream_the_vehicle_never_sends_is_reported_and_landed_is_inferred(mak
 
 
 def test_before_the_ekf_origin_there_is_no_position_and_the_takeoff_waits_for_it(make_drone_api):
-    spec = DroneSpec(estimator={"gps_fix_s": 8.0, "origin_s": 40.0})      # 5 s of wall time at 8x
+    spec = DroneSpec(estimator={"gps_fix_s": 8.0, "origin_s": 40.0, "arm_ready_s": 44.0})   # 5 s of wall time at 8x
     client, _rt, drone, _ = make_drone_api(spec)
     d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and "position" in d["ages_s"] and d, 10,
                  "GLOBAL_POSITION_INT arriving")
@@ -103,6 +103,47 @@ def test_before_the_ekf_origin_there_is_no_position_and_the_takeoff_waits_for_it
     d = client.get("/api/v1/drone").json()
     assert d["position"] is not None and math.dist((d["position"]["x_m"], d["position"]["y_m"]),
                                                    DroneSpec().home_m) < 3.0
+
+
+def test_without_the_ekf_report_a_refused_arming_puts_the_mode_back_and_is_tried_again(make_drone_api):
+    """A vehicle that sends no EKF_STATUS_REPORT: fleetd sees a position and tries; ArduCopter accepts
+    GUIDED and refuses to arm ("Arm: Need Position Estimate") until its EKF is ready."""
+    spec = DroneSpec(estimator={"gps_fix_s": 1.0, "origin_s": 2.0, "arm_ready_s": 40.0})
+    client, _rt, drone, _ = make_drone_api(spec, withhold=("EKF_STATUS_REPORT",))
+    wait_for(lambda: client.get("/api/v1/drone").json()["position"], 20, "a position")
+    modes = []
+    drone.bystander(lambda ap, now: modes.append((ap.mode.name, ap.armed)) and False)
+    assert client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True}).status_code == 202
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and "Need Position Estimate" in d["progress"]
+                 and d, 30, "the refusal in the progress")
+    assert d["phase"] == "waiting_for_vehicle" and "trying again" in d["progress"]
+    wait_for(lambda: client.get("/api/v1/drone").json()["phase"] == "flying", 60, "the take-off once the EKF is ready")
+    # Between refusals the vehicle was put back in STABILIZE: never left waiting in GUIDED, disarmed.
+    guided_disarmed = [k for k, (m, armed) in enumerate(modes) if m == "GUIDED" and not armed]
+    runs = sum(1 for k in guided_disarmed if k - 1 not in guided_disarmed)
+    assert runs >= 2 and ("STABILIZE", False) in modes[guided_disarmed[0]:]
+    assert max(len(list(g)) for g in _runs(guided_disarmed)) < 50 * 2 * SPEED   # at most ~2 s of wall time each
+
+
+def _runs(indices):
+    run = []
+    for k in indices:
+        if run and k != run[-1] + 1:
+            yield run
+            run = []
+        run.append(k)
+    if run:
+        yield run
+
+
+def test_home_is_set_back_to_the_configured_point_after_arming(make_drone_api):
+    client, _rt, drone, _ = make_drone_api(drone={"home_m": [3.0, -2.0]})
+    assert client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True}).status_code == 202
+    wait_for(lambda: client.get("/api/v1/drone").json()["phase"] == "flying", 60, "airborne")
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["home"] and math.dist(
+        (d["home"]["x_m"], d["home"]["y_m"]), (3.0, -2.0)) < 0.1 and d, 10, "home at (3, -2) in the telemetry")
+    assert math.dist(drone.autopilot.home[:2], (3.0, -2.0)) < 0.1                 # and on the vehicle
+    assert any("home set to (3.0, -2.0)" in e["what"] for e in events(client, "drone_progress"))
 
 
 def test_a_vehicle_never_ready_fails_the_behaviour_with_its_reason_and_keeps_its_mode(make_drone_api):
@@ -169,9 +210,9 @@ def test_survey_needs_consent_to_arm_then_flies_the_lanes(drone_api):
     wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["behaviour"] == "idle" and d["landed"]
              and not d["armed"], 120, "the return, landing and disarm")
     assert math.dist((drone.autopilot.state.x, drone.autopilot.state.y), drone.autopilot.home[:2]) < 1.0
-    progress = [e["what"] for e in events(client, "drone_progress")]
-    assert any("home moved to the arming point" in w for w in progress)
-    assert any("lanes are flown" in w for w in progress) and any("back to idle" in w for w in progress)
+    progress = wait_for(lambda: (w := [e["what"] for e in events(client, "drone_progress")])
+                        and any("back to idle" in x for x in w) and w, 10, "the steps in the event log")
+    assert any("home moved to the arming point" in w for w in progress) and any("lanes are flown" in w for w in progress)
     # Each change of the drone's link, mode, arming, behaviour or phase is in the event log, in order.
     seen = [(e["mode"], e["armed"], e["behaviour"], e["phase"]) for e in events(client, "drone_mode")]
     order = [("STABILIZE", False, "survey", "waiting_for_vehicle"), ("AUTO", True, "survey", "taking_off"),

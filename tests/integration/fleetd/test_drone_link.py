@@ -225,3 +225,26 @@ def test_video_frames_are_posed_by_the_links_telemetry(linked, tmp_path):
     src.close()
     assert frame.has_pose and frame.source == "drone1" and frame.camera.fx_px == 50.0
     assert (frame.x_m, frame.y_m) == pytest.approx((t.x_m, t.y_m), abs=0.5)
+
+
+def test_a_quick_reboot_is_noticed_and_the_streams_asked_again():
+    """A vehicle that reboots faster than the heartbeat timeout forgets every stream fleetd asked for
+    and sends only heartbeats: its streams go missing, fleetd asks once more, and the answers' time
+    since boot has gone back: fleetd drops the old values and asks for everything again (issue 15:
+    the position had stayed frozen at its last value)."""
+    port = free_port()
+    link = MavlinkDroneLink(f"udpin:127.0.0.1:{port}", FRAME, heartbeat_timeout_s=5.0, gcs_heartbeat_hz=SPEED)
+    drone = start_drone(port)
+    try:
+        ready(link)
+        wait_for(lambda: drone.now > 40.0, 20, "40 simulated seconds since the vehicle booted")
+        drone.close()                                        # off, and at once on again: a new boot, no streams
+        drone = start_drone(port)
+        wait_for(lambda: not link.telemetry().has_position, 10, "the old position dropped as stale")
+        wait_for(lambda: link.telemetry().reconnects == 1, 15, "the reboot noticed")
+        assert link.state is LinkState.CONNECTED             # never lost: the heartbeat gap was short
+        ready(link)                                          # a position again, because fleetd asked again
+        wait_for(lambda: {s.state for s in link.streams()} == {"ok"}, 10, "every stream arriving again")
+    finally:
+        link.close()
+        drone.close()

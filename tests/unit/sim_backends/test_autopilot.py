@@ -26,18 +26,23 @@ def fly(ap: Autopilot, seconds: float, t0: float = 0.0, dt: float = 0.02, gcs: b
 
 
 def booted(spec: DroneSpec | None = None) -> tuple[Autopilot, float]:
-    """A vehicle past its EKF origin (DroneSpec's estimator timeline), landed and disarmed."""
+    """A vehicle ready to arm (past DroneSpec's estimator timeline), landed and disarmed."""
     spec = spec or DroneSpec()
     ap = Autopilot(spec)
-    return ap, fly(ap, spec.estimator.origin_s + 0.5)
+    return ap, fly(ap, spec.estimator.arm_ready_s + 0.5)
 
 
-def airborne(alt=10.0) -> tuple[Autopilot, float]:
+def taking_off(alt=10.0, after_s=0.0) -> tuple[Autopilot, float]:
+    """GUIDED, armed, NAV_TAKEOFF to ``alt``, ``after_s`` later."""
     ap, t = booted()
     ap.set_mode(Mode.GUIDED)
     ap.arm(t)
     ap.takeoff(alt)
-    return ap, fly(ap, 8.0, t0=t)
+    return ap, fly(ap, after_s, t0=t)
+
+
+def airborne(alt=10.0) -> tuple[Autopilot, float]:
+    return taking_off(alt, 8.0)
 
 
 def test_boots_landed_disarmed_in_stabilize():
@@ -63,7 +68,13 @@ def test_no_position_no_home_and_no_position_modes_before_the_ekf_origin():
         t += 0.02
         texts += [text for _, text in ap.step(t, 0.02).texts]
     assert ap.position_ok and ap.home_set and "EKF3 IMU0 origin set" in texts
-    ap.set_mode(Mode.GUIDED)
+    ap.set_mode(Mode.GUIDED)                    # a position: GUIDED is allowed ...
+    assert not ap.ekf_ready
+    with pytest.raises(CommandDenied, match="Arm: Need Position Estimate"):
+        ap.arm(t)                               # ... arming in it not yet (what fleetd met: 409, left in GUIDED)
+    t = fly(ap, spec.estimator.arm_ready_s - t + 0.1, t0=t)
+    ap.arm(t)
+    assert ap.armed
 
 
 def test_arming_rules_and_home_moves_to_each_arming_point():
@@ -80,11 +91,7 @@ def test_arming_rules_and_home_moves_to_each_arming_point():
 
 def test_a_position_target_while_still_landed_cancels_the_takeoff_and_it_disarms():
     """What fleetd met on ArduCopter: escort setpoints 0.3 s after NAV_TAKEOFF."""
-    ap, t = booted()
-    ap.set_mode(Mode.GUIDED)
-    ap.arm(t)
-    ap.takeoff(10.0)
-    t = fly(ap, 0.3, t0=t)
+    ap, t = taking_off(10.0, 0.3)
     assert ap.land_complete and ap.taking_off       # still spooling up
     ap.goto(5.0, 5.0, 15.0)
     t = fly(ap, 5.0, t0=t)
@@ -94,11 +101,7 @@ def test_a_position_target_while_still_landed_cancels_the_takeoff_and_it_disarms
 
 
 def test_a_position_target_once_airborne_is_flown():
-    ap, t = booted()
-    ap.set_mode(Mode.GUIDED)
-    ap.arm(t)
-    ap.takeoff(10.0)
-    t = fly(ap, 2.5, t0=t)
+    ap, t = taking_off(10.0, 2.5)
     assert not ap.land_complete and ap.state.z > 0.5
     ap.goto(5.0, 5.0, 15.0)
     fly(ap, 20.0, t0=t)
