@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 from agents.geometry.geodesy import LocalFrame, heading_to_enu_yaw
-from fleetd.drone import DroneTelemetry, Flight, LinkState
+from fleetd.drone import DroneTelemetry, Flight, LinkState, StreamStatus
 from fleetd.drone.mavlink_io import mav
 
 PART_OF = {"GLOBAL_POSITION_INT": "position", "ATTITUDE": "attitude", "SYS_STATUS": "battery",
@@ -173,17 +173,25 @@ class TelemetryBook:
             ekf_flags=ekf.flags if ekf is not None else None, prearm_ok=prearm, ages_s=ages, unavailable=why)
 
 
-def arming_readiness(t: DroneTelemetry | None) -> str | None:
+# The streams whose news decides readiness: until each asked-for one has arrived, silence is not "ready".
+READINESS_STREAMS = ("GLOBAL_POSITION_INT", "GPS_RAW_INT", "EKF_STATUS_REPORT", "SYS_STATUS")
+
+
+def arming_readiness(t: DroneTelemetry | None, streams: list[StreamStatus] | None = None) -> str | None:
     """Why the vehicle cannot be armed and flown from the ground now, or None when it can.
 
     Needs: the link up, a position that means something (fix, EKF origin, EKF absolute
-    position), and the vehicle's own pre-arm checks passing where it reports them."""
+    position), the vehicle's own pre-arm checks passing where it reports them, and (given the
+    link's ``streams``) every asked-for stream that could say otherwise to have arrived."""
     if t is None:
         return "waiting for the vehicle's first heartbeat"
     if t.link is not LinkState.CONNECTED:
         return f"the drone link is {t.link.value}"
     if not t.has_position:
         return t.unavailable.get("position", "no position")
+    pending = [s.name for s in streams or () if s.name in READINESS_STREAMS and s.state in ("not_asked", "requested")]
+    if pending:
+        return f"waiting for {', '.join(pending)} (asked for, not arrived yet)"
     if t.prearm_ok is False:
         return "the vehicle's pre-arm checks fail"
     return None

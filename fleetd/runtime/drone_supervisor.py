@@ -110,7 +110,7 @@ class DroneSupervisor:
         """Start the way from the ground: wait for readiness, then arm and take off (the behaviour thread)."""
         with self._lock:
             self.behaviour, self.phase, self.last_error = behaviour, WAITING, ""
-            self.progress = arming_readiness(t) or "ready: arming"
+            self.progress = arming_readiness(t, self.link.streams()) or "ready: arming"
             self._deadline = time.monotonic() + self.limits.ready_timeout_s
             self._retry_at = 0.0
             self._mode_before = t.mode
@@ -211,7 +211,7 @@ class DroneSupervisor:
                 self._escort_setpoint()
 
     def _wait_ready(self, t: DroneTelemetry | None, behaviour: str, now: float) -> None:
-        why = arming_readiness(t)
+        why = arming_readiness(t, self.link.streams())
         if why is not None:
             said = self.link.vehicle_text(now - 30.0, ("PreArm", "Arm"))
             with self._lock:

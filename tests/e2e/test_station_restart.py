@@ -73,7 +73,7 @@ def test_a_restarted_fleetd_serves_the_drone_map_it_had(stack):
     stack.wait_online(timeout_s=60)
     wait_for(lambda: stack.request("GET", "/drone")[1].get("link") == "connected", 30, "the drone's link", poll_s=0.3)
     status, body = stack.request("POST", "/drone/escort", {"arm_and_takeoff": True})
-    assert status == 200, body
+    assert status == 202, body                     # from the ground: the take-off is under way
     wait_for(lambda: kept_map_frames(stack) >= 5, 180, "five frames in the map fleetd keeps", poll_s=0.5)
     kept = kept_map_frames(stack)
     stack.kill("fleetd", signal.SIGKILL)

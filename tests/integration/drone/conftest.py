@@ -12,6 +12,8 @@ from sim_backends.config.scenario import DroneSpec
 from tests.conftest import free_port
 
 SPEED = 8.0
+# A vehicle whose EKF is ready within 2 simulated seconds, for the tests that are not about its timeline.
+QUICK = DroneSpec(estimator={"gps_fix_s": 0.5, "origin_s": 1.0, "arm_ready_s": 2.0})
 
 
 class Gcs:
@@ -87,7 +89,7 @@ class Gcs:
 def make_drone_and_gcs():
     made = []
 
-    def make(spec: DroneSpec = DroneSpec()):
+    def make(spec: DroneSpec = QUICK):
         port = free_port()
         gcs = Gcs(port)
         drone = SimDrone(spec, OriginConfig(), f"udpout:127.0.0.1:{port}", speed_factor=SPEED)

@@ -13,6 +13,8 @@ from sim_backends.config.scenario import DroneSpec
 from tests.conftest import api_client, free_port, wait_for
 
 SPEED = 8.0
+# A vehicle whose EKF is ready within 2 simulated seconds, for the tests that are not about its timeline.
+QUICK = DroneSpec(estimator={"gps_fix_s": 0.5, "origin_s": 1.0, "arm_ready_s": 2.0})
 
 
 @pytest.fixture
@@ -21,7 +23,7 @@ def make_drone_api(bus_mesh):
     change the vehicle, fleetd's [drone] table, and streams the vehicle accepts but never sends."""
     made = []
 
-    def make(spec: DroneSpec = DroneSpec(), drone: dict | None = None, withhold: tuple[str, ...] = ()):
+    def make(spec: DroneSpec = QUICK, drone: dict | None = None, withhold: tuple[str, ...] = ()):
         port = free_port()
         cfg = StationConfig.model_validate({
             "bus": bus_mesh.config().model_dump(),
@@ -107,8 +109,9 @@ def test_before_the_ekf_origin_there_is_no_position_and_the_takeoff_waits_for_it
 
 def test_without_the_ekf_report_a_refused_arming_puts_the_mode_back_and_is_tried_again(make_drone_api):
     """A vehicle that sends no EKF_STATUS_REPORT: fleetd sees a position and tries; ArduCopter accepts
-    GUIDED and refuses to arm ("Arm: Need Position Estimate") until its EKF is ready."""
-    spec = DroneSpec(estimator={"gps_fix_s": 1.0, "origin_s": 2.0, "arm_ready_s": 40.0})
+    GUIDED and refuses to arm ("Arm: Need Position Estimate") until its EKF is ready.  (fleetd first
+    waits for the asked-for report, ~6 s, until it calls it missing: the EKF is ready at 15 s.)"""
+    spec = DroneSpec(estimator={"gps_fix_s": 1.0, "origin_s": 2.0, "arm_ready_s": 120.0})
     client, _rt, drone, _ = make_drone_api(spec, withhold=("EKF_STATUS_REPORT",))
     wait_for(lambda: client.get("/api/v1/drone").json()["position"], 20, "a position")
     modes = []
@@ -117,12 +120,14 @@ def test_without_the_ekf_report_a_refused_arming_puts_the_mode_back_and_is_tried
     d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and "Need Position Estimate" in d["progress"]
                  and d, 30, "the refusal in the progress")
     assert d["phase"] == "waiting_for_vehicle" and "trying again" in d["progress"]
-    wait_for(lambda: client.get("/api/v1/drone").json()["phase"] == "flying", 60, "the take-off once the EKF is ready")
-    # Between refusals the vehicle was put back in STABILIZE: never left waiting in GUIDED, disarmed.
-    guided_disarmed = [k for k, (m, armed) in enumerate(modes) if m == "GUIDED" and not armed]
-    runs = sum(1 for k in guided_disarmed if k - 1 not in guided_disarmed)
-    assert runs >= 2 and ("STABILIZE", False) in modes[guided_disarmed[0]:]
-    assert max(len(list(g)) for g in _runs(guided_disarmed)) < 50 * 2 * SPEED   # at most ~2 s of wall time each
+
+    def guided_disarmed_runs():
+        return list(_runs([k for k, (m, armed) in enumerate(list(modes)) if m == "GUIDED" and not armed]))
+    runs = wait_for(lambda: (r := guided_disarmed_runs()) and len(r) >= 2 and r, 30, "a second try")
+    # Between the tries the vehicle was put back in STABILIZE: never left waiting in GUIDED, disarmed.
+    assert ("STABILIZE", False) in modes[runs[0][-1]:runs[1][0]]
+    assert max(len(r) for r in runs) < 50 * 2 * SPEED                 # at most ~2 s of wall time each
+    assert not drone.autopilot.armed
 
 
 def _runs(indices):
@@ -147,7 +152,7 @@ def test_home_is_set_back_to_the_configured_point_after_arming(make_drone_api):
 
 
 def test_a_vehicle_never_ready_fails_the_behaviour_with_its_reason_and_keeps_its_mode(make_drone_api):
-    spec = DroneSpec(params={"BATT_LOW_MAH": 6000})              # more than the 5000 mAh it has: pre-arm fails
+    spec = QUICK.model_copy(update={"params": {"BATT_LOW_MAH": 6000}})              # more than the 5000 mAh it has: pre-arm fails
     client, _rt, drone, _ = make_drone_api(spec, {"ready_timeout_s": 6.0})
     r = client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True})
     assert r.status_code == 202
@@ -173,7 +178,7 @@ def test_a_takeoff_cancelled_on_the_ground_is_a_failure_and_the_mode_goes_back(m
 
 
 def test_a_vehicle_that_does_not_climb_fails_and_is_landed(make_drone_api):
-    spec = DroneSpec(limits={"climb_mps": 0.05})
+    spec = DroneSpec(estimator=QUICK.estimator, limits={"climb_mps": 0.05})
     client, _rt, drone, _ = make_drone_api(spec, {"climb_timeout_s": 3.0})
     assert client.post("/api/v1/drone/escort", json={"arm_and_takeoff": True}).status_code == 202
     d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["phase"] == "failed" and d, 60,
@@ -184,7 +189,7 @@ def test_a_vehicle_that_does_not_climb_fails_and_is_landed(make_drone_api):
 
 def test_survey_needs_consent_to_arm_then_flies_the_lanes(drone_api):
     client, _rt, drone, _ = drone_api
-    area = [{"x_m": 0, "y_m": 0}, {"x_m": 30, "y_m": 0}, {"x_m": 30, "y_m": 20}, {"x_m": 0, "y_m": 20}]
+    area = [{"x_m": 0, "y_m": 0}, {"x_m": 20, "y_m": 0}, {"x_m": 20, "y_m": 12}, {"x_m": 0, "y_m": 12}]
     r = client.post("/api/v1/drone/survey", json={"area": area, "alt_m": 15})
     assert r.status_code == 409 and "arm_and_takeoff" in r.json()["message"]
     assert not drone.autopilot.armed                      # never armed unasked

@@ -19,15 +19,17 @@ from tests.conftest import free_port, wait_for
 SPEED = 8.0
 ORIGIN = OriginConfig()
 FRAME = LocalFrame(ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m)
+QUICK = DroneSpec(estimator={"gps_fix_s": 0.5, "origin_s": 1.0, "arm_ready_s": 2.0})   # EKF ready in 2 simulated s
 
 
 def ready(link, timeout_s=30):
     """Wait, as any user of the link must with ArduCopter, until the vehicle can be armed and flown."""
-    return wait_for(lambda: arming_readiness(link.telemetry()) is None, timeout_s, "the vehicle ready to arm")
+    return wait_for(lambda: arming_readiness(link.telemetry(), link.streams()) is None, timeout_s,
+                    "the vehicle ready to arm")
 
 
 def start_drone(port, key=None):
-    d = SimDrone(DroneSpec(), ORIGIN, f"udpout:127.0.0.1:{port}", speed_factor=SPEED, signing_key=key)
+    d = SimDrone(QUICK, ORIGIN, f"udpout:127.0.0.1:{port}", speed_factor=SPEED, signing_key=key)
     d.start()
     return d
 
@@ -45,6 +47,7 @@ def linked():
 
 def test_connects_and_reports_telemetry_in_the_local_frame(linked):
     link, drone, _ = linked
+    ready(link)
     t = wait_for(lambda: (tl := link.telemetry()) and not math.isnan(tl.x_m) and tl.home and tl, 10, "telemetry")
     hx, hy = DroneSpec().home_m
     assert t.link is LinkState.CONNECTED and not t.armed and t.mode == "STABILIZE" and t.landed

@@ -4,7 +4,7 @@ import math
 import pytest
 
 from agents.geometry.geodesy import LocalFrame
-from fleetd.drone import Flight, LinkState
+from fleetd.drone import Flight, LinkState, StreamStatus
 from fleetd.drone.mavlink_io import mav
 from fleetd.drone.streams import StreamWatch
 from fleetd.drone.telemetry_book import EKF_POSITION, TelemetryBook, arming_readiness
@@ -128,6 +128,10 @@ def test_home_is_not_stale_and_readiness_needs_position_and_prearm():
     assert arming_readiness(t) == "the vehicle's pre-arm checks fail"
     book.update(sys_status(True), 10.1)
     assert arming_readiness(snap(book, 10.1)) is None
+    # Silence is not readiness: an asked-for EKF report that has not come yet holds it back.
+    pending = [StreamStatus("EKF_STATUS_REPORT", 1.0, "requested"), StreamStatus("ATTITUDE", 10.0, "requested")]
+    assert arming_readiness(snap(book, 10.1), pending) == "waiting for EKF_STATUS_REPORT (asked for, not arrived yet)"
+    assert arming_readiness(snap(book, 10.1), [StreamStatus("EKF_STATUS_REPORT", 1.0, "unsupported")]) is None
     assert arming_readiness(book.snapshot(10.1, LinkState.LOST, 0)) == "the drone link is lost"
     assert arming_readiness(None).startswith("waiting")
 
