@@ -115,9 +115,10 @@ def test_from_the_ground_survey_then_escort_then_land_through_the_api(stack, obs
     assert status == 200 and body["phase"] == "landing"
     wait_for(lambda: (d := stack.request("GET", "/drone")[1]) and d["behaviour"] == "idle" and d["landed"]
              and not d["armed"], 120, "the landing, disarm and idle", poll_s=0.5)
-    _, log = stack.request("GET", "/events?kind=drone_progress")
-    said = [e["data"]["what"] for e in log["events"]]
+    def progress():
+        said = [e["data"]["what"] for e in stack.request("GET", "/events?kind=drone_progress")[1]["events"]]
+        return said if any("back to idle" in w for w in said) else None
+    said = wait_for(progress, 10, "the return to idle in the event log", poll_s=0.5)   # recorded on fleetd's next tick
     assert "armed" in said and any(w.startswith("airborne") for w in said) and any("lanes are flown" in w for w in said)
-    assert any("back to idle" in w for w in said)
     _, failed = stack.request("GET", "/events?kind=drone_failed")
     assert failed["events"] == []

@@ -59,16 +59,16 @@ def events(client, kind):
 
 def test_drone_state_in_fleet_and_drone(drone_api):
     client, _rt, _drone, _ = drone_api
-    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["position"] and d, 20, "telemetry")
+    # Everything fleetd needs arrives because fleetd asked for it: the vehicle streams nothing unasked.
+    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and d["position"] and d["home"]
+                 and d["gcs_failsafe"] and all(s["state"] == "ok" for s in d["streams"]) and d, 20,
+                 "every requested stream arriving, home and FS_GCS_ENABLE read")
     assert d["armed"] is False and d["landed"] is True and d["mode"] == "STABILIZE" and d["behaviour"] == "idle"
     assert d["flight"] == "on_ground" and d["landed_source"] == "extended_sys_state"
-    assert d["battery_pct"] == 100 and d["gps_fix"] == 3 and d["prearm_ok"] is True and d["home"] is not None
+    assert d["battery_pct"] == 100 and d["gps_fix"] == 3 and d["prearm_ok"] is True
     assert client.get("/api/v1/fleet").json()["drone"]["link"] == "connected"
-    # Everything fleetd needs arrives because fleetd asked for it: the vehicle streams nothing unasked.
-    d = wait_for(lambda: (d := client.get("/api/v1/drone").json()) and all(
-        s["state"] == "ok" for s in d["streams"]) and d, 10, "every requested stream arriving")
     assert {s["message"] for s in d["streams"]} >= {"GLOBAL_POSITION_INT", "EXTENDED_SYS_STATE", "SYS_STATUS"}
-    assert all(age < 3.0 for age in d["ages_s"].values() if age is not None) and "position" in d["ages_s"]
+    assert all(age < 3.0 for part, age in d["ages_s"].items() if part != "home") and "position" in d["ages_s"]
     # ArduCopter's default FS_GCS_ENABLE = 0 is read and reported, in the API and the event log.
     assert d["gcs_failsafe"] == "off"
     wait_for(lambda: any("FS_GCS_ENABLE is 0" in e["what"] for e in events(client, "drone_telemetry")), 10,
