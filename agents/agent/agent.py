@@ -30,6 +30,7 @@ from agents.wire.messages import (
     RobotAutomatonState,
     LidarScan,
     Pose2D,
+    RejoinRequest,
     RobotState,
     SlamFix,
     SlotCommand,
@@ -85,6 +86,8 @@ class Agent:
         # kept only when a law reads its neighbours (S14's formation keeping).
         self.listens_to_peers = uses_neighbours(self._track) or uses_neighbours(self._reform)
         self._peers: dict[str, tuple[float, float, float]] = {}
+        self._fault = ""                   # the driver's fault at the last step ("" none)
+        self._battery: tuple[float | None, float | None] = (None, None)
 
     # -- inbox: called by the runtime when a message arrives (in the agent's clock) --
     def on_command(self, cmd: SlotCommand, now: float) -> bool:
@@ -140,6 +143,12 @@ class Agent:
         if fix.robot_id != self.cfg.robot_id:
             return False
         return self.fusion.on_slam_fix(fix.stamp_s, fix.x_m, fix.y_m, fix.std_m, fix.yaw_rad, fix.yaw_std_rad)
+
+    def on_rejoin(self, req: RejoinRequest) -> bool:
+        """The operator asks this robot back after a driver fault: taken only from the session
+        followed, and only while the robot is held (it never moves on a rejoin by itself: the
+        station's next commands do that)."""
+        return req.robot_id == self.cfg.robot_id and self._epoch is not None and req.epoch == self._epoch
 
     def on_group(self, cmd: GroupCommand, now: float) -> None:
         """An e-stop is always taken (from any session); a release only from the session followed,
@@ -210,6 +219,9 @@ class Agent:
             self._odom = Pose2D(x_m=last.x_m, y_m=last.y_m, yaw_rad=last.yaw_rad)
         if readings.scan is not None:
             self._scan = readings.scan
+        self._fault = (readings.fault or "")[:200]
+        if readings.battery_v is not None:
+            self._battery = (readings.battery_v, readings.battery_pct)
 
         cmd = self._command
         wd = self.cfg.watchdog
@@ -221,6 +233,8 @@ class Agent:
             LinkTimes(self._heartbeat_at, self._command_at, cmd.deadline_s if cmd else None, self._odometry_at),
             self._estop, wd.timeout_s, wd.sensor_timeout_s, self.awaiting_release, self.station_timeout_s(),
         )
+        if self._fault and halt is not Halt.ESTOP:      # the driver says the robot cannot be driven
+            halt = Halt.DRIVER_FAULT
         if halt is Halt.ESTOP:
             self.automaton.apply_pause()
         elif cmd is not None and halt is Halt.NONE:
@@ -260,6 +274,7 @@ class Agent:
             marker_id=self.cfg.marker_id, camera_fixes=self.fusion.camera_fixes,
             camera_fixes_refused=self.fusion.camera_refused, slam_fixes=self.fusion.slam_fixes,
             slam_fixes_refused=self.fusion.slam_refused, neighbours=len(near),
+            fault=self._fault, battery_v=self._battery[0], battery_pct=self._battery[1], driver=self.cfg.driver.name,
         )
         forward = None
         if readings.scan is not None:

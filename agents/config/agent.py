@@ -6,6 +6,7 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 
 from agents.config.bus import BusConfig
+from agents.config.drivers import DriverConfig, GeoOrigin
 from agents.config.loading import FrozenConfig
 from agents.config.params import config_model
 from agents.control.dwa import DwaParams
@@ -95,21 +96,6 @@ class ControlConfig(FrozenConfig):
         return self
 
 
-class DriverConfig(FrozenConfig):
-    name: str = "sim"
-
-    @field_validator("name")
-    @classmethod
-    def _known_driver(cls, name: str) -> str:
-        from agents.drivers.driver import DRIVERS, driver_factory
-
-        try:
-            driver_factory(name)
-        except ValueError:
-            raise ValueError(f"unknown driver {name!r}; known: {', '.join(sorted(DRIVERS))}") from None
-        return name
-
-
 class AgentConfig(FrozenConfig):
     robot_id: str = Field(default="r1", pattern=r"^[A-Za-z0-9_\-]+$")
     role: RobotRole = RobotRole.FOLLOWER
@@ -124,6 +110,15 @@ class AgentConfig(FrozenConfig):
     fusion: FusionConfig = FusionConfig()
     # The ArUco marker (DICT_4X4_50) on the robot's top; reported so the station can see the robot from above.
     marker_id: int | None = Field(default=None, ge=0, le=999)
+    # The fleet's geodetic origin (the station's map.origin): a driver with GNSS converts through it.
+    origin: GeoOrigin | None = None
+
+    @model_validator(mode="after")
+    def _gnss_has_an_origin(self) -> "AgentConfig":
+        if self.driver.uses_gnss and self.origin is None:
+            raise ValueError(f"driver {self.driver.name!r} reads GNSS positions: set [origin] lat_deg, lon_deg "
+                             "(the station's map.origin)")
+        return self
 
     @model_validator(mode="after")
     def _can_stop_in_time(self) -> "AgentConfig":

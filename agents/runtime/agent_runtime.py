@@ -14,11 +14,12 @@ from agents.agent import Agent
 from agents.transport.bus import Bus
 from agents.runtime.clock import BusClock, Clock, WallClock, run_periodic
 from agents.config import AgentConfig
-from agents.drivers.driver import RobotDriver, driver_factory
+from agents.drivers.driver import DriverContext, RobotDriver, driver_factory
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import (
     CameraFix,
     GroupCommand,
+    RejoinRequest,
     RobotState,
     SimClock,
     SlamFix,
@@ -41,7 +42,7 @@ class AgentRuntime:
             bus_clock = self.clock
             self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s, m.epoch))
             bus_clock.on_reset.append(self._on_clock_reset)
-        self.driver = driver or driver_factory(cfg.driver.name)(self.bus, cfg.robot_id)
+        self.driver = driver or driver_factory(cfg.driver.name)(DriverContext(cfg, self.bus, self.clock))
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -50,6 +51,7 @@ class AgentRuntime:
         self._heartbeats = self.bus.inbox(self.keys.station_heartbeat, StationHeartbeat, capacity=8)
         self._camera_fixes = self.bus.inbox(self.keys.robot_camera_fix(rid), CameraFix, capacity=8)
         self._slam_fixes = self.bus.inbox(self.keys.robot_slam_fix(rid), SlamFix, capacity=8)
+        self._rejoins = self.bus.inbox(self.keys.robot_rejoin(rid), RejoinRequest, capacity=2)
         # The other robots' states, only for a law that keeps clear of its neighbours (tactical_keep).
         self._peers = self.bus.inbox(self.keys.robot_state(), RobotState, capacity=64) \
             if self.agent.listens_to_peers else None
@@ -82,8 +84,12 @@ class AgentRuntime:
                 self.agent.on_slam_fix(fix)
             for _key, peer in self._peers.drain() if self._peers is not None else ():
                 self.agent.on_peer_state(peer, now)
+            rejoin = any(self.agent.on_rejoin(req) for _key, req in self._rejoins.drain())
             out = self.agent.step(now, readings, dropped=self.bus.drops.total)
         self.driver.set_velocity(out.velocity)
+        if rejoin:
+            log.info("the operator asked %s back into the group: the driver takes its devices again", self.cfg.robot_id)
+            self.driver.reclaim()
         self.bus.publish(self.keys.robot_state(self.cfg.robot_id), out.state, reliable=False)
         if out.scan_to_forward is not None:
             self.bus.publish(self.keys.robot_scan(self.cfg.robot_id), out.scan_to_forward, reliable=False)

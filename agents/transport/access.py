@@ -6,7 +6,7 @@ refused by its receiver whoever relays it.  Subjects are certificate common name
 =============  ==============================================================================
 identity       may publish (``fleet/<f>/...``)
 =============  ==============================================================================
-``station``    ``robot/*/cmd``, ``robot/*/camera_fix``, ``robot/*/slam_fix``, ``group/cmd``,
+``station``    ``robot/*/cmd``, ``robot/*/rejoin``, ``robot/*/camera_fix``, ``robot/*/slam_fix``, ``group/cmd``,
                ``station/heartbeat``; presence ``alive/station``
 ``sim``        ``sim/clock``, ``sim/truth``, ``sim/collision``, ``sim/robot/*/{odom,gps,scan}``,
                ``drone/*/frame`` (its drone's camera); presence ``alive/sim``
@@ -32,7 +32,7 @@ _READ = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_quer
 def publishes(root: str, identity: str) -> tuple[list[str], list[str]]:
     """(keys ``identity`` may put, liveliness tokens it may declare), for a fleet's ``root``."""
     if identity == STATION:
-        return ([f"{root}/robot/*/cmd", f"{root}/robot/*/camera_fix", f"{root}/robot/*/slam_fix",
+        return ([f"{root}/robot/*/cmd", f"{root}/robot/*/rejoin", f"{root}/robot/*/camera_fix", f"{root}/robot/*/slam_fix",
                  f"{root}/group/cmd", f"{root}/station/heartbeat"], [f"{root}/alive/station"])
     if identity == SIM:
         return ([f"{root}/sim/clock", f"{root}/sim/truth", f"{root}/sim/collision",

@@ -16,6 +16,7 @@ from agents.wire.messages import (
     GroupCommand,
     LidarScan,
     Odometry,
+    RejoinRequest,
     RobotState,
     SimClock,
     SimTruth,
@@ -28,6 +29,6 @@ LAYER = "contract"
 
 __all__ = [
     "SCHEMA_VERSION", "AutomatonInput", "CameraFix", "CollisionEvent", "GpsFix", "GroupCommand",
-    "LidarScan", "Odometry", "RobotState", "SimClock", "SimTruth", "SlotCommand",
+    "LidarScan", "Odometry", "RejoinRequest", "RobotState", "SimClock", "SimTruth", "SlotCommand",
     "StationHeartbeat", "VelocityCommand", "WireError", "decode", "encode",
 ]

@@ -5,6 +5,7 @@ key expression                             message             publisher -> subs
 =========================================  ==================  ==========================
 fleet/<f>/robot/<id>/state                 RobotState          agent -> station, agents (*)
 fleet/<f>/robot/<id>/cmd                   SlotCommand         station -> agent
+fleet/<f>/robot/<id>/rejoin                RejoinRequest       station -> agent (after a fault)
 fleet/<f>/robot/<id>/scan                  LidarScan (binary)  agent (leader) -> station
 fleet/<f>/robot/<id>/camera_fix            CameraFix           station (map service) -> agent
 fleet/<f>/robot/<id>/slam_fix              SlamFix             station (lidar SLAM) -> leader agent
@@ -51,6 +52,9 @@ class FleetKeys:
 
     def robot_cmd(self, robot_id: str) -> str:
         return f"{self.root}/robot/{_check(robot_id, 'robot id')}/cmd"
+
+    def robot_rejoin(self, robot_id: str) -> str:
+        return f"{self.root}/robot/{_check(robot_id, 'robot id')}/rejoin"
 
     def robot_scan(self, robot_id: str = "*") -> str:
         return f"{self.root}/robot/{robot_id}/scan"

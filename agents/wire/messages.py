@@ -71,7 +71,7 @@ class HaltReason(str, enum.Enum):
     NO_COMMAND = "no_command"          # no valid command, or the last one expired
     STATION_LOST = "station_lost"      # no station heartbeat within the timeout
     ESTOP = "estop"                    # a group e-stop is latched
-    DRIVER_FAULT = "driver_fault"      # the driver reports no fresh sensor data
+    DRIVER_FAULT = "driver_fault"      # the driver reports a fault (RobotState.fault), or no fresh odometry
     AWAIT_RELEASE = "await_release"    # the station was lost for longer than the latch time: held
                                        # until the operator's next release (GroupCommand.released_at_s)
 
@@ -118,6 +118,15 @@ class RobotState(WireModel):
     slam_fixes_refused: int = 0
     # Other robots heard within the control law's neighbour range (only a law that reads them, S14).
     neighbours: int = Field(default=0, ge=0)
+    # The driver's fault, in its words ("" when none): a device gone, bad data, a vehicle failsafe,
+    # someone else took the vehicle.  While set, halt is driver_fault; the station takes the robot
+    # out of the group until the operator asks it back (RejoinRequest).
+    fault: str = Field(default="", max_length=200)
+    # The main battery as the drive reports it (volts, and percent left where it knows); None: not measured.
+    battery_v: NonNegative | None = None
+    battery_pct: Annotated[float, Field(ge=0.0, le=100.0, allow_inf_nan=False)] | None = None
+    # The driver in use (its registered name, e.g. sim, mavlink, parts).
+    driver: str = Field(default="", max_length=32)
 
 
 class SlotCommand(WireModel):
@@ -154,6 +163,17 @@ class VelocityCommand(WireModel):
     # A halt: reach zero at the drive's braking limits, not its comfortable acceleration
     # (what a motor board's emergency deceleration is for).
     brake: bool = False
+
+
+class RejoinRequest(WireModel):
+    """Station -> one agent: the operator asks a robot that had a driver fault back into the group;
+    its driver takes the device again (`RobotDriver.reclaim`: GUIDED and armed again, ports
+    reopened).  Only from the station session the agent follows."""
+
+    kind: Literal["rejoin_request"] = "rejoin_request"
+    stamp_s: Finite
+    epoch: int = Field(default=0, ge=0)
+    robot_id: RobotId
 
 
 class GroupCommand(WireModel):

@@ -37,6 +37,7 @@ from fleetd.drone import (
     LinkState,
     StreamStatus,
 )
+from agents.drivers.mavlink_io import load_signing_key  # noqa: F401  (re-exported)
 from fleetd.drone.mavlink_io import mav, mavutil
 from fleetd.drone.streams import DEFAULT_STREAMS, OPTIONAL, StreamWatch, message_id
 from fleetd.drone.telemetry_book import TelemetryBook
@@ -54,21 +55,6 @@ REASON_PREFIXES = {mav.MAV_CMD_COMPONENT_ARM_DISARM: ("Arm", "PreArm", "Disarm")
                    mav.MAV_CMD_NAV_TAKEOFF: ("Takeoff",)}
 HOME_ASK_PERIOD_S = 5.0
 READ_PARAMS = ("FS_GCS_ENABLE",)
-
-
-def load_signing_key(path: str | Path) -> bytes:
-    """A signing key file: 32 raw bytes, or 64 hex characters."""
-    data = Path(path).read_bytes()
-    if len(data) == 32:
-        return data
-    text = data.decode(errors="replace").strip()
-    try:
-        key = bytes.fromhex(text)
-    except ValueError:
-        key = b""
-    if len(key) != 32:
-        raise ValueError(f"{path}: a MAVLink signing key is 32 bytes (raw) or 64 hex characters")
-    return key
 
 
 class MavlinkDroneLink:

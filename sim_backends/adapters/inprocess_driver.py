@@ -30,5 +30,8 @@ class InProcessDriver:
     def set_velocity(self, cmd: VelocityCommand) -> None:
         self._world.set_velocity(cmd)
 
+    def reclaim(self) -> None:
+        pass
+
     def close(self) -> None:
         pass

@@ -93,6 +93,26 @@ class LidarSpec(FrozenConfig):
     std_m: float = Field(default=0.01, ge=0)
 
 
+class HardwareSpec(FrozenConfig):
+    """The robot presented as hardware instead of on the bus (docs/hardware.md): ``mavlink_rover``
+    (an ArduPilot Rover flight controller over MAVLink 2, for the ``mavlink`` driver) or
+    ``parts`` (a RoboClaw and, where the robot has them, an RPLIDAR and an NMEA receiver read by
+    a real gpsd, each on a pty, for the ``parts`` driver), driven by the simulated world."""
+
+    kind: Literal["mavlink_rover", "parts"]
+    # parts: the wheels the RoboClaw drives (its encoders count what the world's odometry measures).
+    counts_per_rev: float = Field(default=1440.0, gt=0)
+    wheel_diameter_m: float = Field(default=0.15, gt=0)
+    track_m: float = Field(default=0.40, gt=0)
+    # parts: the RPLIDAR's mounting (a cable at the back is usual: yaw pi; the driver turns it round).
+    lidar_mount_yaw_rad: float = 3.141592653589793
+    # mavlink_rover: the estimator's start-up (GPS fix, then the EKF's origin), simulated s,
+    # and its failsafe on a silent companion (FS_GCS_ENABLE).
+    gps_fix_s: float = Field(default=2.0, ge=0)
+    origin_s: float = Field(default=4.0, ge=0)
+    fs_gcs_enable: bool = True
+
+
 class RobotSpec(FrozenConfig):
     id: str = Field(pattern=r"^[A-Za-z0-9_\-]+$")
     role: RobotRole = RobotRole.FOLLOWER
@@ -113,6 +133,8 @@ class RobotSpec(FrozenConfig):
     reform_gains: dict[str, float] = {}
     # The ArUco marker (DICT_4X4_50) on the robot's top; default: its position in the list, from 1.
     marker_id: int | None = Field(default=None, ge=0, le=49)
+    # Presented as hardware (a Rover flight controller, or a board's devices) rather than on the bus.
+    hardware: HardwareSpec | None = None
 
 
 class DroneLimitsSpec(FrozenConfig):

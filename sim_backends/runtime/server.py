@@ -3,6 +3,9 @@
 It steps a `SimWorld` in real time times the scenario's speed factor and exposes each
 robot on the bus exactly as a driver sees hardware: sensor messages out
 (``sim/robot/<id>/{odom,gps,scan}``), velocity commands in (``sim/robot/<id>/cmd_vel``).
+A robot of the scenario with ``hardware`` is presented instead as that hardware
+(`sim_backends.runtime.hardware`): an ArduPilot Rover on a MAVLink URL, or a board's devices
+on ptys; robots named in ``without`` are left out of the world (real robots elsewhere).
 It also publishes the simulated clock (25 Hz of simulated time), ground truth (25 Hz) and
 collision events, and announces itself by a liveliness token.
 """
@@ -32,7 +35,14 @@ CLOCK_HZ = 25.0
 
 class SimServer:
     def __init__(self, scenario: Scenario, bus_cfg: BusConfig, speed_factor: float | None = None, seed: int | None = None,
-                 drone_mavlink: str | None = None, drone_signing_key: bytes | None = None):
+                 drone_mavlink: str | None = None, drone_signing_key: bytes | None = None,
+                 hardware_dir: str | None = None, rover_urls: dict[str, str] | None = None,
+                 without: tuple[str, ...] = (), rover_signing_key: bytes | None = None):
+        unknown = set(without) - {r.id for r in scenario.robots}
+        if unknown:
+            raise ValueError(f"--without {', '.join(sorted(unknown))}: not robots of the scenario")
+        if without:     # real robots elsewhere: the simulated world leaves them out
+            scenario = scenario.model_copy(update={"robots": [r for r in scenario.robots if r.id not in without]})
         self.scenario = scenario
         self.speed = speed_factor or scenario.clock.speed_factor
         self.world = SimWorld(scenario, np.random.default_rng(scenario.scenario.seed if seed is None else seed))
@@ -45,6 +55,10 @@ class SimServer:
         self._finished = threading.Event()
         self._finished.set()   # not running
         self.behind_s = 0.0
+        from sim_backends.runtime.hardware import bindings_for
+
+        # robots presented as hardware (a Rover flight controller, a board's devices on ptys)
+        self.hardware = bindings_for(scenario, hardware_dir, rover_urls or {}, rover_signing_key)
         self.bus.subscribe(f"{self.keys.root}/sim/robot/*/cmd_vel", VelocityCommand, self._on_cmd_vel)
         self.drone = None
         if scenario.drone is not None and drone_mavlink:
@@ -56,6 +70,9 @@ class SimServer:
     def _on_cmd_vel(self, key: str, cmd: VelocityCommand) -> None:
         if self.keys.robot_id_from(key) != cmd.robot_id:
             self.bus.drops.count(key, "wrong_robot", f"robot_id {cmd.robot_id!r} does not match its key")
+            return
+        if cmd.robot_id in self.hardware:
+            self.bus.drops.count(key, "hardware", f"{cmd.robot_id} is driven through its hardware, not the bus")
             return
         with self._lock:
             self.world.set_velocity(cmd)
@@ -79,10 +96,16 @@ class SimServer:
         while not self._stop.is_set():
             tick += 1
             with self._lock:
+                for binding in self.hardware.values():
+                    binding.step(self.world.t, self.world)
                 out = self.world.step(dt)
                 t = self.world.t
             for rid, sensor, msg in out.sensors:
-                self.bus.publish(self.keys.sim_sensor(rid, sensor), msg, reliable=sensor != "scan")
+                binding = self.hardware.get(rid)
+                if binding is not None:
+                    binding.on_sensor(sensor, msg)
+                else:
+                    self.bus.publish(self.keys.sim_sensor(rid, sensor), msg, reliable=sensor != "scan")
             for ev in out.collisions:
                 log.warning("collision at t=%.2f s: %s with %s (%s)", ev.stamp_s, ev.a, ev.b, ev.what)
                 self.bus.publish(self.keys.sim_collision, ev)
@@ -110,4 +133,6 @@ class SimServer:
         self._finished.wait(5.0)   # the loop may be mid-publish: let it end before the session goes
         if self.drone is not None:
             self.drone.close()
+        for binding in self.hardware.values():
+            binding.close()
         self.bus.close()

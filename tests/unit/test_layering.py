@@ -61,7 +61,7 @@ VIOLATIONS = [
     ("agents/agent/agent.py", "import numba\n", "board"),
     ("agents/agent/agent.py", "import scipy\n", "board"),
     ("agents/agent/agent.py", "import cv2\n", "board"),
-    ("agents/agent/agent.py", "from pymavlink import mavutil\n", "board"),
+    ("agents/agent/agent.py", "import matplotlib\n", "board"),
     ("agents/control/tracking.py", "def f():\n    import fastapi\n", "board"),
     ("agents/agent/agent.py", "from fleetd.station import Station\n", "board"),
     ("agents/logic/automaton.py", "from agents.wire.messages import AutomatonInput as U\n", "layer"),

@@ -58,4 +58,4 @@ def test_unknown_controller_and_driver_names_list_the_known_ones(tmp_path):
         load_config(p, AgentConfig)
     msg = str(err.value)
     assert "control.track" in msg and "slot_pursuit" in msg
-    assert "driver.name" in msg and "'sim'" not in msg and "known: sim" in msg
+    assert "driver.name" in msg and "known: mavlink, parts, sim" in msg
