@@ -78,6 +78,18 @@ def create_app(rt: StationRuntime) -> FastAPI:
                 return _error(404, "unknown_robot", f"no robot {robot_id!r} in fleet (known: {known})")
             return robot_view(rt, rec)
 
+    @api.post("/robots/{robot_id}/rejoin", response_model=RobotOut, status_code=202, responses=ERRORS,
+              summary="Ask a robot out of the group for a driver fault back: its driver takes the device again, "
+                      "and it rejoins once it reports no fault (event robot_rejoined, or rejoin_refused).")
+    def post_rejoin(robot_id: str):
+        with rt.lock:
+            rec = rt.station.fleet.robots.get(robot_id)
+            if rec is None:
+                known = ", ".join(sorted(rt.station.fleet.robots)) or "none"
+                return _error(404, "unknown_robot", f"no robot {robot_id!r} in fleet (known: {known})")
+            rt.station.rejoin(robot_id, rt.now())
+            return robot_view(rt, rec)
+
     @api.get("/mission", response_model=MissionOut)
     def get_mission() -> MissionOut:
         with rt.lock:

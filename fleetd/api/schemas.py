@@ -64,6 +64,13 @@ class RobotOut(BaseModel):
     camera_fixes_fused: int | None = Field(default=None, description="camera fixes the agent fused so far")
     camera_fixes_refused: int | None = Field(default=None, description="... and refused by its innovation gate")
     neighbours: int | None = Field(default=None, description="other robots its control law hears within range (S14)")
+    fault: str | None = Field(default=None, description="its driver's fault now, in the driver's words (\"\": none)")
+    benched: str | None = Field(default=None, description="the fault that took it out of the group; null: in the "
+                                                          "group (POST /robots/{id}/rejoin asks it back)")
+    rejoin_asked: bool = Field(default=False, description="the operator asked it back; waiting for its driver")
+    driver: str | None = Field(default=None, description="its driver: sim, mavlink, parts")
+    battery_v: float | None = None
+    battery_pct: float | None = None
 
 
 class TransitionOut(BaseModel):

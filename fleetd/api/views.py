@@ -29,7 +29,7 @@ from fleetd.runtime.station_runtime import StationRuntime
 def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:
     s = rec.state
     if s is None:
-        return RobotOut(robot_id=rec.robot_id, online=rec.online)
+        return RobotOut(robot_id=rec.robot_id, online=rec.online, benched=rec.benched)
     return RobotOut(
         robot_id=rec.robot_id, online=rec.online, role=s.role.value,
         pose=PoseOut(x_m=s.pose.x_m, y_m=s.pose.y_m, yaw_rad=s.pose.yaw_rad),
@@ -39,7 +39,8 @@ def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:
         stamp_s=s.stamp_s, dropped_messages=s.dropped_messages,
         marker_id=s.marker_id, camera=camera_view(rt.camera_fixes.get(rec.robot_id)),
         camera_fixes_fused=s.camera_fixes, camera_fixes_refused=s.camera_fixes_refused,
-        neighbours=s.neighbours)
+        neighbours=s.neighbours, fault=s.fault, benched=rec.benched, rejoin_asked=rec.rejoin_asked_s is not None,
+        driver=s.driver or None, battery_v=s.battery_v, battery_pct=s.battery_pct)
 
 
 def _slot(rt: StationRuntime, robot_id: str) -> Point | None:

@@ -219,6 +219,8 @@ class StationRuntime:
             self.bus.publish(self.keys.station_heartbeat, out.heartbeat, reliable=True)
         if out.group is not None:
             self.bus.publish(self.keys.group_cmd, out.group, reliable=True)
+        for req in out.rejoins:
+            self.bus.publish(self.keys.robot_rejoin(req.robot_id), req, reliable=True)
 
     def _on_clock_reset(self, now: float) -> None:
         log.warning("the simulator restarted (clock back at %.2f s)", now)

@@ -3,6 +3,9 @@
 Presence comes from the bus's liveliness tokens (the runtime passes it in); states from the
 robots' reports.  It records a robot joining, being lost and coming back, and a robot
 reporting that it stopped itself (its watchdog, an e-stop, a driver fault) and moving again.
+A robot whose driver reports a fault (`RobotState.fault`) is benched: out of the group (not
+`active`) until the operator asks it back and it reports no fault (`rejoined`); it stays in
+``positions`` (the others keep clear of it).
 
 With a membership (``fleet.robots`` in the station's config) only its robots are admitted, with
 its roles: a robot id not in it is refused, counted and reported once (`RobotRefused`), never
@@ -15,8 +18,8 @@ import math
 from dataclasses import dataclass
 
 from agents.wire.messages import HaltReason, RobotRole, RobotState
-from fleetd.station.events import (EventLog, RobotBack, RobotJoined, RobotLost, RobotRefused, WatchdogClear,
-                                   WatchdogStop)
+from fleetd.station.events import (EventLog, RobotBack, RobotFaulted, RobotJoined, RobotLost, RobotRefused,
+                                   WatchdogClear, WatchdogStop)
 
 Point = tuple[float, float]
 REFUSED_IDS_KEPT = 100          # ids reported as refused, at most (beyond, only counted)
@@ -30,6 +33,10 @@ class RobotRecord:
     last_seen_s: float | None = None
     went_offline_s: float | None = None
     configured_role: RobotRole | None = None     # the membership's; None when it is open
+    # The driver fault that took it out of the group (None: in it), and when the operator last
+    # asked it back (RejoinRequest sent; None: not asked since).
+    benched: str | None = None
+    rejoin_asked_s: float | None = None
 
     @property
     def role(self) -> RobotRole | None:
@@ -106,10 +113,22 @@ class Fleet:
                     self._events.record(WatchdogStop(state.robot_id, state.halt.value), now)
             rec.state = state
             rec.last_seen_s = now
+            if state.fault and rec.benched is None:
+                rec.benched = state.fault
+                self._events.record(RobotFaulted(state.robot_id, state.fault), now)
 
     def active(self) -> list[RobotRecord]:
-        """Online robots that have reported a state, sorted by id."""
-        return sorted((r for r in self.robots.values() if r.online and r.state is not None), key=lambda r: r.robot_id)
+        """Online robots in the group (not benched) that have reported a state, sorted by id."""
+        return sorted((r for r in self.robots.values() if r.online and r.state is not None and r.benched is None),
+                      key=lambda r: r.robot_id)
+
+    def benched(self) -> list[RobotRecord]:
+        """Robots out of the group for a driver fault."""
+        return sorted((r for r in self.robots.values() if r.benched is not None), key=lambda r: r.robot_id)
+
+    def rejoined(self, robot_id: str) -> None:
+        rec = self.robots[robot_id]
+        rec.benched = rec.rejoin_asked_s = None
 
     def leader(self) -> RobotRecord | None:
         return next((r for r in self.active() if r.role is RobotRole.LEADER), None)

@@ -40,6 +40,7 @@ from agents.geometry import Pose
 from agents.wire.messages import (
     CameraFix,
     GroupCommand,
+    RejoinRequest,
     HaltReason,
     LidarScan,
     RobotAutomatonState,
@@ -55,7 +56,7 @@ from fleetd.mapping.map_tie import TieOutcome
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, ReformStalled, TurnReform, goals_text
+from fleetd.station.events import EventLog, GoalRefused, RejoinRefused, RobotRejoined, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, ReformStalled, TurnReform, goals_text
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -65,6 +66,7 @@ from fleetd.station.safety import Safety
 
 CS, CI = CoordinatorState, CoordinatorInput
 MAX_GOALS = 1000         # goals a mission holds, reached ones included (a request's list is bounded too)
+REJOIN_WAIT_S = 10.0     # s a robot asked back may take to report no fault before the refusal is logged
 RELEASE_GRACE_S = 2.0    # s after a release by which every agent has heard it (sent, then repeated each second)
 __all__ = ["CommandRefused", "Station", "StationOutput"]
 
@@ -79,6 +81,7 @@ class StationOutput:
     commands: list[SlotCommand] = field(default_factory=list)
     heartbeat: StationHeartbeat | None = None
     group: GroupCommand | None = None
+    rejoins: list[RejoinRequest] = field(default_factory=list)
 
 
 class Station:
@@ -99,6 +102,7 @@ class Station:
         # who may take the lead if the leader is lost: the config's robots with a lidar
         self._lidar_ids = cfg.fleet.with_lidar()
         self._drone_obstacles: list[np.ndarray] = []    # the drone map's last obstacles (kept for a restart)
+        self._rejoins: list[RejoinRequest] = []         # asked for, to go out with the next step
         self.now = 0.0
 
     # ---------------------------------------------------------------- control centre
@@ -167,6 +171,21 @@ class Station:
             self._fire(CI.MOVEMENT, now)
             return "re-forming, then on"
         self._operator("resume", now, act)
+
+    def rejoin(self, robot_id: str, now: float) -> None:
+        """The operator asks a robot out for a driver fault back: its agent's driver takes the device
+        again (`RejoinRequest`); it is back in the group once it reports no fault (`_review_benched`)."""
+        def act() -> str:
+            rec = self.fleet.robots[robot_id]
+            state = self.coordinator.state
+            if rec.benched is None:
+                raise CommandRefused("rejoin", state, f"robot {robot_id} is in the group (no fault to come back from)")
+            if not rec.online:
+                raise CommandRefused("rejoin", state, f"robot {robot_id} is offline")
+            rec.rejoin_asked_s = now
+            self._rejoins.append(RejoinRequest(stamp_s=now, epoch=self.safety.epoch, robot_id=robot_id))
+            return f"asked {robot_id} back (out for: {rec.benched})"
+        self._operator(f"rejoin {robot_id}", now, act)
 
     def stop(self, now: float) -> None:
         """Abort: every robot stops now (group e-stop) and the coordinator returns to initial."""
@@ -303,13 +322,15 @@ class Station:
     def step(self, now: float) -> StationOutput:
         self.now = now
         self.fleet.expire(now)
+        self._review_benched(now)
         self._hold_if_released_lost(now)
         self._keep_a_leader(now)
         slots = self._slots(now)
         ordered = {rec.robot_id: slots.get(rec.robot_id) or hold(rec) for rec in self.fleet.active()}
+        rejoins, self._rejoins = self._rejoins, []
         return StationOutput(self.safety.slot_commands(now, ordered, self.coordinator.robot_input),
                              self.safety.heartbeat(now, self.coordinator.state.value),
-                             self.safety.group_command(now))
+                             self.safety.group_command(now), rejoins)
 
     # ---------------------------------------------------------------- surviving a restart
     def snapshot(self) -> dict:
@@ -365,6 +386,26 @@ class Station:
         if self.coordinator.state is CS.REFORM:
             self.group.enter_reform()
 
+    def _review_benched(self, now: float) -> None:
+        """Robots out for a driver fault come back when it is gone: after the operator's rejoin (a
+        report made after it), or, before any mission (initial), when a start-up fault cleared by
+        itself.  A rejoin still refused by the driver after REJOIN_WAIT_S is logged."""
+        for rec in self.fleet.benched():
+            s = rec.state
+            if s is None or not rec.online:
+                continue
+            asked = rec.rejoin_asked_s
+            if not s.fault:
+                if asked is not None and s.stamp_s > asked:
+                    self.fleet.rejoined(rec.robot_id)
+                    self.events.record(RobotRejoined(rec.robot_id, "operator"), now)
+                elif asked is None and self.coordinator.state is CS.INITIAL:
+                    self.fleet.rejoined(rec.robot_id)
+                    self.events.record(RobotRejoined(rec.robot_id, "before the mission"), now)
+            elif asked is not None and now - asked > REJOIN_WAIT_S:
+                rec.rejoin_asked_s = None
+                self.events.record(RejoinRefused(rec.robot_id, s.fault), now)
+
     def _keep_a_leader(self, now: float) -> None:
         """The leader lost under way: the robot online with a lidar nearest where it was takes the
         lead (its SLAM starts a new map) and the group re-forms round it; with none, the group
@@ -372,7 +413,7 @@ class Station:
         if self.coordinator.state not in (CS.REFORM, CS.KEEP_FORMATION) or self.fleet.leader() is not None:
             return
         lost = next((r for r in self.fleet.robots.values() if r.role is RobotRole.LEADER), None)
-        if lost is None or lost.online:
+        if lost is None or (lost.online and lost.benched is None):
             return                                       # no leader known, or it has not reported yet
         where = lost.xy if lost.state is not None else None
         able = [r for r in self.fleet.active() if r.robot_id in self._lidar_ids]

@@ -226,3 +226,34 @@ def test_the_api_docs_need_no_internet(api):
             assert r.status_code == 200 and len(r.content) > 1000, (page, asset, r.status_code)
     js = client.get("/docs-static/swagger-ui-bundle.js")
     assert js.status_code == 200 and "javascript" in js.headers["content-type"]
+
+
+def test_a_faulted_robot_is_shown_out_of_the_group_and_asked_back_over_the_bus(api):
+    """Issue 16 part 5: the robot's fault on its state, the API showing which robot and why, and
+    POST /robots/{id}/rejoin sending its agent a RejoinRequest (202); 404 / 409 otherwise."""
+    from agents.wire.messages import RejoinRequest
+
+    client, rt, robots = api
+    bring_online(client, robots)
+    assert client.post("/api/v1/robots/r9/rejoin").status_code == 404
+    resp = client.post("/api/v1/robots/r2/rejoin")
+    assert resp.status_code == 409 and "is in the group" in resp.json()["message"]
+    heard = []
+    robots.subscribe(KEYS.robot_rejoin("r2"), RejoinRequest, lambda _k, m: heard.append(m))
+    fault = "vehicle left GUIDED: now MANUAL (RC or another GCS)"
+
+    def shown():
+        robots.publish(KEYS.robot_state("r2"), RobotState(
+            stamp_s=time.time(), robot_id="r2", role=RobotRole.FOLLOWER, pose=Pose2D(x_m=-2.0, y_m=0.0, yaw_rad=0.0),
+            v_mps=0.0, omega_radps=0.0, var_x_m2=0.01, var_y_m2=0.01, var_yaw_rad2=0.001,
+            automaton=RobotAutomatonState.STATIONARY, fault=fault, driver="mavlink", battery_v=12.1))
+        r = client.get("/api/v1/robots/r2").json()
+        return r["benched"] == fault and r
+    r = wait_for(shown, 15, "r2 shown out of the group with its fault", poll_s=0.1)
+    assert r["fault"] == fault and r["driver"] == "mavlink" and r["battery_v"] == pytest.approx(12.1)
+    events = client.get("/api/v1/events?kind=robot_faulted").json()["events"]
+    assert events and events[0]["data"]["robot_id"] == "r2"
+    resp = client.post("/api/v1/robots/r2/rejoin")
+    assert resp.status_code == 202 and resp.json()["rejoin_asked"] is True
+    wait_for(lambda: heard, 15, "the RejoinRequest on the bus")
+    assert heard[0].robot_id == "r2" and heard[0].epoch == rt.station.safety.epoch
