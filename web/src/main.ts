@@ -86,7 +86,7 @@ async function start(store: Store): Promise<void> {
   mountRobotList($("robot-list"), store, (id) => {
     const at = robots.position(id);
     if (at) view.map.setView(at, Math.max(view.map.getZoom(), 4));
-  });
+  }, say);
   mountEvents($("events"), store);
 
   // for a console or a test driving the page: the map (world <-> screen) and the state

@@ -15,7 +15,12 @@ export interface Robot {
   halt: string | null;               // none, or why it holds itself (station_lost, estop, ...)
   slot_error_m: number | null;
   slot: Point | null;                // its formation slot (while re-forming, the one it re-forms to)
-  battery_pct?: number | null;      // where the robot reports it (not on the wire yet)
+  battery_v?: number | null;         // the drive's main battery, where the driver measures it
+  battery_pct?: number | null;
+  fault?: string | null;             // its driver's fault now ("" none)
+  benched?: string | null;           // the fault that took it out of the group (null: in the group)
+  rejoin_asked?: boolean;            // the operator asked it back; waiting for its driver
+  driver?: string | null;            // sim, mavlink, parts
   stamp_s: number | null;
   marker_id: number | null;
 }
