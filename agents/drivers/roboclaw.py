@@ -27,6 +27,8 @@ from agents.runtime.clock import Clock
 from agents.wire.messages import Odometry, VelocityCommand
 
 log = logging.getLogger(__name__)
+# The library logs every failed exchange and every close; the fault latch says it once, for the operator.
+logging.getLogger("basicmicro").setLevel(logging.ERROR)
 
 # The error bits of command 90's low 16 bits that stop the robot (Basicmicro's list).
 ERRORS = {0x0001: "e-stop", 0x0002: "temperature 1", 0x0004: "temperature 2", 0x0008: "main battery high",

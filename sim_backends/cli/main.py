@@ -4,7 +4,9 @@
   clock and prints one JSON object of metrics as its last line (exit 0 on success, 1 on
   failure).
 * ``fleet-sim run --scenario FILE`` starts the distributed stack (simulator, agents,
-  fleetd with its API) as separate processes and runs the mission until Ctrl-C.
+  fleetd with its API) as separate processes and runs the mission until Ctrl-C; with
+  ``--exit-when-done`` it ends with the mission and prints the same JSON metrics line as a
+  headless run (exit 0 on success, 1 on failure).
 * ``fleet-sim serve --scenario FILE`` runs only the simulator process on the bus.
 * ``fleet-sim list`` lists the shipped scenarios.
 """
@@ -55,6 +57,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         metrics = runtime.run(args.time_limit)
         print(json.dumps(metrics.as_dict()))
         return 0 if metrics.success else 1
+    if args.exit_when_done:
+        from sim_backends.runtime.distributed_run import run_to_end
+
+        metrics = run_to_end(args.scenario, args.run_dir, api_port=args.port, bus_port=args.bus_port, speed=args.speed,
+                             time_limit_s=args.time_limit, with_drone=not args.no_drone)
+        print(json.dumps(metrics.as_dict()), flush=True)
+        return 0 if metrics.success else 1
     from sim_backends.runtime.launch import run_demo
 
     return run_demo(args.scenario, args.run_dir, args.port, args.speed, auto_start=not args.no_start,
@@ -88,12 +97,32 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         except (OSError, ValueError) as exc:
             print(f"fleet-sim: {exc}", file=sys.stderr)
             return 2
+    rovers = {}
+    for item in args.rover:
+        rid, sep, url = item.partition("=")
+        if not sep or not rid or not url:
+            print(f"fleet-sim serve: --rover {item!r}: expected ROBOT=URL (e.g. r2=udpin:127.0.0.1:14560)", file=sys.stderr)
+            return 2
+        rovers[rid] = url
+    rover_key = None
+    if args.rover_signing_key:
+        from agents.drivers.mavlink_io import load_signing_key
+
+        try:
+            rover_key = load_signing_key(args.rover_signing_key)
+        except (OSError, ValueError) as exc:
+            print(f"fleet-sim: {exc}", file=sys.stderr)
+            return 2
     try:
         server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed, drone_mavlink=args.drone_mavlink,
-                           drone_signing_key=key)
+                           drone_signing_key=key, hardware_dir=args.hardware_dir, rover_urls=rovers,
+                           without=tuple(args.without), rover_signing_key=rover_key)
     except BusOpenError as exc:
         print(f"fleet-sim: {exc}", file=sys.stderr)
         return 1
+    except ValueError as exc:
+        print(f"fleet-sim serve: {exc}", file=sys.stderr)
+        return 2
     on_stop_signals(server.stop)
     thread = threading.Thread(target=server.run, name="sim", daemon=True)
     thread.start()
@@ -191,6 +220,8 @@ def main(argv: list[str] | None = None) -> int:
                      help="first of the consecutive loopback ports the distributed run's processes listen on")
     run.add_argument("--no-start", action="store_true", help="do not start the mission; wait for the API")
     run.add_argument("--no-drone", action="store_true", help="leave the scenario's drone out of the distributed run")
+    run.add_argument("--exit-when-done", action="store_true",
+                     help="the distributed run ends with its mission and prints the headless run's JSON metrics line")
     run.set_defaults(func=_cmd_run)
 
     serve = sub.add_parser("serve", help="run the simulator process on the bus")
@@ -205,6 +236,14 @@ def main(argv: list[str] | None = None) -> int:
                                             "[bus.access] for a secured bus): replaces --fleet, --listen, --connect")
     serve.add_argument("--drone-mavlink", help="run the scenario's drone with its MAVLink link here "
                                                 "(e.g. udpout:127.0.0.1:14550); without it the drone is not simulated")
+    serve.add_argument("--hardware-dir", help="present the scenario's robots with hardware.kind = parts as their "
+                                               "devices on ptys in this folder (docs/hardware.md)")
+    serve.add_argument("--rover", action="append", default=[], metavar="ROBOT=URL",
+                       help="present a robot with hardware.kind = mavlink_rover as an ArduPilot Rover on this MAVLink "
+                            "URL (e.g. r2=udpin:127.0.0.1:14560); repeatable")
+    serve.add_argument("--rover-signing-key", help="sign the rovers' MAVLink with this key")
+    serve.add_argument("--without", nargs="*", default=[], metavar="ROBOT",
+                       help="leave these robots out of the simulated world: real robots elsewhere in the fleet")
     serve.set_defaults(func=_cmd_serve)
 
     drone = sub.add_parser("drone", help="run the simulated drone alone, speaking MAVLink 2 like ArduCopter SITL")

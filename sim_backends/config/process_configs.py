@@ -70,15 +70,19 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
 
 
 def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None = None, clock: str = "sim",
-                     speed_factor: float = 1.0) -> AgentConfig:
+                     speed_factor: float = 1.0, driver: dict | None = None) -> AgentConfig:
     """The agent's config for a scenario's robot.  At ``speed_factor`` times real time the latch
     after a lost station (``watchdog.latch_after_s``, 1 s) is one second of the wall clock, not
     of simulated time: a busy machine's scheduling stall does not speed up with the simulation,
-    and at 4x a quarter-second stall of fleetd had held the group for the operator."""
+    and at 4x a quarter-second stall of fleetd had held the group for the operator.  ``driver``:
+    its ``[driver]`` table (default ``sim``; `hardware_driver_table` for a robot presented as hardware)."""
     x, y, yaw = robot.pose
     watchdog = WatchdogConfig(latch_after_s=WatchdogConfig().latch_after_s * max(1.0, speed_factor))
+    o = scenario.world.origin
     return AgentConfig(watchdog=watchdog,
         robot_id=robot.id, role=robot.role, clock=clock, bus=bus or BusConfig(),
+        origin={"lat_deg": o.lat_deg, "lon_deg": o.lon_deg, "alt_m": o.alt_m},
+        driver=driver or {"name": "sim"},
         initial_pose=InitialPose(x_m=x, y_m=y, yaw_rad=yaw),
         limits=LimitsConfig(v_max_mps=robot.limits.v_max_mps, omega_max_radps=robot.limits.omega_max_radps,
                             brake_mps2=robot.limits.brake_mps2, brake_alpha_radps2=robot.limits.brake_alpha_radps2),
@@ -86,3 +90,27 @@ def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None
         control=ControlConfig(local_planner=robot.local_planner, track=robot.track_law, track_gains=robot.track_gains,
                               reform=robot.reform_law, reform_gains=robot.reform_gains),
     )
+
+
+def hardware_driver_table(scenario: Scenario, robot: RobotSpec, device_dir: str, rover_url: str | None = None,
+                          gpsd_port: int | None = None, signing_key_file: str | None = None) -> dict:
+    """The ``[driver]`` table of a robot the simulator presents as hardware (`HardwareSpec`): the
+    ``mavlink`` driver on ``rover_url``, or the ``parts`` driver on the simulator's device paths
+    (`sim_backends.runtime.hardware.device_paths`) and gpsd on ``gpsd_port``.  The same tables
+    drive the real devices with their real paths (docs/hardware.md)."""
+    from sim_backends.runtime.hardware import device_paths, rover_system_id
+
+    hw = robot.hardware
+    if hw.kind == "mavlink_rover":
+        return {"name": "mavlink", "mavlink": {"url": rover_url, "target_system": rover_system_id(scenario, robot.id),
+                                               **({"signing_key_file": signing_key_file} if signing_key_file else {})}}
+    paths = device_paths(device_dir, robot.id)
+    parts: dict = {"motor": {"port": str(paths["roboclaw"]), "counts_per_rev": hw.counts_per_rev,
+                             "wheel_diameter_m": hw.wheel_diameter_m, "track_m": hw.track_m,
+                             "accel_mps2": robot.limits.accel_mps2, "brake_mps2": robot.limits.brake_mps2}}
+    if robot.gps is not None and gpsd_port is not None:
+        parts["gps"] = {"port": gpsd_port}
+    if robot.lidar is not None:
+        parts["lidar"] = {"port": str(paths["rplidar"]), "motor": "pwm", "range_max_m": robot.lidar.range_max_m,
+                          "beams": robot.lidar.beams, "mount": {"yaw_rad": hw.lidar_mount_yaw_rad}}
+    return {"name": "parts", "parts": parts}

@@ -23,7 +23,7 @@ import tomli_w
 
 from agents.config.bus import BusConfig
 from agents.runtime.shutdown import shutting_down
-from sim_backends.config.process_configs import agent_config_for, station_config_for
+from sim_backends.config.process_configs import agent_config_for, hardware_driver_table, station_config_for
 from sim_backends.config.scenario import Scenario, load_scenario
 
 log = logging.getLogger(__name__)
@@ -49,6 +49,19 @@ class Stack:
         self.endpoints = {n: f"tcp/127.0.0.1:{base_port + i}" for i, n in enumerate(names)}
         # The drone's MAVLink link (UDP), on the port after the bus ports, when the scenario has a drone.
         self.drone_port = base_port + len(names) if self.scenario.drone is not None and with_drone else None
+        # Robots the simulator presents as hardware (docs/hardware.md): a Rover's MAVLink port, and
+        # for a board from parts its devices' ptys in <run-dir>/dev and its gpsd's port.
+        self.hardware = {r.id: r for r in self.scenario.robots if r.hardware is not None}
+        self.device_dir = self.run_dir / "dev"
+        port = base_port + len(names) + 1
+        self.rover_ports: dict[str, int] = {}
+        self.gpsd_ports: dict[str, int] = {}
+        for rid, r in self.hardware.items():
+            if r.hardware.kind == "mavlink_rover":
+                self.rover_ports[rid] = port
+            elif r.gps is not None:
+                self.gpsd_ports[rid] = port
+            port += 1
         self.procs: dict[str, subprocess.Popen] = {}
         # The bus with mutual TLS and the fleet's access control (docs/security.md): a CA and a
         # certificate per process, made once per stack (a restarted child keeps trusting the rest).
@@ -65,7 +78,7 @@ class Stack:
         self.token = self._operator_token()
         # The drone's MAVLink link is signed, with a key made for this run (docs/drone.md).
         self.mavlink_key = self.run_dir / "mavlink.key"
-        if self.drone_port:
+        if self.drone_port or self.rover_ports:
             fd = os.open(self.mavlink_key, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
             with os.fdopen(fd, "w") as f:
                 f.write(secrets.token_hex(32) + "\n")
@@ -107,7 +120,14 @@ class Stack:
         (self.run_dir / "fleetd.toml").write_text(tomli_w.dumps(_dump(st)))
         (self.run_dir / "sim-bus.toml").write_text(tomli_w.dumps({"bus": _dump(self.bus_for("sim"))}))
         for robot in self.scenario.robots:
-            cfg = agent_config_for(self.scenario, robot, self.bus_for(robot.id), clock="sim", speed_factor=self.speed)
+            driver = None
+            if robot.id in self.hardware:
+                rover = self.rover_ports.get(robot.id)
+                driver = hardware_driver_table(self.scenario, robot, str(self.device_dir),
+                                               f"udpout:127.0.0.1:{rover}" if rover else None,
+                                               self.gpsd_ports.get(robot.id), str(self.mavlink_key) if rover else None)
+            cfg = agent_config_for(self.scenario, robot, self.bus_for(robot.id), clock="sim", speed_factor=self.speed,
+                                   driver=driver)
             (self.run_dir / f"agent-{robot.id}.toml").write_text(tomli_w.dumps(_dump(cfg)))
 
     def commands(self) -> dict[str, list[str]]:
@@ -117,22 +137,52 @@ class Stack:
                     "--scenario", str(self.scenario_path), "--speed", str(self.speed),
                     "--bus-config", str(self.run_dir / "sim-bus.toml")]
                    + (["--drone-mavlink", f"udpout:127.0.0.1:{self.drone_port}",
-                       "--drone-signing-key", str(self.mavlink_key)] if self.drone_port else []),
+                       "--drone-signing-key", str(self.mavlink_key)] if self.drone_port else [])
+                   + (["--hardware-dir", str(self.device_dir)] if self.hardware else [])
+                   + [a for rid, port in self.rover_ports.items() for a in ("--rover", f"{rid}=udpin:127.0.0.1:{port}")]
+                   + (["--rover-signing-key", str(self.mavlink_key)] if self.rover_ports else []),
             "fleetd": [py, "-m", "fleetd.cli.main", "--config", str(self.run_dir / "fleetd.toml"), "--log-level", self.log_level],
         }
+        for rid, port in self.gpsd_ports.items():       # the board's gpsd, on the simulator's NMEA pty
+            from sim_backends.devices.gnss import gpsd_binary
+            from sim_backends.runtime.hardware import device_paths
+
+            cmds[f"gpsd-{rid}"] = [gpsd_binary() or "gpsd", "-N", "-n", "-b", "-S", str(port),
+                                   "-F", str(self.device_dir / f"{rid}-gpsd.sock"), str(device_paths(self.device_dir, rid)["gps"])]
         for robot in self.scenario.robots:
             cmds[robot.id] = [py, "-m", "agents.cli.main", "--robot-id", robot.id,
                               "--config", str(self.run_dir / f"agent-{robot.id}.toml"), "--log-level", self.log_level]
         return cmds
 
     def start(self, names: list[str] | None = None) -> None:
+        """Start these processes (default: all).  The simulator goes first when a gpsd must read
+        one of its ptys: gpsd starts once the pty is there."""
         self.write_configs()
         cmds = self.commands()
-        for name in names or list(cmds):
-            logf = open(self.run_dir / f"{name}.log", "ab")
-            self.procs[name] = subprocess.Popen(cmds[name], stdout=logf, stderr=subprocess.STDOUT,
-                                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
-            logf.close()
+        order = names or list(cmds)
+        gpsds = [n for n in order if n.startswith("gpsd-")]
+        for name in [n for n in order if n not in gpsds]:
+            if name in ("fleetd",) or name in self.hardware or name not in cmds:
+                continue
+            self._spawn(name, cmds[name])
+        if gpsds:
+            from sim_backends.runtime.hardware import device_paths
+
+            deadline = time.monotonic() + 60.0
+            for name in gpsds:
+                link = device_paths(self.device_dir, name.removeprefix("gpsd-"))["gps"]
+                while not link.exists() and time.monotonic() < deadline and self.procs.get("sim", None) is not None \
+                        and self.procs["sim"].poll() is None:
+                    time.sleep(0.1)
+                self._spawn(name, cmds[name])
+        for name in [n for n in order if n == "fleetd" or n in self.hardware]:
+            self._spawn(name, cmds[name])
+
+    def _spawn(self, name: str, cmd: list[str]) -> None:
+        logf = open(self.run_dir / f"{name}.log", "ab")
+        self.procs[name] = subprocess.Popen(cmd, stdout=logf, stderr=subprocess.STDOUT,
+                                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        logf.close()
 
     def send_signal(self, name: str, sig: int) -> None:
         """Send ``sig`` to a child and keep it (SIGSTOP and SIGCONT freeze and thaw it)."""
