@@ -70,6 +70,7 @@ class RoverLink(DeviceLoop):
         self.conn = None
         self.texts: deque[tuple[int, str]] = deque(maxlen=20)
         self._reclaim = threading.Event()
+        self.ever_engaged = False     # a fault before the first engagement is "not up yet", not latched
         self._reset_session()
 
     def _reset_session(self) -> None:
@@ -180,7 +181,7 @@ class RoverLink(DeviceLoop):
             self._asked.pop("arm", None)
             log.info("%s: taken back on the operator's rejoin", self.fault.device)
         if self.heard_at is None:
-            self._check_ready_timeout(now, "no heartbeat from the vehicle")
+            self._waiting(now, "waiting for the vehicle's heartbeat")
             return
         if now - self.heard_at > self.cfg.link_timeout_s:
             self.engaged = False
@@ -191,7 +192,7 @@ class RoverLink(DeviceLoop):
         self._ask_streams()
         if self.engaged:
             self._watch_engaged()
-        elif not self.fault.text:
+        elif not self.fault.text or not self.ever_engaged:
             self._engage(now)
         self._drive()
 
@@ -220,10 +221,16 @@ class RoverLink(DeviceLoop):
             return "waiting for LOCAL_POSITION_NED"
         return None
 
-    def _check_ready_timeout(self, now: float, why: str) -> None:
-        if self.waiting_since is not None and now - self.waiting_since > self.cfg.ready_timeout_s:
-            said = f" ({self.refusal})" if self.refusal else ""
+    def _waiting(self, now: float, why: str) -> None:
+        """Not driving yet.  Until the vehicle was first engaged that is the robot's state ("not up
+        yet": the robot is not in the group, and is not held for a rejoin); after
+        ``ready_timeout_s`` it is a fault."""
+        late = self.waiting_since is not None and now - self.waiting_since > self.cfg.ready_timeout_s
+        said = f" ({self.refusal})" if self.refusal else ""
+        if late:
             self.report(f"not ready after {self.cfg.ready_timeout_s:.0f} s: {why}{said}")
+        elif not self.ever_engaged:
+            self.report(f"{why}{said}")
 
     def _engage(self, now: float) -> None:
         from agents.drivers.mavlink_io import mav
@@ -238,12 +245,12 @@ class RoverLink(DeviceLoop):
             if self.cfg.arm and self._due("arm", 2.0):
                 self._command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         if why is None:
-            self.engaged = True
+            self.engaged = self.ever_engaged = True
             self.waiting_since = None
             self.refusal = ""
             log.info("%s: GUIDED and armed: driving", self.fault.device)
             return
-        self._check_ready_timeout(now, why)
+        self._waiting(now, why)
 
     def _watch_engaged(self) -> None:
         """Someone else's hand on the vehicle is a fault: the driver does not fight it."""

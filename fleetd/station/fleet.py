@@ -126,6 +126,11 @@ class Fleet:
         """Robots out of the group for a driver fault."""
         return sorted((r for r in self.robots.values() if r.benched is not None), key=lambda r: r.robot_id)
 
+    def parked(self) -> list[Point]:
+        """Where the robots outside the group stand (world m): out for a fault, or lost (their agents
+        hold them): the group keeps clear of them."""
+        return [r.xy for r in self.robots.values() if r.state is not None and (r.benched is not None or not r.online)]
+
     def rejoined(self, robot_id: str) -> None:
         rec = self.robots[robot_id]
         rec.benched = rec.rejoin_asked_s = None

@@ -25,7 +25,7 @@ from fleetd.mapping.world_map import WorldMap
 from fleetd.station.events import EventLog, FormationChosen, RobotsAssigned
 from fleetd.station.fleet import RobotRecord
 from fleetd.station.group_formation import GroupFormation
-from fleetd.station.reform_motion import LEADER, ReformMotion
+from fleetd.station.reform_motion import LEADER, PARKED, ReformMotion
 
 Point = tuple[float, float]
 CHOOSE_PERIOD_S = 0.5      # how often the automatic formation choice looks at the room ahead
@@ -43,6 +43,18 @@ class Slot:
 def pose_of(rec: RobotRecord) -> Pose:
     p = rec.state.pose
     return Pose(p.x_m, p.y_m, p.yaw_rad)
+
+
+def _passes_near(points: list[Point], a: Point, b: Point, keep_m: float) -> bool:
+    """Whether the straight way from ``a`` to ``b`` (world m) comes within ``keep_m`` of one of ``points``."""
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    n2 = dx * dx + dy * dy
+    for px, py in points:
+        t = 0.0 if n2 < 1e-12 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / n2))
+        if math.hypot(ax + t * dx - px, ay + t * dy - py) < keep_m:
+            return True
+    return False
 
 
 def hold(rec: RobotRecord) -> Slot:
@@ -126,9 +138,10 @@ class Group:
         return offs
 
     def reform_slots(self, leader: RobotRecord, followers: list[RobotRecord], goal: Point | None, now: float,
-                     seen: list[np.ndarray]) -> dict[str, Slot]:
+                     seen: list[np.ndarray], parked: list[Point] = ()) -> dict[str, Slot]:
         """Re-forming: the leader holds the anchor (its pose, facing ``goal``), the followers move to
-        their slots around it as ``mission.reform_mode`` says; ``seen``: obstacle masks of the layer."""
+        their slots around it as ``mission.reform_mode`` says; ``seen``: obstacle masks of the layer;
+        ``parked``: robots standing outside the group (world m), kept clear of by ``guarded``."""
         m = self.cfg
         lp = pose_of(leader)
         if self.anchor is None:
@@ -145,7 +158,8 @@ class Group:
                                        m.reform_safety_m, m.robot_radius_m, self.formation.clearance(seen),
                                        m.robot_radius_m + m.formation_margin_m, anchor=(anchor.x, anchor.y))
         by_id = {rec.robot_id: rec for rec in followers}
-        for rid, t in self.reform.targets(now, {**here, LEADER: leader.xy}).items():
+        standing = {f"{PARKED}{k}": xy for k, xy in enumerate(parked)}
+        for rid, t in self.reform.targets(now, {**here, LEADER: leader.xy, **standing}).items():
             yaw = by_id[rid].state.pose.yaw_rad if t.hold else anchor.yaw if t.yaw is None else t.yaw
             slots[rid] = Slot(Pose(t.x, t.y, yaw), t.v_ref, 0.0, m.follower_speed_mps)
         self._record_errors(followers, slots)
@@ -164,18 +178,26 @@ class Group:
         return not short or stalled, short
 
     def formation_slots(self, leader: RobotRecord, followers: list[RobotRecord], now: float,
-                        reachable: Callable[[Point, Point, list[Point]], Point] | None = None) -> dict[str, Slot]:
+                        reachable: Callable[[Point, Point, list[Point]], Point] | None = None,
+                        parked: list[Point] = ()) -> dict[str, Slot]:
         """Keeping formation: each follower's slot around the leader's reported pose, moving with it;
-        ``reachable(slot, follower, other robots)`` (world m) moves a slot its follower cannot reach."""
+        ``reachable(slot, follower, other robots)`` (world m) moves a slot its follower cannot reach,
+        the robots standing outside the group (``parked``) counting among the others."""
         offsets = self.offsets(leader, followers, now)
         placed = self.formation.place(pose_of(leader), leader.state.v_mps, leader.state.omega_radps, offsets)
         if reachable is not None:
             where = {rec.robot_id: rec.xy for rec in followers}
             everyone = {**where, leader.robot_id: leader.xy}
             placed = {rid: (Pose(*reachable((pose.x, pose.y), where[rid],
-                                            [xy for r, xy in everyone.items() if r != rid]), pose.yaw), v, w)
+                                            [xy for r, xy in everyone.items() if r != rid] + list(parked)), pose.yaw), v, w)
                       if rid in where else (pose, v, w) for rid, (pose, v, w) in placed.items()}
         slots = {rid: Slot(pose, v, w, self.cfg.follower_speed_mps) for rid, (pose, v, w) in placed.items()}
+        if parked:       # a follower whose way to its slot passes a robot standing outside the group waits
+            keep = max(self.cfg.reform_safety_m, 2 * self.cfg.robot_radius_m + self.cfg.formation_margin_m)
+            for rec in followers:
+                slot = slots.get(rec.robot_id)
+                if slot is not None and _passes_near(list(parked), rec.xy, (slot.pose.x, slot.pose.y), keep):
+                    slots[rec.robot_id] = hold(rec)
         self._record_errors(followers, slots)
         return slots
 

@@ -36,6 +36,7 @@ from fleetd.formation.reforming import capt_condition, guarded_steps, obstacle_w
 
 Point = tuple[float, float]
 LEADER = "__leader__"      # guarded: the key of the leader's position in `ReformMotion.targets`
+PARKED = "__parked__"      # guarded: the prefix of robots standing outside the group (a fault, lost)
 PROGRESS_M = 0.05          # nearer its slot by this much is progress (`ReformMotion.stalled`)
 GUARD_HORIZON_S = 0.5      # guarded: how far ahead (in travel time) each follower's next point is
 STANDING_SHARE = 0.5       # guarded: a standing robot is kept 2R + this share of (safety_m - 2R) from
@@ -153,6 +154,12 @@ class ReformMotion:
             leader = positions.get(LEADER, self.anchor)
             here, goals = np.vstack([here, leader]), np.vstack([goals, leader])
             standing, keep = np.append(standing, True), np.append(keep, self.safety_m)
+        parked = [xy for key, xy in positions.items() if key.startswith(PARKED)]
+        if parked:         # robots out of the group stand where they stopped: kept the full safety distance from
+            p = np.asarray(parked, float).reshape(-1, 2)
+            here, goals = np.vstack([here, p]), np.vstack([goals, p])
+            standing = np.append(standing, np.ones(len(p), bool))
+            keep = np.append(keep, np.full(len(p), self.safety_m))
         step = self.speed_mps * GUARD_HORIZON_S
         nxt = guarded_steps(here, goals, step, self.safety_m, standing, self.clearance, self.obstacle_m, keep)
         out: dict[str, Target] = {}

@@ -103,6 +103,7 @@ class Station:
         self._lidar_ids = cfg.fleet.with_lidar()
         self._drone_obstacles: list[np.ndarray] = []    # the drone map's last obstacles (kept for a restart)
         self._rejoins: list[RejoinRequest] = []         # asked for, to go out with the next step
+        self._out_of_group: set[str] = set()            # robots benched for a fault at the last step
         self.now = 0.0
 
     # ---------------------------------------------------------------- control centre
@@ -389,7 +390,8 @@ class Station:
     def _review_benched(self, now: float) -> None:
         """Robots out for a driver fault come back when it is gone: after the operator's rejoin (a
         report made after it), or, before any mission (initial), when a start-up fault cleared by
-        itself.  A rejoin still refused by the driver after REJOIN_WAIT_S is logged."""
+        itself.  A rejoin still refused by the driver after REJOIN_WAIT_S is logged.  A mission
+        under way re-forms when a robot went out or came back."""
         for rec in self.fleet.benched():
             s = rec.state
             if s is None or not rec.online:
@@ -405,6 +407,16 @@ class Station:
             elif asked is not None and now - asked > REJOIN_WAIT_S:
                 rec.rejoin_asked_s = None
                 self.events.record(RejoinRefused(rec.robot_id, s.fault), now)
+        out_now = {r.robot_id for r in self.fleet.benched()}
+        if out_now != self._out_of_group:
+            changed = out_now ^ self._out_of_group
+            self._out_of_group = out_now
+            leader = self.fleet.leader()
+            # the group re-forms round the robots it has now (n - 1, or n again): guarded, it keeps
+            # clear of the robots standing outside it (a faulted leader: `_keep_a_leader` hands over)
+            if (self.coordinator.state in (CS.REFORM, CS.KEEP_FORMATION) and leader is not None
+                    and changed - {leader.robot_id}):
+                self._fire(CI.TRANSFORMATION, now)
 
     def _keep_a_leader(self, now: float) -> None:
         """The leader lost under way: the robot online with a lidar nearest where it was takes the
@@ -454,7 +466,8 @@ class Station:
         return self._keep_formation(leader, now)
 
     def _reform(self, leader: RobotRecord, now: float) -> dict[str, Slot]:
-        slots = self.group.reform_slots(leader, self.fleet.followers(), self.mission.current, now, self.route.seen())
+        slots = self.group.reform_slots(leader, self.fleet.followers(), self.mission.current, now, self.route.seen(),
+                                        self.fleet.parked())
         done, short = self.group.reform_done(self.fleet.followers(), now)
         if done and all(r.state.automaton is RobotAutomatonState.REFORMING and (r.state.at_slot or r.robot_id in short)
                         for r in self.fleet.active()):
@@ -490,7 +503,7 @@ class Station:
                 self._take_shape(pick, now, "auto")
                 return self._reform(leader, now)
 
-        slots = self.group.formation_slots(leader, followers, now, self.route.reachable_slot)
+        slots = self.group.formation_slots(leader, followers, now, self.route.reachable_slot, self.fleet.parked())
         factor = self.group.leader_speed_factor()
         at_goal = self.mission.on_last_goal and lp.distance_to(*goal) <= m.goal_tolerance_m
         if at_goal:   # arrived: hold here, facing as now (the bearing to a point this close is noise)

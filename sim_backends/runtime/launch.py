@@ -240,7 +240,8 @@ class Stack:
         return "\n".join(text.splitlines()[-lines:]) + f"\n({path})"
 
     def wait_online(self, timeout_s: float = 60.0) -> dict:
-        """Wait until fleetd answers and every robot of the scenario is online with a state."""
+        """Wait until fleetd answers and every robot of the scenario is online with a state, in the
+        group (not out for its driver's fault: a flight controller not yet in GUIDED and armed)."""
         n = len(self.scenario.robots)
         deadline = time.monotonic() + timeout_s
         last: dict = {}
@@ -251,7 +252,8 @@ class Stack:
                                        + self.log_tail(name))
             try:
                 status, last = self.request("GET", "/fleet")
-                if status == 200 and sum(1 for r in last["robots"] if r["online"] and r["pose"]) == n:
+                if status == 200 and sum(1 for r in last["robots"] if r["online"] and r["pose"]
+                                         and not r.get("benched")) == n:
                     return last
             except OSError:
                 pass

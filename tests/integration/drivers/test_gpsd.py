@@ -46,7 +46,11 @@ def gpsfake():
     yield replay
     for p in procs:
         p.terminate()
-        p.wait(10)
+        try:
+            p.wait(5)
+        except subprocess.TimeoutExpired:        # it waits for its gpsd and clients: no more patience
+            p.kill()
+            p.wait(5)
 
 
 @pytest.mark.parametrize("name", ["haicom-305N.log", "sirfstarv-nmea.log"])

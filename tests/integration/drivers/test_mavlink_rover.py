@@ -175,5 +175,6 @@ def test_signed_links_take_only_the_right_key(rig):
     wait_for(lambda: d.link.engaged, 30, "engaged over a signed link")
     bad = rig(sim_key=key, driver_key=os.urandom(32), ready_timeout_s=3.0)
     d2 = bad.start_driver()
-    assert "not ready" in wait_for(lambda: d2.read().fault, 20, "a wrong key: never heard")
+    text = wait_for(lambda: "not ready" in (t := d2.read().fault or "") and t, 20, "a wrong key: never heard")
+    assert "heartbeat" in text
     assert not bad.rover.ap.armed and bad.rover.face.targets == 0

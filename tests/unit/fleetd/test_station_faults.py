@@ -82,3 +82,37 @@ def test_a_rejoin_of_a_robot_in_the_group_is_refused():
     st = station_with_fleet()
     with pytest.raises(CommandRefused, match="is in the group"):
         st.rejoin("r2", 1.0)
+
+
+def test_a_follower_whose_way_passes_a_parked_robot_waits():
+    """A robot out of the group stands where it stopped: a follower re-assigned to a slot past it
+    (or at it) is held rather than sent through it (hil_mixed: r4 drove into r2, parked in HOLD)."""
+    st = _fleet_station(lidars=("r1",))
+    # keep formation, with r3 out of the group right in front of r4
+    st.coordinator.restore(CS.KEEP_FORMATION, 1.0)
+    st.on_robot_state(faulted("r3", -2.0, 0.5, 1.0), 1.0)
+    leader = st.fleet.leader()
+    followers = st.fleet.followers()
+    r4 = next(r for r in followers if r.robot_id == "r4")
+    slots = st.group.formation_slots(leader, followers, 1.0, None, st.fleet.parked())
+    held = slots["r4"]
+    from fleetd.station.group import _passes_near
+    free = st.group.formation_slots(leader, followers, 1.0, None, [])["r4"]
+    if _passes_near([(-2.0, 0.5)], r4.xy, (free.pose.x, free.pose.y), 1.0):
+        assert held.speed_limit == 0.0 and (held.pose.x, held.pose.y) == pytest.approx(r4.xy)
+    else:
+        pytest.fail("the test's geometry does not put r3 in r4's way")
+
+
+def test_a_group_under_way_re_forms_when_a_robot_goes_out_and_when_it_comes_back():
+    st = _fleet_station(lidars=("r1",))
+    st.coordinator.restore(CS.KEEP_FORMATION, 1.0)
+    st.group.leave_reform()
+    st.on_robot_state(faulted("r3", -2.0, 0.5, 1.0), 1.0)
+    st.step(1.0)
+    assert st.coordinator.state is CS.REFORM, "re-formed with n - 1"
+    st.coordinator.restore(CS.KEEP_FORMATION, 2.0)
+    st.rejoin("r3", 2.0)
+    st.on_robot_state(state("r3", -2.0, 0.5, t=2.1), 2.1)
+    st.step(2.1)
+    assert st.fleet.robots["r3"].benched is None and st.coordinator.state is CS.REFORM, "and with n again"
