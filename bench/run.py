@@ -13,7 +13,7 @@ import socket
 import time
 from pathlib import Path
 
-from bench import cpu, dashboard, formation, latency, mapping, planning, registration, runtime_speed, stream_load
+from bench import cpu, dashboard, drivers, formation, latency, mapping, planning, registration, runtime_speed, stream_load
 
 GROUPS = {
     "runtime_speed": runtime_speed.run,
@@ -21,6 +21,7 @@ GROUPS = {
     "stream_rate": latency.stream_rate,
     "agent_cpu": cpu.agent_cpu,
     "fleetd_cpu": cpu.fleetd_cpu,
+    "driver_cpu": drivers.driver_cpu,
     "registration": registration.run,
     "mapping": mapping.run,
     "planning": planning.run,

@@ -52,7 +52,8 @@ class RoboClawConfig(FrozenConfig):
     # The controller's own serial timeout (its "Serial Timeout" setting, 0.1 s steps): with no
     # packet for this long it stops both motors, so a dead agent cannot leave the robot driving.
     serial_timeout_s: float = Field(default=0.5, ge=0.1, le=25.5)
-    poll_hz: float = Field(default=50.0, gt=0, le=200)
+    # The exchange rate with the controller: the agent's loop rate is enough (odometry per tick).
+    poll_hz: float = Field(default=25.0, gt=0, le=200)
     reply_timeout_s: float = Field(default=0.03, gt=0, le=1.0)
     # Consecutive failed exchanges (bad CRC, no reply) before the controller counts as faulty.
     max_failures: int = Field(default=3, ge=1)
