@@ -218,7 +218,7 @@ class RoverLink(DeviceLoop):
         if not self.ekf_flags & mav.EKF_POS_HORIZ_ABS or self.ekf_flags & mav.EKF_CONST_POS_MODE:
             return "waiting for the EKF's position"
         if not self.has_local:
-            return "waiting for LOCAL_POSITION_NED"
+            return "waiting for LOCAL_POSITION_NED or ODOMETRY"
         return None
 
     def _waiting(self, now: float, why: str) -> None:
@@ -376,6 +376,7 @@ class RoverLink(DeviceLoop):
     def _on_odometry(self, m) -> None:
         """ODOMETRY in a local NED frame (or FRD): position, attitude quaternion, body velocity."""
         self._odometry_msg_at = self.wall()
+        self.has_local = True
         w, x, y, z = m.q
         yaw_ned = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         yaw = math.remainder(math.pi / 2 - yaw_ned, 2 * math.pi)

@@ -178,3 +178,49 @@ def test_signed_links_take_only_the_right_key(rig):
     text = wait_for(lambda: "not ready" in (t := d2.read().fault or "") and t, 20, "a wrong key: never heard")
     assert "heartbeat" in text
     assert not bad.rover.ap.armed and bad.rover.face.targets == 0
+
+
+def test_odometry_from_a_vehicle_that_sends_odometry(tmp_path):
+    """A vehicle whose odometry comes as ODOMETRY (e.g. wheel encoders fused on the autopilot, or
+    a companion's visual odometry relayed): the driver takes its pose, heading and body speed."""
+    from agents.wire.messages import VelocityCommand
+    from agents.runtime.clock import WallClock
+
+    port = free_port()
+    vehicle = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=7, source_component=1,
+                                         dialect="ardupilotmega")
+    stop = threading.Event()
+    yaw_ned = math.radians(30.0)           # 30 degrees east of north: ENU yaw 60 degrees
+
+    def run():
+        t0 = time.monotonic()
+        while not stop.is_set():
+            t = time.monotonic() - t0
+            vehicle.mav.heartbeat_send(mav.MAV_TYPE_GROUND_ROVER, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                       mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mav.MAV_MODE_FLAG_SAFETY_ARMED, 15,
+                                       mav.MAV_STATE_ACTIVE)
+            vehicle.mav.gps_raw_int_send(int(t * 1e6), 3, 508197000, -1366000, 10000, 80, 120, 0, 0, 10)
+            vehicle.mav.ekf_status_report_send(mav.EKF_POS_HORIZ_ABS | mav.EKF_ATTITUDE, 0, 0, 0, 0, 0)
+            q = [math.cos(yaw_ned / 2), 0.0, 0.0, math.sin(yaw_ned / 2)]
+            vehicle.mav.odometry_send(int(t * 1e6), mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD,
+                                      2.0, 1.0, 0.0, q, 0.5, 0.0, 0.0, 0.0, 0.0, -0.2, [math.nan] * 21,
+                                      [math.nan] * 21)
+            while vehicle.recv_match(blocking=False) is not None:
+                pass
+            stop.wait(0.05)
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    cfg = AgentConfig(robot_id="r1", origin={"lat_deg": 50.8197, "lon_deg": -0.1366},
+                      driver={"name": "mavlink", "mavlink": {"url": f"udpout:127.0.0.1:{port}", "target_system": 7}})
+    d = driver_factory("mavlink")(DriverContext(cfg, None, WallClock()))
+    try:
+        wait_for(lambda: d.link.engaged, 20, "engaged on a vehicle in GUIDED and armed")
+        odo = wait_for(lambda: d.read().odometry, 10, "odometry")[-1]
+        assert (odo.x_m, odo.y_m) == pytest.approx((1.0, 2.0)), "NED north 2, east 1 -> ENU x 1, y 2"
+        assert odo.yaw_rad == pytest.approx(math.radians(60.0), abs=1e-3)
+        assert odo.v_mps == pytest.approx(0.5) and odo.omega_radps == pytest.approx(0.2)
+    finally:
+        d.close()
+        stop.set()
+        th.join(2)
+        vehicle.close()

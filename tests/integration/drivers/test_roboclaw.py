@@ -125,3 +125,25 @@ def test_the_cable_pulled_and_plugged_in_again(rig):
     assert motor.fault.reclaim()
     motor.command(cmd(0.5, ttl=2.0))
     wait_for(lambda: emu.speed[0] > 0, 5, "driving after the rejoin")
+
+
+def test_a_board_with_its_wheel_encoders_alone(tmp_path):
+    """The parts driver with only the motor controller (no GPS, no lidar in its config): odometry
+    from the encoders, nothing else, no origin needed."""
+    from agents.config import AgentConfig
+    from agents.drivers.driver import DriverContext, driver_factory
+
+    emu = RoboClawEmulator(PtyPort(tmp_path / "roboclaw"), counts_per_m=COUNTS_PER_M, track_m=0.4).start()
+    cfg = AgentConfig(robot_id="r3", driver={"name": "parts", "parts": {"motor": {"port": str(tmp_path / "roboclaw"),
+                                                                                  **GEOMETRY}}})
+    d = driver_factory("parts")(DriverContext(cfg, None, WallClock()))
+    try:
+        def moved():
+            emu.on_odometry(0.01, 0.0)
+            r = d.read()
+            return r.odometry and r
+        r = wait_for(moved, 10, "odometry from the encoders")
+        assert r.gps == [] and r.scan is None and r.fault is None and r.battery_v == pytest.approx(12.3)
+    finally:
+        d.close()
+        emu.close()
