@@ -38,6 +38,11 @@ def _error(status: int, code: str, message: str, **extra: str | None) -> JSONRes
     return JSONResponse(status_code=status, content=ErrorOut(error=code, message=message, **extra).model_dump())
 
 
+def _unknown_robot(rt: StationRuntime, robot_id: str) -> JSONResponse:
+    known = ", ".join(sorted(rt.station.fleet.robots)) or "none"
+    return _error(404, "unknown_robot", f"no robot {robot_id!r} in fleet (known: {known})")
+
+
 def create_app(rt: StationRuntime) -> FastAPI:
     # Swagger UI (/docs) and ReDoc (/redoc) from the installed package's files: a station is often offline.
     app = FastAPIOffline(title="fleetd", version="1", description="Ground station of a drone-guided robot group.",
@@ -74,8 +79,7 @@ def create_app(rt: StationRuntime) -> FastAPI:
         with rt.lock:
             rec = rt.station.fleet.robots.get(robot_id)
             if rec is None:
-                known = ", ".join(sorted(rt.station.fleet.robots)) or "none"
-                return _error(404, "unknown_robot", f"no robot {robot_id!r} in fleet (known: {known})")
+                return _unknown_robot(rt, robot_id)
             return robot_view(rt, rec)
 
     @api.post("/robots/{robot_id}/rejoin", response_model=RobotOut, status_code=202, responses=ERRORS,
@@ -85,8 +89,7 @@ def create_app(rt: StationRuntime) -> FastAPI:
         with rt.lock:
             rec = rt.station.fleet.robots.get(robot_id)
             if rec is None:
-                known = ", ".join(sorted(rt.station.fleet.robots)) or "none"
-                return _error(404, "unknown_robot", f"no robot {robot_id!r} in fleet (known: {known})")
+                return _unknown_robot(rt, robot_id)
             rt.station.rejoin(robot_id, rt.now())
             return robot_view(rt, rec)
 

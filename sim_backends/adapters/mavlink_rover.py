@@ -20,6 +20,7 @@ import math
 
 from agents.geometry.geodesy import LocalFrame, enu_yaw_to_heading
 from fleetd.drone.mavlink_io import mav, mavutil
+from sim_backends.adapters.mavlink_poll import drain
 from sim_backends.adapters.mavlink_vehicle import STREAM_GROUPS
 from sim_backends.world.rover_autopilot import FORCE_DISARM_MAGIC, RoverAutopilot, RoverDenied, RoverMode
 
@@ -77,23 +78,7 @@ class MavlinkRover:
 
     def poll(self, now: float) -> None:
         self._boot_ms = int(now * 1000)
-        while True:
-            try:
-                msg = self.conn.recv_match(blocking=False)
-            except Exception as exc:
-                self.bad_messages += 1
-                log.debug("bad datagram: %s", exc)
-                continue
-            if msg is None:
-                return
-            if msg.get_type() == "BAD_DATA":
-                self.bad_messages += 1
-                continue
-            try:
-                self._handle(msg)
-            except Exception:
-                self.bad_messages += 1
-                log.exception("could not handle %s", msg.get_type())
+        self.bad_messages += drain(self.conn, self._handle)
 
     def publish(self, now: float, pose: RoverPose) -> None:
         self._boot_ms = int(now * 1000)

@@ -25,6 +25,7 @@ from sim_backends.world.autopilot import (
     MissionItem,
     Mode,
 )
+from sim_backends.adapters.mavlink_poll import drain
 from sim_backends.adapters.mavlink_telemetry import Telemetry
 
 log = logging.getLogger(__name__)
@@ -95,23 +96,7 @@ class MavlinkVehicle:
     def poll(self, now: float) -> None:
         """Handle every message waiting on the link."""
         self._boot_ms = int(now * 1000)
-        while True:
-            try:
-                msg = self.conn.recv_match(blocking=False)
-            except Exception as exc:   # a corrupt datagram must not stop the vehicle
-                self.bad_messages += 1
-                log.debug("bad datagram: %s", exc)
-                continue
-            if msg is None:
-                break
-            if msg.get_type() == "BAD_DATA":
-                self.bad_messages += 1
-                continue
-            try:
-                self.handle(msg, now)
-            except Exception:
-                self.bad_messages += 1
-                log.exception("could not handle %s", msg.get_type())
+        self.bad_messages += drain(self.conn, lambda msg: self.handle(msg, now))
         self._upload_timeouts(now)
 
     def publish(self, now: float, events) -> None:

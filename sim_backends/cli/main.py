@@ -70,6 +70,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     bus_port=args.bus_port, with_drone=not args.no_drone)
 
 
+def _signing_key(path: str | None) -> bytes | None:
+    """A MAVLink 2 signing key file (32 bytes or 64 hex characters), or None without one."""
+    if not path:
+        return None
+    from agents.drivers.mavlink_io import load_signing_key
+
+    return load_signing_key(path)
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     from agents.config.bus import BusConfig
     from agents.transport.bus import BusOpenError
@@ -88,15 +97,12 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             return 2
     else:
         bus = BusConfig(fleet=args.fleet, listen=tuple(args.listen), connect=tuple(args.connect))
-    key = None
-    if args.drone_signing_key:
-        from fleetd.drone.mavlink_link import load_signing_key
-
-        try:
-            key = load_signing_key(args.drone_signing_key)
-        except (OSError, ValueError) as exc:
-            print(f"fleet-sim: {exc}", file=sys.stderr)
-            return 2
+    try:
+        key = _signing_key(args.drone_signing_key)
+        rover_key = _signing_key(args.rover_signing_key)
+    except (OSError, ValueError) as exc:
+        print(f"fleet-sim: {exc}", file=sys.stderr)
+        return 2
     rovers = {}
     for item in args.rover:
         rid, sep, url = item.partition("=")
@@ -104,15 +110,6 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             print(f"fleet-sim serve: --rover {item!r}: expected ROBOT=URL (e.g. r2=udpin:127.0.0.1:14560)", file=sys.stderr)
             return 2
         rovers[rid] = url
-    rover_key = None
-    if args.rover_signing_key:
-        from agents.drivers.mavlink_io import load_signing_key
-
-        try:
-            rover_key = load_signing_key(args.rover_signing_key)
-        except (OSError, ValueError) as exc:
-            print(f"fleet-sim: {exc}", file=sys.stderr)
-            return 2
     try:
         server = SimServer(scenario, bus, speed_factor=args.speed, seed=args.seed, drone_mavlink=args.drone_mavlink,
                            drone_signing_key=key, hardware_dir=args.hardware_dir, rover_urls=rovers,
@@ -145,11 +142,7 @@ def _cmd_drone(args: argparse.Namespace) -> int:
         spec, origin = DroneSpec(), OriginConfig()
     if args.system_id is not None:
         spec = spec.model_copy(update={"system_id": args.system_id})
-    key = None
-    if args.signing_key:
-        from fleetd.drone.mavlink_link import load_signing_key
-
-        key = load_signing_key(args.signing_key)
+    key = _signing_key(args.signing_key)
     drone = SimDrone(spec, origin, args.mavlink, speed_factor=args.speed, signing_key=key)
     on_stop_signals(drone.stop)
     thread = drone.start()

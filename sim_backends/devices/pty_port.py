@@ -78,3 +78,24 @@ class PtyPort:
     def close(self) -> None:
         self.unplug()
         self.link.unlink(missing_ok=True)
+
+
+class PtyDevice:
+    """Base of an emulated device: its `PtyPort` and the thread that serves it (``_serve``)."""
+
+    def __init__(self, port: PtyPort, name: str):
+        self.port = port
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._serve, name=name, daemon=True)
+
+    def _serve(self) -> None:
+        raise NotImplementedError
+
+    def start(self):
+        self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+        self.port.close()

@@ -28,7 +28,7 @@ import struct
 import threading
 import time
 
-from sim_backends.devices.pty_port import PtyPort
+from sim_backends.devices.pty_port import PtyDevice, PtyPort
 
 FRAME_GAP_S = 0.01
 FIRMWARE = b"USB Roboclaw 2x15a v4.2.8\n\x00"
@@ -45,10 +45,10 @@ def crc16(data: bytes, crc: int = 0) -> int:
     return crc
 
 
-class RoboClawEmulator:
+class RoboClawEmulator(PtyDevice):
     def __init__(self, port: PtyPort, address: int = 0x80, counts_per_m: float = 1000.0, track_m: float = 0.4,
                  m1_side: str = "left", battery_v: float = 12.3, clock=time.monotonic):
-        self.port = port
+        super().__init__(port, "roboclaw-emulator")
         self.address = address
         self.counts_per_m = counts_per_m
         self.track_m = track_m
@@ -67,17 +67,6 @@ class RoboClawEmulator:
         self.packets = 0                 # valid packets handled
         self.bad_crc = 0                 # packets dropped for their CRC
         self.timed_out = 0               # times the serial timeout stopped the motors
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, name="roboclaw-emulator", daemon=True)
-
-    def start(self) -> "RoboClawEmulator":
-        self._thread.start()
-        return self
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(2.0)
-        self.port.close()
 
     # -- failure modes --
     def corrupt_replies(self, n: int) -> None:

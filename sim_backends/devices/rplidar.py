@@ -25,7 +25,7 @@ import threading
 
 import numpy as np
 
-from sim_backends.devices.pty_port import PtyPort
+from sim_backends.devices.pty_port import PtyDevice, PtyPort
 
 BANNER = b"RP LIDAR System.\r\nFirmware Ver 1.29 - rtm, HW Ver 7\r\nModel: 28\r\n"
 MODEL, FW_MAJOR, FW_MINOR, HARDWARE = 0x28, 1, 29, 7
@@ -43,9 +43,9 @@ def node(new: bool, quality: int, angle_deg: float, distance_m: float) -> bytes:
     return bytes(((quality << 2) | ((not new) << 1) | int(new), ((a & 0x7F) << 1) | 1, a >> 7, d & 0xFF, d >> 8))
 
 
-class RplidarEmulator:
+class RplidarEmulator(PtyDevice):
     def __init__(self, port: PtyPort, mount_yaw_rad: float = 0.0, needs_pwm: bool = True):
-        self.port = port
+        super().__init__(port, "rplidar-emulator")
         self.mount_yaw_rad = mount_yaw_rad
         self.needs_pwm = needs_pwm
         self._lock = threading.Lock()
@@ -54,17 +54,6 @@ class RplidarEmulator:
         self.health_status, self.health_code = 0, 0
         self.revolutions = 0
         self.requests = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, name="rplidar-emulator", daemon=True)
-
-    def start(self) -> "RplidarEmulator":
-        self._thread.start()
-        return self
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(2.0)
-        self.port.close()
 
     def set_health(self, status: int, code: int = 0) -> None:
         """0 good, 1 warning, 2 error (protection stop: scanning ends, samples stop)."""

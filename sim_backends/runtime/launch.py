@@ -155,27 +155,19 @@ class Stack:
         return cmds
 
     def start(self, names: list[str] | None = None) -> None:
-        """Start these processes (default: all).  The simulator goes first when a gpsd must read
-        one of its ptys: gpsd starts once the pty is there."""
+        """Start these processes (default: all, the simulator first).  A board's gpsd starts once
+        the simulator made the pty it reads."""
         self.write_configs()
         cmds = self.commands()
-        order = names or list(cmds)
-        gpsds = [n for n in order if n.startswith("gpsd-")]
-        for name in [n for n in order if n not in gpsds]:
-            if name in ("fleetd",) or name in self.hardware or name not in cmds:
-                continue
-            self._spawn(name, cmds[name])
-        if gpsds:
-            from sim_backends.runtime.hardware import device_paths
+        for name in names or list(cmds):
+            if name.startswith("gpsd-"):
+                from sim_backends.runtime.hardware import device_paths
 
-            deadline = time.monotonic() + 60.0
-            for name in gpsds:
                 link = device_paths(self.device_dir, name.removeprefix("gpsd-"))["gps"]
-                while not link.exists() and time.monotonic() < deadline and self.procs.get("sim", None) is not None \
-                        and self.procs["sim"].poll() is None:
+                deadline = time.monotonic() + 60.0
+                sim = self.procs.get("sim")
+                while not link.exists() and time.monotonic() < deadline and sim is not None and sim.poll() is None:
                     time.sleep(0.1)
-                self._spawn(name, cmds[name])
-        for name in [n for n in order if n == "fleetd" or n in self.hardware]:
             self._spawn(name, cmds[name])
 
     def _spawn(self, name: str, cmd: list[str]) -> None:

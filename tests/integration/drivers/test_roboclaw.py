@@ -47,6 +47,7 @@ def test_open_sets_the_controllers_serial_timeout_and_speeds_go_out_in_counts(ri
     assert emu.speed == [pytest.approx(left * COUNTS_PER_M, abs=1), pytest.approx(right * COUNTS_PER_M, abs=1)]
     v, omega, _ = emu.motion()
     assert v == pytest.approx(0.5, abs=0.01) and omega == pytest.approx(0.5, abs=0.01)
+    wait_for(lambda: motor.battery_v is not None, 5, "the battery read")
     assert motor.battery_v == pytest.approx(12.3)
     assert motor.version.startswith("USB Roboclaw")
 
@@ -60,10 +61,13 @@ def test_odometry_integrates_the_encoders(rig):
     for _ in range(50):
         emu.on_odometry(0.0, math.pi / 100)
         time.sleep(0.004)
-    time.sleep(0.2)
-    last = motor.drain()[-1]
+    seen = []
+
+    def turned():
+        seen.extend(motor.drain())
+        return seen and abs(seen[-1].yaw_rad - math.pi / 2) < 0.01 and seen[-1]
+    last = wait_for(turned, 10, "the odometry of the whole motion")
     assert last.x_m == pytest.approx(1.0, abs=0.01) and abs(last.y_m) < 0.01
-    assert last.yaw_rad == pytest.approx(math.pi / 2, abs=0.01)
 
 
 def test_an_expired_command_sends_zero(rig):
