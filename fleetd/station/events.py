@@ -272,44 +272,6 @@ class WatchdogClear(Event):
 
 
 @dataclass(frozen=True)
-class RobotFaulted(Event):
-    """A robot's driver reports a fault (a device gone, bad data, a vehicle failsafe, someone else
-    took the vehicle): the robot is out of the group until the operator asks it back."""
-
-    kind: ClassVar[str] = "robot_faulted"
-    level: ClassVar[str] = "warning"
-    robot_id: str
-    fault: str
-
-    def summary(self) -> str:
-        return (f"robot {self.robot_id} out of the group: {self.fault} (POST /api/v1/robots/{self.robot_id}/rejoin "
-                f"once it is mended)")
-
-
-@dataclass(frozen=True)
-class RobotRejoined(Event):
-    kind: ClassVar[str] = "robot_rejoined"
-    robot_id: str
-    by: str            # "operator", or "before the mission" (a start-up fault that cleared by itself)
-
-    def summary(self) -> str:
-        return f"robot {self.robot_id} back in the group ({self.by})"
-
-
-@dataclass(frozen=True)
-class RejoinRefused(Event):
-    """The operator asked a robot back, and its driver still reports a fault."""
-
-    kind: ClassVar[str] = "rejoin_refused"
-    level: ClassVar[str] = "warning"
-    robot_id: str
-    fault: str
-
-    def summary(self) -> str:
-        return f"robot {self.robot_id} cannot rejoin yet: {self.fault}"
-
-
-@dataclass(frozen=True)
 class MissionRestored(Event):
     """fleetd started again and found the mission it had: restored, held in ``stop``."""
 
@@ -441,6 +403,7 @@ class CollisionReported(Event):
         return f"collision: robot {self.a} hit the world's edge"
 
 
+from fleetd.station.robot_fault_events import RejoinRefused, RobotFaulted, RobotRejoined  # noqa: E402,F401
 from fleetd.station.drone_events import (  # noqa: E402  (the drone's kinds, registered with the rest)
     DroneBehaviourFailed,
     DroneModeChanged,

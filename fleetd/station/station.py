@@ -56,7 +56,8 @@ from fleetd.mapping.map_tie import TieOutcome
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, RejoinRefused, RobotRejoined, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, ReformStalled, TurnReform, goals_text
+from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, ReformStalled, TurnReform, goals_text
+from fleetd.station.robot_faults import Bench
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -66,7 +67,6 @@ from fleetd.station.safety import Safety
 
 CS, CI = CoordinatorState, CoordinatorInput
 MAX_GOALS = 1000         # goals a mission holds, reached ones included (a request's list is bounded too)
-REJOIN_WAIT_S = 10.0     # s a robot asked back may take to report no fault before the refusal is logged
 RELEASE_GRACE_S = 2.0    # s after a release by which every agent has heard it (sent, then repeated each second)
 __all__ = ["CommandRefused", "Station", "StationOutput"]
 
@@ -102,8 +102,7 @@ class Station:
         # who may take the lead if the leader is lost: the config's robots with a lidar
         self._lidar_ids = cfg.fleet.with_lidar()
         self._drone_obstacles: list[np.ndarray] = []    # the drone map's last obstacles (kept for a restart)
-        self._rejoins: list[RejoinRequest] = []         # asked for, to go out with the next step
-        self._out_of_group: set[str] = set()            # robots benched for a fault at the last step
+        self.bench = Bench(self.fleet, self.events)     # robots out for a driver fault, and the rejoin
         self.now = 0.0
 
     # ---------------------------------------------------------------- control centre
@@ -174,19 +173,9 @@ class Station:
         self._operator("resume", now, act)
 
     def rejoin(self, robot_id: str, now: float) -> None:
-        """The operator asks a robot out for a driver fault back: its agent's driver takes the device
-        again (`RejoinRequest`); it is back in the group once it reports no fault (`_review_benched`)."""
-        def act() -> str:
-            rec = self.fleet.robots[robot_id]
-            state = self.coordinator.state
-            if rec.benched is None:
-                raise CommandRefused("rejoin", state, f"robot {robot_id} is in the group (no fault to come back from)")
-            if not rec.online:
-                raise CommandRefused("rejoin", state, f"robot {robot_id} is offline")
-            rec.rejoin_asked_s = now
-            self._rejoins.append(RejoinRequest(stamp_s=now, epoch=self.safety.epoch, robot_id=robot_id))
-            return f"asked {robot_id} back (out for: {rec.benched})"
-        self._operator(f"rejoin {robot_id}", now, act)
+        """The operator asks a robot out for a driver fault back (`Bench.ask_back`)."""
+        self._operator(f"rejoin {robot_id}", now,
+                       lambda: self.bench.ask_back(robot_id, now, self.safety.epoch, self.coordinator.state))
 
     def stop(self, now: float) -> None:
         """Abort: every robot stops now (group e-stop) and the coordinator returns to initial."""
@@ -328,10 +317,9 @@ class Station:
         self._keep_a_leader(now)
         slots = self._slots(now)
         ordered = {rec.robot_id: slots.get(rec.robot_id) or hold(rec) for rec in self.fleet.active()}
-        rejoins, self._rejoins = self._rejoins, []
         return StationOutput(self.safety.slot_commands(now, ordered, self.coordinator.robot_input),
                              self.safety.heartbeat(now, self.coordinator.state.value),
-                             self.safety.group_command(now), rejoins)
+                             self.safety.group_command(now), self.bench.take_requests())
 
     # ---------------------------------------------------------------- surviving a restart
     def snapshot(self) -> dict:
@@ -388,35 +376,14 @@ class Station:
             self.group.enter_reform()
 
     def _review_benched(self, now: float) -> None:
-        """Robots out for a driver fault come back when it is gone: after the operator's rejoin (a
-        report made after it), or, before any mission (initial), when a start-up fault cleared by
-        itself.  A rejoin still refused by the driver after REJOIN_WAIT_S is logged.  A mission
-        under way re-forms when a robot went out or came back."""
-        for rec in self.fleet.benched():
-            s = rec.state
-            if s is None or not rec.online:
-                continue
-            asked = rec.rejoin_asked_s
-            if not s.fault:
-                if asked is not None and s.stamp_s > asked:
-                    self.fleet.rejoined(rec.robot_id)
-                    self.events.record(RobotRejoined(rec.robot_id, "operator"), now)
-                elif asked is None and self.coordinator.state is CS.INITIAL:
-                    self.fleet.rejoined(rec.robot_id)
-                    self.events.record(RobotRejoined(rec.robot_id, "before the mission"), now)
-            elif asked is not None and now - asked > REJOIN_WAIT_S:
-                rec.rejoin_asked_s = None
-                self.events.record(RejoinRefused(rec.robot_id, s.fault), now)
-        out_now = {r.robot_id for r in self.fleet.benched()}
-        if out_now != self._out_of_group:
-            changed = out_now ^ self._out_of_group
-            self._out_of_group = out_now
-            leader = self.fleet.leader()
-            # the group re-forms round the robots it has now (n - 1, or n again): guarded, it keeps
-            # clear of the robots standing outside it (a faulted leader: `_keep_a_leader` hands over)
-            if (self.coordinator.state in (CS.REFORM, CS.KEEP_FORMATION) and leader is not None
-                    and changed - {leader.robot_id}):
-                self._fire(CI.TRANSFORMATION, now)
+        """Robots back from a fault (`Bench.review`); a mission under way re-forms round the robots
+        it has now (n - 1, or n again), keeping clear of those standing outside it (a faulted
+        leader: `_keep_a_leader` hands over)."""
+        changed = self.bench.review(now, self.coordinator.state)
+        leader = self.fleet.leader()
+        if (changed and self.coordinator.state in (CS.REFORM, CS.KEEP_FORMATION) and leader is not None
+                and changed - {leader.robot_id}):
+            self._fire(CI.TRANSFORMATION, now)
 
     def _keep_a_leader(self, now: float) -> None:
         """The leader lost under way: the robot online with a lidar nearest where it was takes the

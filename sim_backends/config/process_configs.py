@@ -6,6 +6,8 @@ robot's id, role, start pose and limits.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 from agents.config.bus import BusConfig
 from agents.config import AgentConfig, ControlConfig, InitialPose, LimitsConfig, WatchdogConfig
 from agents.config.loading import ConfigError, parse_config
@@ -92,14 +94,25 @@ def agent_config_for(scenario: Scenario, robot: RobotSpec, bus: BusConfig | None
     )
 
 
+ROVER_SYSID_BASE = 10       # a rover's MAVLink system id: this plus its place in the scenario's robots
+
+
+def rover_system_id(scenario: Scenario, robot_id: str) -> int:
+    return ROVER_SYSID_BASE + [r.id for r in scenario.robots].index(robot_id)
+
+
+def device_paths(directory: str | Path, robot_id: str) -> dict[str, Path]:
+    """Where the simulator puts a robot's emulated devices (ptys behind these links)."""
+    d = Path(directory)
+    return {"roboclaw": d / f"{robot_id}-roboclaw", "rplidar": d / f"{robot_id}-rplidar", "gps": d / f"{robot_id}-gps"}
+
+
 def hardware_driver_table(scenario: Scenario, robot: RobotSpec, device_dir: str, rover_url: str | None = None,
                           gpsd_port: int | None = None, signing_key_file: str | None = None) -> dict:
     """The ``[driver]`` table of a robot the simulator presents as hardware (`HardwareSpec`): the
     ``mavlink`` driver on ``rover_url``, or the ``parts`` driver on the simulator's device paths
     (`sim_backends.runtime.hardware.device_paths`) and gpsd on ``gpsd_port``.  The same tables
     drive the real devices with their real paths (docs/hardware.md)."""
-    from sim_backends.runtime.hardware import device_paths, rover_system_id
-
     hw = robot.hardware
     if hw.kind == "mavlink_rover":
         return {"name": "mavlink", "mavlink": {"url": rover_url, "target_system": rover_system_id(scenario, robot.id),

@@ -20,21 +20,12 @@ from pathlib import Path
 from agents.geometry import wrap_angle
 from agents.geometry.geodesy import LocalFrame
 from agents.wire.messages import GpsFix, LidarScan, Odometry, VelocityCommand, WireModel
+from sim_backends.config.process_configs import ROVER_SYSID_BASE, device_paths
 from sim_backends.config.scenario import RobotSpec, Scenario
 
 log = logging.getLogger(__name__)
 
 COMMAND_TTL_S = 0.05        # the motors' command to the world lasts two physics steps or so
-ROVER_SYSID_BASE = 10       # a rover's MAVLink system id: this plus its place in the scenario's robots
-
-
-def rover_system_id(scenario: Scenario, robot_id: str) -> int:
-    return ROVER_SYSID_BASE + [r.id for r in scenario.robots].index(robot_id)
-
-
-def device_paths(directory: str | Path, robot_id: str) -> dict[str, Path]:
-    d = Path(directory)
-    return {"roboclaw": d / f"{robot_id}-roboclaw", "rplidar": d / f"{robot_id}-rplidar", "gps": d / f"{robot_id}-gps"}
 
 
 class RoverBinding:

@@ -145,7 +145,7 @@ class Stack:
         }
         for rid, port in self.gpsd_ports.items():       # the board's gpsd, on the simulator's NMEA pty
             from sim_backends.devices.gnss import gpsd_binary
-            from sim_backends.runtime.hardware import device_paths
+            from sim_backends.config.process_configs import device_paths
 
             cmds[f"gpsd-{rid}"] = [gpsd_binary() or "gpsd", "-N", "-n", "-b", "-S", str(port),
                                    "-F", str(self.device_dir / f"{rid}-gpsd.sock"), str(device_paths(self.device_dir, rid)["gps"])]
@@ -161,7 +161,7 @@ class Stack:
         cmds = self.commands()
         for name in names or list(cmds):
             if name.startswith("gpsd-"):
-                from sim_backends.runtime.hardware import device_paths
+                from sim_backends.config.process_configs import device_paths
 
                 link = device_paths(self.device_dir, name.removeprefix("gpsd-"))["gps"]
                 deadline = time.monotonic() + 60.0

@@ -20,13 +20,16 @@ from pathlib import Path
 import pytest
 
 from agents.drivers.mavlink_io import load_signing_key, mav, mavutil
-from sim_backends.runtime.hardware import rover_system_id
+from sim_backends.config.process_configs import rover_system_id
 from sim_backends.runtime.launch import Stack
 from tests.conftest import free_port, free_port_range, wait_for
 from tests.e2e.conftest import Observer
 from tests.e2e.test_dashboard import browser, page, sign_in  # noqa: F401  (fixtures)
 
 pytestmark = [pytest.mark.e2e]
+# Hardware runs in real time.  At 2x, the MAVLink robot's latency doubles in simulated time (its
+# targets and odometry go at wall-clock rates) and r2 touched r4 once in a re-form (1 run of 3).
+SPEED = 1.0
 
 
 def needs_gpsd():
@@ -39,6 +42,7 @@ def needs_gpsd():
 def test_the_mixed_mission_runs_to_its_end_like_the_headless_run(tmp_path):
     needs_gpsd()
     cmd = [sys.executable, "-m", "sim_backends.cli.main", "run", "--scenario", "hil_mixed", "--exit-when-done",
+           "--speed", str(SPEED),
            "--run-dir", str(tmp_path / "run"), "--port", str(free_port()), "--bus-port", str(free_port_range(12))]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
@@ -78,7 +82,7 @@ class OtherGcs:
 def test_faulted_robots_leave_the_group_and_come_back_on_the_operators_rejoin(tmp_path, page):  # noqa: F811
     needs_gpsd()
     base = free_port_range(12)
-    stack = Stack("hil_mixed", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=1.0,
+    stack = Stack("hil_mixed", tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=SPEED,
                   fleet=f"hil{base}")
     stack.start()
     observer = Observer(stack)

@@ -162,7 +162,7 @@ class MavlinkHarness(ServerHarness):
     has_scan = False       # a Rover's lidar is not the flight controller's
 
     def __init__(self, _tmp_path, bus_mesh):
-        from sim_backends.runtime.hardware import rover_system_id
+        from sim_backends.config.process_configs import rover_system_id
 
         port = free_port()
         sc = scenario_with(HardwareSpec(kind="mavlink_rover", gps_fix_s=0.3, origin_s=0.6))
@@ -192,10 +192,11 @@ class MavlinkHarness(ServerHarness):
 
 class PartsHarness(ServerHarness):
     name = "parts"
+    odometry_hz = 25.0       # the RoboClaw polled at the agent's rate
 
     def __init__(self, tmp_path, bus_mesh):
         from sim_backends.devices.gnss import gpsd_binary, start_gpsd
-        from sim_backends.runtime.hardware import device_paths
+        from sim_backends.config.process_configs import device_paths
 
         if gpsd_binary() is None:
             raise RuntimeError("gpsd is not installed (apt-get install gpsd): the parts driver reads it")

@@ -12,7 +12,7 @@ from agents.config import AgentConfig
 from agents.drivers.driver import DriverContext, driver_factory
 from agents.drivers.mavlink_io import mav, mavutil
 from sim_backends.config.scenario import HardwareSpec
-from sim_backends.runtime.hardware import rover_system_id
+from sim_backends.config.process_configs import rover_system_id
 from sim_backends.runtime.server import SimServer
 from tests.conftest import free_port, wait_for
 from tests.integration.drivers.harnesses import WorldClock, scenario_with

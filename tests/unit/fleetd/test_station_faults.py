@@ -6,7 +6,7 @@ from agents.wire.messages import RobotRole
 from fleetd.coordinator import CoordinatorState as CS
 from fleetd.station import CommandRefused
 from fleetd.station.events import LeaderHandedOver, RejoinRefused, RobotFaulted, RobotRejoined
-from fleetd.station.station import REJOIN_WAIT_S
+from fleetd.station.robot_faults import REJOIN_WAIT_S
 from tests.unit.fleetd.test_station import _fleet_station, state, station_with_fleet
 
 FAULT = "motor controller /dev/ttyACM0: not connected (the port is missing: unplugged?)"
