@@ -149,7 +149,9 @@ class Station:
             if self.mission.remaining <= 0:
                 raise CommandRefused("start", state, "no goals queued; POST /api/v1/mission/goals first")
             if self.fleet.leader() is None:
-                raise CommandRefused("start", state, "no leader robot is online")
+                out = next((r for r in self.fleet.benched() if r.role is RobotRole.LEADER), None)
+                raise CommandRefused("start", state, f"the leader {out.robot_id} is out of the group: {out.benched}"
+                                     if out is not None else "no leader robot is online")
             self.safety.set_estop(False, now, "mission started")
             self.safety.release(now)
             self._fire(CI.MOVEMENT, now)

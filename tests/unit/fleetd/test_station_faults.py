@@ -116,3 +116,13 @@ def test_a_group_under_way_re_forms_when_a_robot_goes_out_and_when_it_comes_back
     st.on_robot_state(state("r3", -2.0, 0.5, t=2.1), 2.1)
     st.step(2.1)
     assert st.fleet.robots["r3"].benched is None and st.coordinator.state is CS.REFORM, "and with n again"
+
+
+def test_a_mission_does_not_start_with_its_leader_out_of_the_group():
+    st = station_with_fleet()
+    st.on_robot_state(faulted("r1", 0.0, 0.0, 0.5, fault="lidar /dev/rplidar: not up yet: no scan for 1.2 s",
+                              role=RobotRole.LEADER), 0.5)
+    st.step(0.5)
+    st.set_goals([(5.0, 0.0)])
+    with pytest.raises(CommandRefused, match="the leader r1 is out of the group: lidar"):
+        st.start(0.6)
