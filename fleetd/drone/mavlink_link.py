@@ -25,7 +25,6 @@ import math
 import select
 import threading
 import time
-from pathlib import Path
 
 from agents.geometry.geodesy import LocalFrame, enu_yaw_to_heading
 from fleetd.drone import (

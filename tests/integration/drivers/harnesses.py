@@ -7,8 +7,6 @@ through a real gpsd reading its NMEA.  A harness says how to break and mend its 
 """
 from __future__ import annotations
 
-import math
-import shutil
 import threading
 import time
 

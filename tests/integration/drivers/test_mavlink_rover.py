@@ -183,7 +183,6 @@ def test_signed_links_take_only_the_right_key(rig):
 def test_odometry_from_a_vehicle_that_sends_odometry(tmp_path):
     """A vehicle whose odometry comes as ODOMETRY (e.g. wheel encoders fused on the autopilot, or
     a companion's visual odometry relayed): the driver takes its pose, heading and body speed."""
-    from agents.wire.messages import VelocityCommand
     from agents.runtime.clock import WallClock
 
     port = free_port()

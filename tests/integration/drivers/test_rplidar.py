@@ -3,7 +3,6 @@ the wire's scan with the mounting pose, resynchronising after noise, and the fai
 (an unhealthy lidar, the cable pulled)."""
 import math
 import threading
-import time
 
 import numpy as np
 import pytest
