@@ -108,6 +108,11 @@ class DeviceLoop:
     def on_stop(self) -> None:
         """Called on the device thread before it closes the port (stop the motors, the scan)."""
 
+    def delivering(self) -> bool:
+        """Whether the device gives what it is for since it was opened (a lidar: a scan).  Until
+        then a cycle that raised nothing does not count as the device working (`FaultLatch`)."""
+        return True
+
     def report(self, why: str) -> None:
         """A fault found by ``cycle`` that does not need the port reopened (the vehicle changed
         its mode): it lasts while ``cycle`` reports it."""
@@ -127,7 +132,7 @@ class DeviceLoop:
                     self.open()
                 self._reported = False
                 self.cycle()
-                if not self._reported:
+                if not self._reported and self.delivering():
                     self.fault.clear()
                 wait = self.period_s
             except Exception as exc:              # a device fault: say why, reopen later

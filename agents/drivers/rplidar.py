@@ -23,6 +23,7 @@ import logging
 import math
 import struct
 import threading
+import time
 
 import numpy as np
 
@@ -99,7 +100,8 @@ class RplidarScanner(DeviceLoop):
         self._angles: list[float] = []
         self._ranges: list[float] = []
         self._rev_start: float | None = None
-        self._last_scan_at = 0.0
+        self._last_scan_at = 0.0          # wall clock (monotonic): a device's silence is the wall's
+        self._scans_since_open = 0
         self.bad_nodes = 0
         self.scans = 0
         self.info = ""
@@ -156,7 +158,8 @@ class RplidarScanner(DeviceLoop):
         if (length, mode, dtype) != (5, 1, 0x81):
             raise DeviceFault(f"scan refused: descriptor length {length}, mode {mode}, type {dtype:#04x}")
         self._buf, self._angles, self._ranges, self._rev_start = b"", [], [], None
-        self._last_scan_at = self.clock.now()
+        self._last_scan_at = time.monotonic()
+        self._scans_since_open = 0
         log.info("%s: %s, health %s, scanning", self.fault.device, self.info, status)
 
     def clock_sleep(self, seconds: float) -> None:
@@ -172,12 +175,16 @@ class RplidarScanner(DeviceLoop):
         if self.cfg.motor == "pwm":
             self._ser.write(request(SET_PWM, struct.pack("<H", 0)))
 
+    def delivering(self) -> bool:
+        return self._scans_since_open > 0
+
     def cycle(self) -> None:
         waiting = self._ser.in_waiting
         data = self._ser.read(max(waiting, 5))
         now = self.clock.now()
-        if now - self._last_scan_at > self.cfg.stale_after_s:
-            raise DeviceFault(f"no scan for {now - self._last_scan_at:.1f} s")
+        silent = time.monotonic() - self._last_scan_at
+        if silent > self.cfg.stale_after_s:
+            raise DeviceFault(f"no scan for {silent:.1f} s")
         self._buf += data
         buf, i = self._buf, 0
         while len(buf) - i >= 5:
@@ -207,5 +214,6 @@ class RplidarScanner(DeviceLoop):
             with self._lock:
                 self._scan = scan
             self.scans += 1
-            self._last_scan_at = now
+            self._scans_since_open += 1
+            self._last_scan_at = time.monotonic()
         self._angles, self._ranges = [], []
