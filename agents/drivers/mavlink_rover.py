@@ -57,6 +57,9 @@ class RoverLink(DeviceLoop):
         super().__init__(f"vehicle {cfg.url}", 1.0 / cfg.command_hz)
         import time
 
+        from agents.drivers.mavlink_io import mav   # here, not at the top: a board without the mavlink driver needs no pymavlink
+
+        self.mav = mav
         self.cfg = cfg
         self.frame = frame
         self.clock = clock
@@ -138,22 +141,16 @@ class RoverLink(DeviceLoop):
         self.conn.mav.send(msg)
 
     def _command_long(self, command: int, *params: float) -> None:
-        from agents.drivers.mavlink_io import mav
-
         p = list(params) + [0.0] * (7 - len(params))
-        self._send(mav.MAVLink_command_long_message(self.cfg.target_system, 1, command, 0, *p))
+        self._send(self.mav.MAVLink_command_long_message(self.cfg.target_system, 1, command, 0, *p))
 
     def _mode(self, mode: int) -> None:
-        from agents.drivers.mavlink_io import mav
-
-        self._command_long(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
+        self._command_long(self.mav.MAV_CMD_DO_SET_MODE, self.mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
 
     def _send_velocity(self, v: float, omega: float) -> None:
-        from agents.drivers.mavlink_io import mav
-
         # body frame: x forward; NED's yaw rate is clockwise, the agent's omega counter-clockwise
-        self._send(mav.MAVLink_set_position_target_local_ned_message(
-            int(self.clock.now() * 1000) & 0xFFFFFFFF, self.cfg.target_system, 1, mav.MAV_FRAME_BODY_NED,
+        self._send(self.mav.MAVLink_set_position_target_local_ned_message(
+            int(self.clock.now() * 1000) & 0xFFFFFFFF, self.cfg.target_system, 1, self.mav.MAV_FRAME_BODY_NED,
             VELOCITY_AND_YAW_RATE, 0, 0, 0, float(v), 0, 0, 0, 0, 0, 0, float(-omega)))
 
     def _due(self, what: str, every_s: float = RETRY_S) -> bool:
@@ -164,14 +161,12 @@ class RoverLink(DeviceLoop):
         return False
 
     def cycle(self) -> None:
-        from agents.drivers.mavlink_io import mav
-
         self._receive()
         now = self.wall()
         if now - self._last_hb_sent >= 1.0 / self.cfg.heartbeat_hz:
             self._last_hb_sent = now
-            self._send(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_ONBOARD_CONTROLLER, mav.MAV_AUTOPILOT_INVALID,
-                                                     0, 0, mav.MAV_STATE_ACTIVE, 3))
+            self._send(self.mav.MAVLink_heartbeat_message(self.mav.MAV_TYPE_ONBOARD_CONTROLLER, self.mav.MAV_AUTOPILOT_INVALID,
+                                                     0, 0, self.mav.MAV_STATE_ACTIVE, 3))
         if self._reclaim.is_set():
             self._reclaim.clear()
             self.fault.reclaim(force=True)
@@ -197,25 +192,21 @@ class RoverLink(DeviceLoop):
         self._drive()
 
     def _ask_streams(self) -> None:
-        from agents.drivers.mavlink_io import mav
-
         for name, hz in self.cfg.streams.items():
-            mid = getattr(mav, f"MAVLINK_MSG_ID_{name}")
+            mid = getattr(self.mav, f"MAVLINK_MSG_ID_{name}")
             if mid in self._streams_acked or not self._due(f"stream {name}"):
                 continue
             tries = self._stream_tries[name] = self._stream_tries.get(name, 0) + 1
             if tries <= STREAM_TRIES:
-                self._command_long(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mid, 1e6 / hz)
+                self._command_long(self.mav.MAV_CMD_SET_MESSAGE_INTERVAL, mid, 1e6 / hz)
             elif tries == STREAM_TRIES + 1:
                 log.warning("%s: the vehicle does not send %s (asked %d times)", self.fault.device, name, STREAM_TRIES)
 
     def _ready_reason(self) -> str | None:
         """Why the vehicle cannot be driven yet (None: it can)."""
-        from agents.drivers.mavlink_io import mav
-
         if self.gps_fix < 3:
             return "waiting for a 3D GPS fix"
-        if not self.ekf_flags & mav.EKF_POS_HORIZ_ABS or self.ekf_flags & mav.EKF_CONST_POS_MODE:
+        if not self.ekf_flags & self.mav.EKF_POS_HORIZ_ABS or self.ekf_flags & self.mav.EKF_CONST_POS_MODE:
             return "waiting for the EKF's position"
         if not self.has_local:
             return "waiting for LOCAL_POSITION_NED or ODOMETRY"
@@ -233,8 +224,6 @@ class RoverLink(DeviceLoop):
             self.report(f"{why}{said}")
 
     def _engage(self, now: float) -> None:
-        from agents.drivers.mavlink_io import mav
-
         why = self._ready_reason()
         if why is None and self.mode != GUIDED:
             why = "setting GUIDED"
@@ -243,7 +232,7 @@ class RoverLink(DeviceLoop):
         elif why is None and not self.armed:
             why = "arming" if self.cfg.arm else "waiting for the operator to arm the vehicle"
             if self.cfg.arm and self._due("arm", 2.0):
-                self._command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+                self._command_long(self.mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         if why is None:
             self.engaged = self.ever_engaged = True
             self.waiting_since = None
@@ -254,10 +243,8 @@ class RoverLink(DeviceLoop):
 
     def _watch_engaged(self) -> None:
         """Someone else's hand on the vehicle is a fault: the driver does not fight it."""
-        from agents.drivers.mavlink_io import mav
-
         text = self._last_text()
-        if self.system_status in (mav.MAV_STATE_CRITICAL, mav.MAV_STATE_EMERGENCY):
+        if self.system_status in (self.mav.MAV_STATE_CRITICAL, self.mav.MAV_STATE_EMERGENCY):
             self.engaged = False
             self.report(f"vehicle failsafe ({text or 'system status critical'})")
         elif self.mode != GUIDED:
@@ -301,15 +288,13 @@ class RoverLink(DeviceLoop):
                 handler(msg)
 
     def _on_heartbeat(self, m) -> None:
-        from agents.drivers.mavlink_io import mav
-
-        if m.get_srcComponent() != 1 or m.type == mav.MAV_TYPE_GCS:
+        if m.get_srcComponent() != 1 or m.type == self.mav.MAV_TYPE_GCS:
             return
         if self.heard_at is None:
             log.info("%s: vehicle %d heard (type %d)", self.fault.device, self.cfg.target_system, m.type)
         self.heard_at = self.wall()
         self.mode = m.custom_mode
-        self.armed = bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+        self.armed = bool(m.base_mode & self.mav.MAV_MODE_FLAG_SAFETY_ARMED)
         self.system_status = m.system_status
 
     def _on_statustext(self, m) -> None:
@@ -317,19 +302,15 @@ class RoverLink(DeviceLoop):
         self.texts.append((m.severity, text.rstrip("\x00")))
 
     def _on_command_ack(self, m) -> None:
-        from agents.drivers.mavlink_io import mav
-
-        if m.command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
+        if m.command == self.mav.MAV_CMD_SET_MESSAGE_INTERVAL:
             # which stream this answers is not in the ack: the asked-for ones are settled as they arrive
-            if m.result != mav.MAV_RESULT_ACCEPTED:
+            if m.result != self.mav.MAV_RESULT_ACCEPTED:
                 log.warning("%s: a stream was refused (%s)", self.fault.device, self._last_text())
-        elif m.result != mav.MAV_RESULT_ACCEPTED:
+        elif m.result != self.mav.MAV_RESULT_ACCEPTED:
             self.refusal = self._last_text() or f"command {m.command} refused ({m.result})"
 
     def _stream_seen(self, name: str) -> None:
-        from agents.drivers.mavlink_io import mav
-
-        self._streams_acked.add(getattr(mav, f"MAVLINK_MSG_ID_{name}"))
+        self._streams_acked.add(getattr(self.mav, f"MAVLINK_MSG_ID_{name}"))
 
     def _on_gps_raw_int(self, m) -> None:
         self._stream_seen("GPS_RAW_INT")
