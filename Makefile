@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-dev
 LOG    := $(VENV)/install.log
 
-.PHONY: demo test bench install clean web web-check
+.PHONY: demo test test-arm bench install clean web web-check
 
 # The first run creates .venv and installs fleetd with its dependencies from wheels (about a
 # minute or two); pip's own output goes to .venv/install.log and is shown only if the install fails.
@@ -25,6 +25,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+# The agent in an arm64 Debian root filesystem under qemu-user, against the simulator here (needs
+# root, debootstrap and qemu-user-static; the root filesystem is kept in build/arm64-rootfs).
+test-arm: $(STAMP)
+	FLEETD_TEST_ARM=1 $(PY) -m pytest -s tests/arm
 
 bench: $(STAMP)
 	@echo "fleetd: installing the benchmarks' references (the bench extra; log: $(LOG))"

@@ -11,6 +11,8 @@ from typing import Callable
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+# The agent in an arm64 root filesystem takes minutes: only `make test-arm` runs it (tests/arm).
+collect_ignore = [] if os.environ.get("FLEETD_TEST_ARM") else ["arm"]
 # Reference data made by others (README, "Tests"): ../shared/data beside the checkout, or $FLEETD_TEST_DATA.
 SHARED_DATA = Path(os.environ.get("FLEETD_TEST_DATA") or ROOT.parent / "shared" / "data")
 

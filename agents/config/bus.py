@@ -35,6 +35,11 @@ class BusAccess(FrozenConfig):
     the fleet's robot ids, each the common name of its agent's certificate).  Needs ``[bus.tls]``."""
 
     robots: tuple[str, ...] = Field(min_length=1, max_length=256)
+    # The common name of each member's certificate when it is not the identity itself: a deployed
+    # fleet's certificates carry a generation (``r2@3``), so a rotated or revoked board's old
+    # certificate names no member (`fleetd.deploy.credentials`).  A member left out of
+    # ``robots`` (and of the services) has no rights at all.
+    certificate_names: dict[str, str] = Field(default_factory=dict, max_length=300)
 
     @field_validator("robots")
     @classmethod
@@ -46,6 +51,17 @@ class BusAccess(FrozenConfig):
         if len(set(robots)) != len(robots):
             raise ValueError("robot ids repeat")
         return robots
+
+    @model_validator(mode="after")
+    def _one_name_each(self) -> "BusAccess":
+        names = list(self.certificate_names.values())
+        if len(set(names)) != len(names):
+            raise ValueError("certificate_names: two identities share a certificate name")
+        return self
+
+    def common_name(self, identity: str) -> str:
+        """The certificate common name that speaks as ``identity``."""
+        return self.certificate_names.get(identity, identity)
 
 
 class BusConfig(FrozenConfig):
@@ -65,9 +81,11 @@ class BusConfig(FrozenConfig):
     def _secure_links(self) -> "BusConfig":
         if self.access is not None and self.tls is None:
             raise ValueError("bus.access needs bus.tls: identities come from the certificates")
-        if self.access is not None and self.mode != "peer":
-            # a client would see everything relayed by its router as the router's, and refuse it
-            raise ValueError("bus.access is enforced peer to peer: it needs mode = \"peer\"")
+        if self.access is not None and self.mode == "client":
+            # a client sees everything its router relays as the router's: the router enforces the
+            # policy on what each client sends, by the client's certificate
+            raise ValueError("bus.access is enforced by the router a client connects to: leave it out of a "
+                             "client's config (mode = \"client\")")
         if self.tls is not None:
             plain = [e for e in self.listen + self.connect if not e.startswith("tls/")]
             if plain:
@@ -76,4 +94,5 @@ class BusConfig(FrozenConfig):
 
     @property
     def secure(self) -> bool:
-        return self.tls is not None and self.access is not None
+        """Mutual TLS, and the access policy enforced here or (a client) by the router."""
+        return self.tls is not None and (self.access is not None or self.mode == "client")

@@ -8,13 +8,18 @@ the agent, commands the driver and publishes the state (and, for a lidar robot, 
 from __future__ import annotations
 
 import logging
+import platform
 import threading
+import time
 
 from agents.agent import Agent
 from agents.transport.bus import Bus
+from agents.runtime.build_info import installed_version
 from agents.runtime.clock import BusClock, Clock, WallClock, run_periodic
+from agents.runtime.service_notify import ServiceNotifier
 from agents.config import AgentConfig
 from agents.drivers.driver import DriverContext, RobotDriver, driver_factory
+from agents.wire.agent_info import AgentInfo
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import (
     CameraFix,
@@ -30,10 +35,16 @@ from agents.wire.messages import (
 
 log = logging.getLogger(__name__)
 
+INFO_PERIOD_S = 5.0     # how often the agent repeats its build (`AgentInfo`), wall seconds
+
 
 class AgentRuntime:
-    def __init__(self, cfg: AgentConfig, bus: Bus | None = None, driver: RobotDriver | None = None):
+    def __init__(self, cfg: AgentConfig, bus: Bus | None = None, driver: RobotDriver | None = None,
+                 notifier: ServiceNotifier | None = None):
         self.cfg = cfg
+        # systemd's READY and watchdog (a no-op outside a Type=notify unit)
+        self.notifier = notifier or ServiceNotifier()
+        self._info_sent = float("-inf")
         self.bus = bus or Bus(cfg.bus)
         self.keys = FleetKeys(cfg.bus.fleet)
         self.agent = Agent(cfg)
@@ -93,11 +104,27 @@ class AgentRuntime:
         self.bus.publish(self.keys.robot_state(self.cfg.robot_id), out.state, reliable=False)
         if out.scan_to_forward is not None:
             self.bus.publish(self.keys.robot_scan(self.cfg.robot_id), out.scan_to_forward, reliable=False)
+        self._alive()
+
+    def _alive(self) -> None:
+        """The loop went round: pet the service watchdog, and repeat the build now and then."""
+        self.notifier.pet()
+        if time.monotonic() - self._info_sent >= INFO_PERIOD_S:
+            self._info_sent = time.monotonic()
+            self.bus.publish(self.keys.robot_info(self.cfg.robot_id), self.info())
+
+    def info(self) -> AgentInfo:
+        """This agent's build, as the station is told."""
+        return AgentInfo(stamp_s=self.clock.now() if getattr(self.clock, "started", True) else 0.0, robot_id=self.cfg.robot_id,
+                         version=installed_version(), driver=self.cfg.driver.name,
+                         python=platform.python_version(), machine=platform.machine())
 
     def run(self) -> None:
         """Loop until `stop`; announces presence while running."""
         self.bus.declare_presence(self.keys.alive_agent(self.cfg.robot_id))
-        run_periodic(self.clock, self.cfg.loop_hz, self._stop, self.tick, self._on_tick_error)
+        self.notifier.ready(f"driving {self.cfg.robot_id} with the {self.cfg.driver.name} driver")
+        run_periodic(self.clock, self.cfg.loop_hz, self._stop, self.tick, self._on_tick_error, on_wait=self._alive)
+        self.notifier.stopping()
         self._hold()
 
     def _on_tick_error(self, exc: BaseException) -> None:
@@ -126,3 +153,4 @@ class AgentRuntime:
         self.stop()
         self.driver.close()
         self.bus.close()
+        self.notifier.close()

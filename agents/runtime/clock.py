@@ -101,17 +101,20 @@ class BusClock:
 
 
 def run_periodic(clock: Clock, hz: float, stop: threading.Event, tick: Callable[[], None],
-                 on_error: Callable[[BaseException], None]) -> None:
+                 on_error: Callable[[BaseException], None], on_wait: Callable[[], None] | None = None) -> None:
     """Call ``tick`` every ``1/hz`` seconds of ``clock`` until ``stop`` is set.
 
-    A bus clock that has not started yet is waited for; a loop that falls more than five
-    periods behind (overload, a clock jump) resynchronises instead of bursting.
+    A bus clock that has not started yet is waited for (calling ``on_wait`` meanwhile: the loop
+    is alive, not hung); a loop that falls more than five periods behind (overload, a clock
+    jump) resynchronises instead of bursting.
     """
     period = 1.0 / hz
     next_t: float | None = None
     while not stop.is_set():
         if next_t is None:
             if isinstance(clock, BusClock) and not clock.started:
+                if on_wait is not None:
+                    on_wait()
                 stop.wait(0.02)
                 continue
             next_t = clock.now()

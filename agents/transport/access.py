@@ -1,7 +1,10 @@
 """Who may publish what on a fleet's bus: the Zenoh access-control policy (pure).
 
 Every process applies the same policy to what it receives (``ingress``), so a message is
-refused by its receiver whoever relays it.  Subjects are certificate common names (`BusTls`):
+refused by its receiver whoever relays it.  A fleet across machines runs the station as the
+router and every other process as its client: the router applies the policy to what each
+client sends (by the client's certificate) and sends nothing to a certificate that names no
+member (a revoked board).  Subjects are certificate common names (`BusTls`):
 
 =============  ==============================================================================
 identity       may publish (``fleet/<f>/...``)
@@ -11,7 +14,7 @@ identity       may publish (``fleet/<f>/...``)
 ``sim``        ``sim/clock``, ``sim/truth``, ``sim/collision``, ``sim/robot/*/{odom,gps,scan}``,
                ``drone/*/frame`` (its drone's camera); presence ``alive/sim``
 ``drone``      ``drone/*/frame`` (a drone companion computer)
-robot ``<id>`` ``robot/<id>/state``, ``robot/<id>/scan``, ``sim/robot/<id>/cmd_vel``; presence
+robot ``<id>`` ``robot/<id>/state``, ``robot/<id>/scan``, ``robot/<id>/info``, ``sim/robot/<id>/cmd_vel``; presence
                ``alive/agent/<id>``
 ``observer``   nothing (tests, tools, recorders: they only subscribe)
 =============  ==============================================================================
@@ -42,14 +45,18 @@ def publishes(root: str, identity: str) -> tuple[list[str], list[str]]:
         return [f"{root}/drone/*/frame"], []
     if identity == OBSERVER:
         return [], []
-    return ([f"{root}/robot/{identity}/state", f"{root}/robot/{identity}/scan", f"{root}/sim/robot/{identity}/cmd_vel"],
+    return ([f"{root}/robot/{identity}/state", f"{root}/robot/{identity}/scan", f"{root}/robot/{identity}/info",
+             f"{root}/sim/robot/{identity}/cmd_vel"],
             [f"{root}/alive/agent/{identity}"])
 
 
-def fleet_access_control(root: str, robots: tuple[str, ...]) -> dict:
+def fleet_access_control(root: str, robots: tuple[str, ...], names: dict[str, str] | None = None) -> dict:
     """The ``access_control`` section of a Zenoh config for the fleet under ``root``
-    (``fleet/<f>``) with these robot ids."""
+    (``fleet/<f>``) with these robot ids; ``names`` maps an identity to its certificate's common
+    name where the two differ (a deployed fleet's generations, ``r2@3``)."""
     identities = [*SERVICES, *robots]
+    names = names or {}
+    common = {i: names.get(i, i) for i in identities}
     rules = [
         {"id": "send", "messages": _ALL_MESSAGES, "flows": ["egress"], "permission": "allow", "key_exprs": [f"{root}/**"]},
         {"id": "read", "messages": _READ, "flows": ["ingress"], "permission": "allow", "key_exprs": [f"{root}/**"]},
@@ -57,12 +64,12 @@ def fleet_access_control(root: str, robots: tuple[str, ...]) -> dict:
         {"id": "presence_replies", "messages": ["reply"], "flows": ["ingress"], "permission": "allow",
          "key_exprs": [f"{root}/alive/**"]},
     ]
-    subjects = [{"id": "member", "cert_common_names": identities}]
+    subjects = [{"id": "member", "cert_common_names": [common[i] for i in identities]}]
     policies = [{"rules": ["send", "read", "presence_replies"], "subjects": ["member"]}]
     for k, identity in enumerate(identities):
         puts, tokens = publishes(root, identity)
         subject = f"id{k}"
-        subjects.append({"id": subject, "cert_common_names": [identity]})
+        subjects.append({"id": subject, "cert_common_names": [common[identity]]})
         names = []
         if puts:
             rules.append({"id": f"put{k}", "messages": ["put"], "flows": ["ingress"], "permission": "allow", "key_exprs": puts})

@@ -23,7 +23,8 @@ log = logging.getLogger(__name__)
 M = TypeVar("M", bound=WireModel)
 
 
-def zenoh_config(cfg: BusConfig) -> zenoh.Config:
+def zenoh_config(cfg: BusConfig, router_wait_s: float | None = None) -> zenoh.Config:
+    """``cfg`` as Zenoh's config; a client waits ``router_wait_s`` for its router (None: for ever)."""
     zc = zenoh.Config()
     zc.insert_json5("mode", json.dumps(cfg.mode))
     zc.insert_json5("listen/endpoints", json.dumps(list(cfg.listen)))
@@ -39,7 +40,12 @@ def zenoh_config(cfg: BusConfig) -> zenoh.Config:
             # identity is the certificate's common name, checked by the access policy, not the host name
             "verify_name_on_connect": False}))
     if cfg.access is not None:
-        zc.insert_json5("access_control", json.dumps(fleet_access_control(FleetKeys(cfg.fleet).root, cfg.access.robots)))
+        zc.insert_json5("access_control", json.dumps(fleet_access_control(
+            FleetKeys(cfg.fleet).root, cfg.access.robots, dict(cfg.access.certificate_names))))
+    if cfg.mode == "client":
+        # a board started before its station waits for the router (and reconnects when it comes back)
+        wait_ms = -1 if router_wait_s is None else int(router_wait_s * 1000)
+        zc.insert_json5("connect/timeout_ms", json.dumps({"client": wait_ms}))
     return zc
 
 
@@ -74,10 +80,13 @@ class BusOpenError(RuntimeError):
 class Bus:
     """One Zenoh session with typed helpers.  Callbacks run on Zenoh's threads."""
 
-    def __init__(self, cfg: BusConfig):
+    def __init__(self, cfg: BusConfig, router_wait_s: float | None = None):
+        """``router_wait_s``: how long a client waits for its router at start (None: until it answers)."""
         self.cfg = cfg
+        if cfg.mode == "client":
+            log.info("connecting to the router at %s (waiting until it answers)", ", ".join(cfg.connect))
         try:
-            self.session = zenoh.open(zenoh_config(cfg))
+            self.session = zenoh.open(zenoh_config(cfg, router_wait_s))
         except zenoh.ZError as err:
             raise BusOpenError(f"cannot open the bus (bus.listen = {list(cfg.listen)}, "
                                f"bus.connect = {list(cfg.connect)}): {err}") from None

@@ -6,6 +6,7 @@ can install it without the station's dependencies.  Belongs here: message models
 byte encodings, the key table.  Not here: sessions and subscriptions (`agents.transport`),
 counting what was dropped (`agents.transport.drops`), what anyone does with a message.
 """
+from agents.wire.agent_info import AgentInfo
 from agents.wire.codec import WireError, decode, encode
 from agents.wire.messages import (
     SCHEMA_VERSION,
@@ -28,7 +29,7 @@ from agents.wire.messages import (
 LAYER = "contract"
 
 __all__ = [
-    "SCHEMA_VERSION", "AutomatonInput", "CameraFix", "CollisionEvent", "GpsFix", "GroupCommand",
+    "SCHEMA_VERSION", "AgentInfo", "AutomatonInput", "CameraFix", "CollisionEvent", "GpsFix", "GroupCommand",
     "LidarScan", "Odometry", "RejoinRequest", "RobotState", "SimClock", "SimTruth", "SlotCommand",
     "StationHeartbeat", "VelocityCommand", "WireError", "decode", "encode",
 ]

@@ -56,6 +56,10 @@ class FleetKeys:
     def robot_rejoin(self, robot_id: str) -> str:
         return f"{self.root}/robot/{_check(robot_id, 'robot id')}/rejoin"
 
+    def robot_info(self, robot_id: str = "*") -> str:
+        """An agent's build (`AgentInfo`)."""
+        return f"{self.root}/robot/{robot_id}/info"
+
     def robot_scan(self, robot_id: str = "*") -> str:
         return f"{self.root}/robot/{robot_id}/scan"
 

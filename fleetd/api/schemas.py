@@ -71,6 +71,11 @@ class RobotOut(BaseModel):
     driver: str | None = Field(default=None, description="its driver: sim, mavlink, parts")
     battery_v: float | None = None
     battery_pct: float | None = None
+    agent_version: str | None = Field(default=None, description="the fleetd version its agent runs (null: not heard yet)")
+    version_status: str = Field(default="unknown", description="its build beside the station's: same; differs (a "
+                                "warning: it works, deploy the station's version); incompatible (another wire "
+                                "schema: refused, out of the group); unknown (no AgentInfo yet)")
+    incompatible: str | None = Field(default=None, description="why its build is refused, when it is")
 
 
 class TransitionOut(BaseModel):
@@ -196,6 +201,8 @@ class SurveyOut(BaseModel):
 class FleetOut(BaseModel):
     fleet: str
     station_id: str
+    station_version: str = Field(default="unknown", description="the fleetd version the station runs")
+    wire_schema: int = Field(default=1, description="the wire schema the station speaks (agents must speak it too)")
     clock_s: float
     coordinator_state: str
     simulator_online: bool

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from agents.wire.messages import CameraFix
+from agents.wire.messages import SCHEMA_VERSION, CameraFix
 from fleetd.api.schemas import (
     CameraSightingOut,
     DroneOut,
@@ -28,9 +28,13 @@ from fleetd.runtime.station_runtime import StationRuntime
 
 def robot_view(rt: StationRuntime, rec: RobotRecord) -> RobotOut:
     s = rec.state
+    builds = rt.station.builds
+    info = builds.info.get(rec.robot_id)
+    build = dict(agent_version=info.version if info else None, version_status=builds.status(rec.robot_id),
+                 incompatible=rec.incompatible)
     if s is None:
-        return RobotOut(robot_id=rec.robot_id, online=rec.online, benched=rec.benched)
-    return RobotOut(
+        return RobotOut(robot_id=rec.robot_id, online=rec.online, benched=rec.benched, **build)
+    return RobotOut(**build,
         robot_id=rec.robot_id, online=rec.online, role=s.role.value,
         pose=PoseOut(x_m=s.pose.x_m, y_m=s.pose.y_m, yaw_rad=s.pose.yaw_rad),
         v_mps=s.v_mps, omega_radps=s.omega_radps, var_x_m2=s.var_x_m2, var_y_m2=s.var_y_m2,
@@ -158,6 +162,7 @@ def fleet_view(rt: StationRuntime) -> FleetOut:
     robots = [robot_view(rt, r) for r in sorted(st.fleet.robots.values(), key=lambda r: r.robot_id)]
     return FleetOut(
         fleet=rt.keys.fleet, station_id=st.cfg.station_id, clock_s=rt.now(),
+        station_version=st.builds.version, wire_schema=SCHEMA_VERSION,
         coordinator_state=st.coordinator.state.value, simulator_online=rt.sim_online, bounds_m=st.cfg.map.bounds_m,
         robots_online=sum(r.online for r in robots), robots=robots, collisions=st.events.counts["collision"],
         bus_dropped=rt.bus.drops.by_reason(), mission=mission_view(rt), drone=drone_view(rt))

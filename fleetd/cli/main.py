@@ -33,6 +33,10 @@ def main(argv: list[str] | None = None) -> int:
         from fleetd.cli.bus_credentials import main as credentials_main
 
         return credentials_main(argv[1:])
+    if argv[:1] == ["deploy"]:
+        from fleetd.cli.deploy import main as deploy_main
+
+        return deploy_main(argv[1:])
     if argv[:1] == ["plan"]:
         from fleetd.cli.plan import main as plan_main
 
@@ -41,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
                                                             "(`fleetd map --help`: tools for recorded flights; "
                                                             "`fleetd plan --help`: planning tools; "
                                                             "`fleetd bus-credentials --help`: the bus's certificates; "
+                                                            "`fleetd deploy --help`: onto the fleet's machines; "
                                                             "`fleetd users --help`: the API's users; "
                                                             "`fleetd drone-key --help`: a MAVLink signing key; "
                                                             "`fleetd slam --help`: lidar SLAM on logs).")
@@ -66,6 +71,11 @@ def main(argv: list[str] | None = None) -> int:
     from fleetd.runtime.station_runtime import StationRuntime
 
     class Server(uvicorn.Server):
+        async def startup(self, sockets=None):
+            await super().startup(sockets)
+            if self.started:       # the API listens: systemd's Type=notify unit is up
+                runtime.notifier.ready(f"API on {cfg.api.host}:{cfg.api.port}")
+
         @contextlib.contextmanager
         def capture_signals(self):
             # uvicorn re-raises SIGTERM after its shutdown, which would kill us before the

@@ -15,7 +15,10 @@ import time
 from collections import Counter
 
 from agents.transport.bus import Bus
+from agents.runtime.build_info import installed_version
 from agents.runtime.clock import BusClock, Clock, WallClock, run_periodic
+from agents.runtime.service_notify import ServiceNotifier
+from agents.wire.agent_info import AgentInfo
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotState, SimClock
 from fleetd.config import StationConfig
@@ -27,12 +30,14 @@ log = logging.getLogger(__name__)
 
 
 class StationRuntime:
-    def __init__(self, cfg: StationConfig, bus: Bus | None = None):
+    def __init__(self, cfg: StationConfig, bus: Bus | None = None, notifier: ServiceNotifier | None = None):
         self.cfg = cfg
+        # systemd's READY (sent by the API server once it listens) and watchdog, petted by the loop
+        self.notifier = notifier or ServiceNotifier()
         self.bus = bus or Bus(cfg.bus)
         self.keys = FleetKeys(cfg.bus.fleet)
         # a new session's epoch: agents follow it from the heartbeat and refuse other sessions' commands
-        self.station = Station(cfg, stopwatch=time.perf_counter, epoch=secrets.randbits(62))
+        self.station = Station(cfg, stopwatch=time.perf_counter, epoch=secrets.randbits(62), version=installed_version())
         self.lock = threading.RLock()
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
         self.scans: Counter[str] = Counter()
@@ -55,6 +60,7 @@ class StationRuntime:
             bus_clock.on_reset.append(self._on_clock_reset)
         self.bus.subscribe(self.keys.robot_state("*"), RobotState, self._on_state)
         self.bus.subscribe(self.keys.robot_scan("*"), LidarScan, self._on_scan)
+        self.bus.subscribe(self.keys.robot_info("*"), AgentInfo, self._on_agent_info)
         self.bus.subscribe(self.keys.sim_collision, CollisionEvent, self._on_collision)
         self.bus.watch_presence(self.keys.alive_all, self._on_presence)
         self.drone_link = None
@@ -148,6 +154,13 @@ class StationRuntime:
         with self.lock:
             self.station.on_robot_state(msg, self.now())
 
+    def _on_agent_info(self, key: str, msg: AgentInfo) -> None:
+        if self.keys.robot_id_from(key) != msg.robot_id:
+            self.bus.drops.count(key, "wrong_robot", f"robot_id {msg.robot_id!r} does not match its key")
+            return
+        with self.lock:
+            self.station.builds.on_info(msg, self.now())
+
     def _on_scan(self, key: str, msg: LidarScan) -> None:
         if self._stop.is_set():          # closing: the bus goes next, and the scan's SLAM fix with it
             return
@@ -221,6 +234,7 @@ class StationRuntime:
             self.bus.publish(self.keys.group_cmd, out.group, reliable=True)
         for req in out.rejoins:
             self.bus.publish(self.keys.robot_rejoin(req.robot_id), req, reliable=True)
+        self.notifier.pet()
 
     def _on_clock_reset(self, now: float) -> None:
         log.warning("the simulator restarted (clock back at %.2f s)", now)
@@ -244,7 +258,7 @@ class StationRuntime:
     def run(self) -> None:
         self.bus.declare_presence(self.keys.alive_station)
         run_periodic(self.clock, self.cfg.loop_hz, self._stop, self.tick,
-                     lambda exc: log.error("station tick failed: %s", exc, exc_info=exc))
+                     lambda exc: log.error("station tick failed: %s", exc, exc_info=exc), on_wait=self.notifier.pet)
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self.run, name="station", daemon=True)
@@ -253,6 +267,7 @@ class StationRuntime:
             self.map.start()
 
     def close(self) -> None:
+        self.notifier.stopping()
         if self.map is not None:
             self.map.close()
         if self.drone is not None:
@@ -265,3 +280,4 @@ class StationRuntime:
         self._persist()
         self.store.close()
         self.bus.close()
+        self.notifier.close()

@@ -60,11 +60,19 @@ class BusCredentials:
     def ca_certificate(self) -> Path:
         return self.dir / CA_CERT
 
+    def has_ca(self) -> bool:
+        return self.ca_certificate.is_file() and (self.dir / CA_KEY).is_file()
+
     def member(self, name: str) -> Member:
         return Member(name, self.dir / f"{name}.pem", self.dir / f"{name}.key")
 
     def create(self, names: list[str], valid_days: int = 825) -> list[Member]:
         """A new CA and a certificate for each of ``names`` (replacing what the directory held)."""
+        self.create_ca(valid_days)
+        return [self.add(n, valid_days) for n in names]
+
+    def create_ca(self, valid_days: int = 825) -> None:
+        """A new CA (replacing the directory's), no members yet."""
         self.dir.mkdir(parents=True, exist_ok=True)
         os.chmod(self.dir, 0o700)
         key = ec.generate_private_key(ec.SECP256R1())
@@ -79,10 +87,10 @@ class BusCredentials:
               .sign(key, hashes.SHA256()))
         _write(self.dir / CA_KEY, _key_pem(key), private=True)
         _write(self.ca_certificate, ca.public_bytes(serialization.Encoding.PEM), private=False)
-        return [self.add(n, valid_days) for n in names]
 
-    def add(self, name: str, valid_days: int = 825) -> Member:
-        """Issue (or re-issue) ``name``'s key and certificate with the directory's CA."""
+    def add(self, name: str, valid_days: int = 825, common_name: str | None = None) -> Member:
+        """Issue (or re-issue) ``name``'s key and certificate with the directory's CA; the
+        certificate's common name is ``common_name`` (default: ``name``)."""
         try:
             ca = x509.load_pem_x509_certificate(self.ca_certificate.read_bytes())
             ca_key = serialization.load_pem_private_key((self.dir / CA_KEY).read_bytes(), password=None)
@@ -90,7 +98,7 @@ class BusCredentials:
             raise ValueError(f"{self.dir}: no CA here ({exc.filename}); create the credentials first") from None
         key = ec.generate_private_key(ec.SECP256R1())
         now = datetime.datetime.now(datetime.timezone.utc)
-        cert = (x509.CertificateBuilder().subject_name(_name(name)).issuer_name(ca.subject).public_key(key.public_key())
+        cert = (x509.CertificateBuilder().subject_name(_name(common_name or name)).issuer_name(ca.subject).public_key(key.public_key())
                 .serial_number(x509.random_serial_number())
                 .not_valid_before(now - datetime.timedelta(minutes=5)).not_valid_after(now + datetime.timedelta(days=valid_days))
                 .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)

@@ -404,6 +404,7 @@ class CollisionReported(Event):
 
 
 from fleetd.station.robot_fault_events import RejoinRefused, RobotFaulted, RobotRejoined  # noqa: E402,F401
+from fleetd.station.robot_version_events import RobotIncompatible, RobotVersionDiffers  # noqa: E402,F401
 from fleetd.station.drone_events import (  # noqa: E402  (the drone's kinds, registered with the rest)
     DroneBehaviourFailed,
     DroneModeChanged,

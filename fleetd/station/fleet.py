@@ -37,6 +37,8 @@ class RobotRecord:
     # asked it back (RejoinRequest sent; None: not asked since).
     benched: str | None = None
     rejoin_asked_s: float | None = None
+    # Why its build is refused (another wire schema, `AgentBuilds`); None: compatible or not known yet.
+    incompatible: str | None = None
 
     @property
     def role(self) -> RobotRole | None:
@@ -76,6 +78,10 @@ class Fleet:
             role = self._members.get(robot_id) if self._members is not None else None
             rec = self.robots[robot_id] = RobotRecord(robot_id, configured_role=role)
         return rec
+
+    def known(self, robot_id: str, now: float) -> RobotRecord | None:
+        """The record of an admitted robot (made if new); None for one the membership refuses."""
+        return self._record(robot_id) if self._admitted(robot_id, now) else None
 
     def expire(self, now: float) -> None:
         """Drop the robots off the bus for ``forget_after_s`` (or never on it and silent that long)."""
@@ -118,8 +124,10 @@ class Fleet:
                 self._events.record(RobotFaulted(state.robot_id, state.fault), now)
 
     def active(self) -> list[RobotRecord]:
-        """Online robots in the group (not benched) that have reported a state, sorted by id."""
-        return sorted((r for r in self.robots.values() if r.online and r.state is not None and r.benched is None),
+        """Online robots in the group (not benched, not refused for their build) that have reported a
+        state, sorted by id."""
+        return sorted((r for r in self.robots.values()
+                       if r.online and r.state is not None and r.benched is None and r.incompatible is None),
                       key=lambda r: r.robot_id)
 
     def benched(self) -> list[RobotRecord]:

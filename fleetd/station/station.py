@@ -58,6 +58,7 @@ from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
 from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, ReformStalled, TurnReform, goals_text
 from fleetd.station.robot_faults import Bench
+from fleetd.station.robot_versions import AgentBuilds
 from fleetd.station.fleet import Fleet, RobotRecord
 from fleetd.station.group import Group, Slot, hold, pose_of
 from fleetd.station.leader_slam import LeaderSlam
@@ -85,9 +86,11 @@ class StationOutput:
 
 
 class Station:
-    def __init__(self, cfg: StationConfig, stopwatch: Callable[[], float] | None = None, epoch: int = 0):
+    def __init__(self, cfg: StationConfig, stopwatch: Callable[[], float] | None = None, epoch: int = 0,
+                 version: str = "unknown"):
         """``stopwatch`` (seconds, e.g. ``time.perf_counter``, passed in by the runtime) times each plan;
-        ``epoch``: this session's, chosen by the runtime at start (`Safety`)."""
+        ``epoch``: this session's, chosen by the runtime at start (`Safety`); ``version``: the
+        station's build, which the robots' builds are compared with (`AgentBuilds`)."""
         self.cfg = cfg
         self.world = cfg.map.world_map()
         self.events = EventLog()
@@ -103,6 +106,7 @@ class Station:
         self._lidar_ids = cfg.fleet.with_lidar()
         self._drone_obstacles: list[np.ndarray] = []    # the drone map's last obstacles (kept for a restart)
         self.bench = Bench(self.fleet, self.events)     # robots out for a driver fault, and the rejoin
+        self.builds = AgentBuilds(self.fleet, self.events, version)   # which version each board runs
         self.now = 0.0
 
     # ---------------------------------------------------------------- control centre

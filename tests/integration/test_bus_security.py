@@ -120,3 +120,45 @@ def test_credentials_keep_keys_private_and_refuse_a_config_mixing_plain_links(tm
         BusConfig.model_validate({**cfg.model_dump(), "connect": ("tcp/127.0.0.1:7001",)})
     with pytest.raises(ValueError, match="needs bus.tls"):
         BusConfig(access={"robots": ["r1"]})
+
+
+def test_across_machines_the_router_enforces_the_policy_on_its_clients_by_certificate_generation(tmp_path):
+    """The deployed topology (docs/deploy.md): the station a router, the robots its clients.  A
+    client's forged command never reaches another client; a certificate of a generation the
+    policy does not name (rotated, revoked) sends and hears nothing."""
+    from agents.config.bus import BusAccess, BusTls
+
+    creds = BusCredentials(tmp_path / "bus")
+    creds.create_ca()
+    for name, cn in (("station", "station@1"), ("r1", "r1@1"), ("r2", "r2@2"), ("r2-old", "r2@1")):
+        creds.add(name, common_name=cn)
+
+    def tls(name):
+        m = creds.member(name)
+        return BusTls(root_ca_certificate=str(creds.ca_certificate), certificate=str(m.certificate),
+                      private_key=str(m.private_key))
+
+    ep = f"tls/127.0.0.1:{free_port()}"
+    access = BusAccess(robots=ROBOTS, certificate_names={"station": "station@1", "r1": "r1@1", "r2": "r2@2"})
+    station = Bus(BusConfig(fleet="sec", mode="router", listen=(ep,), tls=tls("station"), access=access))
+    clients = {n: Bus(BusConfig(fleet="sec", mode="client", connect=(ep,), tls=tls(n)), router_wait_s=10)
+               for n in ("r1", "r2", "r2-old")}
+    try:
+        at_r1 = _heard(clients["r1"], KEYS.robot_cmd("r1"), SlotCommand)
+        at_station = _heard(station, KEYS.robot_state("*"), RobotState)
+        at_old = _heard(clients["r2-old"], KEYS.robot_cmd("r2"), SlotCommand)
+        wait_for(lambda: (station.publish(KEYS.robot_cmd("r1"), cmd(0)), at_r1)[1], 10, "the station's command")
+        wait_for(lambda: (clients["r2"].publish(KEYS.robot_state("r2"), state("r2")), at_station)[1], 10, "r2's state")
+        for k in range(1, 6):
+            clients["r2"].publish(KEYS.robot_cmd("r1"), cmd(100 + k))             # a robot forging a command
+            clients["r2-old"].publish(KEYS.robot_state("r2"), state("r2").model_copy(update={"stamp_s": 99.0}))
+            station.publish(KEYS.robot_cmd("r2"), cmd(k, "r2"))
+            time.sleep(0.1)
+        time.sleep(0.5)
+        assert all(m.seq < 100 for m in at_r1)
+        assert all(s.stamp_s != 99.0 for s in at_station)
+        assert at_old == []                 # the old generation hears nothing either
+    finally:
+        for b in clients.values():
+            b.close()
+        station.close()

@@ -21,6 +21,9 @@ export interface Robot {
   benched?: string | null;           // the fault that took it out of the group (null: in the group)
   rejoin_asked?: boolean;            // the operator asked it back; waiting for its driver
   driver?: string | null;            // sim, mavlink, parts
+  agent_version?: string | null;     // the fleetd version its agent runs
+  version_status?: string;           // same, differs (a warning), incompatible (refused), unknown
+  incompatible?: string | null;      // why its build is refused
   stamp_s: number | null;
   marker_id: number | null;
 }
@@ -60,6 +63,7 @@ export interface StationEvent {
 
 export interface Fleet {
   fleet: string;
+  station_version?: string;
   clock_s: number;
   coordinator_state: string;
   bounds_m: [number, number, number, number];   // the area the station plans in

@@ -1,20 +1,27 @@
 // The robots by id beside the map: role, automaton state, link and watchdog, slot error,
 // driver and battery; a robot in trouble is marked and says why.  A click finds it on the map.
-// A robot out of the group for a driver fault has a Rejoin button (POST /robots/{id}/rejoin).
+// A robot out of the group for a driver fault has a Rejoin button (POST /robots/{id}/rejoin); a
+// board that runs another version than the station is marked (docs/deploy.md).
 
 import { ApiError, send } from "../api/client";
 import type { Robot } from "../api/types";
 import { robotProblem } from "../map/layers/robots";
 import type { Store } from "../state/store";
 
-function row(r: Robot): string {
+// A board that runs another version than the station: it works (same wire schema), but say so.
+function versionNote(r: Robot, stationVersion: string | undefined): string {
+  if (r.version_status !== "differs") return "";
+  return `<div class="version">version ${r.agent_version} (station ${stationVersion ?? "?"}): deploy again</div>`;
+}
+
+function row(r: Robot, stationVersion: string | undefined): string {
   const problem = robotProblem(r);
   const err = r.slot_error_m == null ? "–" : `${r.slot_error_m.toFixed(2)} m`;
   const battery = r.battery_pct != null ? ` · ${Math.round(r.battery_pct)} %`
     : r.battery_v != null ? ` · ${r.battery_v.toFixed(1)} V` : "";
   const driver = r.driver && r.driver !== "sim" ? ` · ${r.driver}` : "";
   return `<b>${r.robot_id}</b> ${r.role ?? "?"} · ${r.automaton ?? "?"} · slot ${err}${driver}${battery}` +
-    (problem ? `<div class="why">⚠ ${problem}</div>` : "");
+    (problem ? `<div class="why">⚠ ${problem}</div>` : "") + versionNote(r, stationVersion);
 }
 
 function rejoinButton(r: Robot, canCommand: boolean, say: (text: string, bad?: boolean) => void): HTMLButtonElement {
@@ -53,7 +60,7 @@ export function mountRobotList(el: HTMLElement, store: Store, find: (id: string)
         li.onclick = () => find(r.robot_id);
         items.set(r.robot_id, li);
       }
-      const html = row(r);
+      const html = row(r, s.fleet?.station_version);
       const wantsButton = Boolean(r.benched) && r.online;
       const key = `${html}|${wantsButton}|${store.canCommand}`;
       if (li.dataset.key !== key) {

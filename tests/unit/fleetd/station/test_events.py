@@ -62,6 +62,8 @@ def test_every_kind_has_a_name_a_summary_and_plain_data():
         "watchdog_stop": ev.WatchdogStop("r1", "station_lost"),
         "watchdog_clear": ev.WatchdogClear("r1", "station_lost"),
         "robot_faulted": ev.RobotFaulted("r3", "motor controller /dev/ttyACM0: not connected"),
+        "robot_version_differs": ev.RobotVersionDiffers("r2", "0.1.0+a1", "0.1.0+b2"),
+        "robot_incompatible": ev.RobotIncompatible("r2", "0.2.0", 2, "0.1.0", 1),
         "robot_rejoined": ev.RobotRejoined("r3", "operator"),
         "rejoin_refused": ev.RejoinRefused("r3", "motor controller /dev/ttyACM0: not connected"),
         "estop": ev.EStop(True, "operator stop"),

@@ -10,6 +10,7 @@ const ROBOT_RADIUS_M = 0.3;
 
 export function robotProblem(r: Robot): string | null {
   if (!r.online) return "offline: its link to the station is lost";
+  if (r.incompatible) return `refused: it runs ${r.incompatible}; deploy a compatible version to it`;
   if (r.benched) return `out of the group: ${r.benched}` + (r.rejoin_asked ? " (asked back)" : "");
   if (r.halt && r.halt !== "none") return `holds itself: ${r.halt.replace(/_/g, " ")}`;
   return null;
