@@ -9,13 +9,12 @@ anything is copied anywhere.
 """
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from agents.config.loading import ConfigError, FrozenConfig, parse_config
+from agents.config.loading import FrozenConfig, load_config
 from agents.wire.messages import RobotRole
 
 HostName = str
@@ -155,11 +154,4 @@ class Inventory(FrozenConfig):
 
 def load_inventory(path: str | Path) -> Inventory:
     """Read and check ``path``; raises `ConfigError` naming the file and key at fault."""
-    path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    return parse_config(raw, Inventory, source=str(path))
+    return load_config(path, Inventory)

@@ -12,7 +12,9 @@ from pathlib import Path
 
 from fleetd.deploy.prepare import PLAYBOOKS
 
-OK = ("changed", "unchanged")
+# A machine's status in a run that went well ("rolled back" only where ansible-playbook succeeded:
+# a --rollback; a deploy's own roll-back after a failed health check fails the run).
+OK = ("changed", "unchanged", "rolled back")
 
 
 @dataclass

@@ -42,6 +42,20 @@ UMask=0077
 """
 
 
+def _unit_section(what: str) -> str:
+    """The header comment and the [Unit] section: after the network and the clock's sync."""
+    return f"""\
+# {what}, installed by `fleetd deploy` (docs/deploy.md): edit the inventory, not this file.
+[Unit]
+Description={what}
+Documentation=man:systemd.service(5)
+Wants=network-online.target
+After=network-online.target time-sync.target
+StartLimitIntervalSec=120
+StartLimitBurst=20
+"""
+
+
 def _watchdog(watchdog_s: float) -> str:
     return f"WatchdogSec={watchdog_s:g}s\n" if watchdog_s > 0 else ""
 
@@ -50,16 +64,7 @@ def agent_unit(robot_id: str, devices: list[str], watchdog_s: float) -> str:
     """``fleet-agent.service`` for the board of ``robot_id``; ``devices``: the only device nodes it may open."""
     device_lines = "".join(f"DeviceAllow={d} rw\n" for d in devices)
     groups = "SupplementaryGroups=dialout\n" if devices else ""
-    return f"""\
-# fleetd agent of robot {robot_id}, installed by `fleetd deploy` (docs/deploy.md): edit the inventory, not this file.
-[Unit]
-Description=fleetd agent of robot {robot_id}
-Documentation=man:systemd.service(5)
-Wants=network-online.target
-After=network-online.target time-sync.target
-StartLimitIntervalSec=120
-StartLimitBurst=20
-
+    return _unit_section(f"fleetd agent of robot {robot_id}") + f"""
 [Service]
 Type=notify
 NotifyAccess=main
@@ -82,16 +87,7 @@ WantedBy=multi-user.target
 
 def station_unit(watchdog_s: float) -> str:
     """``fleetd.service`` for the station's machine (its state in /var/lib/fleetd)."""
-    return f"""\
-# fleetd ground station, installed by `fleetd deploy` (docs/deploy.md): edit the inventory, not this file.
-[Unit]
-Description=fleetd ground station
-Documentation=man:systemd.service(5)
-Wants=network-online.target
-After=network-online.target time-sync.target
-StartLimitIntervalSec=120
-StartLimitBurst=20
-
+    return _unit_section("fleetd ground station") + f"""
 [Service]
 Type=notify
 NotifyAccess=main

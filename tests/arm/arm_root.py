@@ -3,7 +3,7 @@ agent installed into it the way the deploy installs it on a board (docs/deploy.m
 
 * `ensure_binfmt`: the kernel runs arm64 programs through ``qemu-aarch64-static`` (the
   binfmt_misc entry Debian's qemu-user-static ships, registered here when nothing did).
-* `build_rootfs`: ``debootstrap --arch=arm64`` of Debian 12 with Python and venv (about two
+* `build_rootfs`: ``debootstrap --arch=arm64`` of Debian 12 with Python and venv (about four
   minutes here); kept under ``build/arm64-rootfs`` and reused.
 * `install_agent`: the fleetd user, the aarch64 wheelhouse (built by `fleetd.deploy.build`),
   then ``fleetd-board layout / install / activate`` run inside the root, as Ansible runs them.
@@ -71,11 +71,9 @@ def build_rootfs(rootfs: Path = ROOTFS) -> Path:
     return rootfs
 
 
-def install_agent(rootfs: Path, state: Path, agent_toml: str, release_id: str = "arm") -> str:
-    """fleetd's agent in ``rootfs`` from a wheel of this checkout, as the deploy installs it; returns
-    the version.  ``agent_toml``: the release's config (its bus files under /etc/fleetd/bus)."""
-    import json
-
+def install_agent(rootfs: Path, state: Path, release_id: str = "arm") -> tuple[str, str]:
+    """fleetd's agent in ``rootfs`` from a wheel of this checkout, as the deploy installs it (the
+    user, the directories, the venv from the wheelhouse); returns (the version, the release)."""
     from fleetd.deploy.build import build_wheel, project_root, wheelhouse, wheelhouse_archive
 
     wheel = build_wheel(project_root(), state / "dist")
@@ -92,8 +90,14 @@ def install_agent(rootfs: Path, state: Path, agent_toml: str, release_id: str = 
                  f"/opt/fleetd/wheelhouse/{tar.name}", "--extra", "agent", "--python", "/usr/bin/python3", check=False)
     if out.returncode != 0:
         raise RuntimeError(f"install in the arm64 root failed: {out.stdout}{out.stderr}")
+    return wheel.version, release
+
+
+def activate(rootfs: Path, version: str, release: str, agent_toml: str) -> None:
+    """The release's config written and the release made current (``fleetd-board activate``)."""
+    import json
+
     (rootfs / "opt/fleetd/releases" / release / "agent.toml").write_text(agent_toml)
-    act = json.loads(chroot(rootfs, "/usr/bin/python3", board, "activate", release, "--version", wheel.version,
-                            "--config", "agent.toml").stdout)
-    assert act["version"] == wheel.version, act
-    return wheel.version
+    act = json.loads(chroot(rootfs, "/usr/bin/python3", "/opt/fleetd/bin/fleetd-board", "activate", release,
+                            "--version", version, "--config", "agent.toml").stdout)
+    assert act["version"] == version, act

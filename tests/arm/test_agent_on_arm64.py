@@ -71,7 +71,10 @@ def _stack(run_dir: Path):
 def test_the_agent_runs_a_mission_from_an_arm64_root(tmp_path):
     from fleetd.deploy.build import source_version
 
-    arm_root.ensure_binfmt()
+    try:
+        arm_root.ensure_binfmt()
+    except (OSError, subprocess.CalledProcessError) as exc:
+        pytest.skip(f"this machine's kernel cannot run arm64 programs through qemu (binfmt_misc: {exc})")
     t0 = time.monotonic()
     rootfs = arm_root.build_rootfs()
     print(f"\narm64 root filesystem: {time.monotonic() - t0:.0f} s (debootstrap, or kept from before)")
@@ -80,7 +83,8 @@ def test_the_agent_runs_a_mission_from_an_arm64_root(tmp_path):
     try:
         stack.write_configs()
         t0 = time.monotonic()
-        version = arm_root.install_agent(rootfs, tmp_path / "deploy", _arm_agent_config(stack, rootfs))
+        version, release = arm_root.install_agent(rootfs, tmp_path / "deploy")
+        arm_root.activate(rootfs, version, release, _arm_agent_config(stack, rootfs))
         print(f"agent {version} installed in the arm64 root: {time.monotonic() - t0:.0f} s")
         assert version == source_version(arm_root.ROOT)
         stack.start(["sim", "fleetd"])
@@ -96,7 +100,8 @@ def test_the_agent_runs_a_mission_from_an_arm64_root(tmp_path):
         machine = next(r for r in fleet["robots"] if r["robot_id"] == "r1")
         info = stack.request("GET", "/robots/r1")[1]
         assert fleet["mission"]["goals_reached"] == len(fleet["mission"]["goals"]) == 3, fleet["mission"]
-        assert machine["agent_version"] == version and machine["version_status"] == "same"
+        # the station here runs from this checkout (its installed version has no digest): "differs"
+        assert machine["agent_version"] == version and machine["version_status"] in ("same", "differs")
         print(f"r1 on arm64: {info.get('agent_version')}, mission {arm_wall:.1f} s wall, "
               f"agent CPU {arm_cpu:.2f} s = {100 * arm_cpu / arm_wall:.1f} % of a core (qemu-aarch64, pid {arch.pid})")
     finally:

@@ -224,6 +224,24 @@ def test_a_viewer_commands_nothing_and_the_page_outlives_a_fleetd_restart(stack,
                            "'application/json'}, body: '{}'}).then(r => r.status)")
     assert status == 403
 
+    # a board that runs another build (its AgentInfo, sent with r4's own certificate) is marked
+    from agents.transport.bus import Bus
+    from agents.wire.agent_info import AgentInfo
+    from agents.wire.keys import FleetKeys
+
+    other = Bus(stack.bus_for("r4", listen=f"tcp/127.0.0.1:{free_port()}"))
+    try:
+        info = AgentInfo(stamp_s=0.0, robot_id="r4", version="0.0.9+another")
+        deadline = time.monotonic() + 30
+        while page.query_selector("#robot-list li[data-robot=r4] .version") is None:
+            assert time.monotonic() < deadline, "no version warning for r4"
+            other.publish(FleetKeys(stack.fleet).robot_info("r4"), info)
+            time.sleep(0.3)
+        text = page.inner_text("#robot-list li[data-robot=r4] .version")
+        assert "0.0.9+another" in text and stack.request("GET", "/fleet")[1]["station_version"] in text
+    finally:
+        other.close()
+
     page.evaluate("window.loadedOnce = true")
     stack.kill("fleetd", signal.SIGKILL)
     killed = time.monotonic()

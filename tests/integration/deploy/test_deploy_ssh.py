@@ -172,7 +172,7 @@ def test_first_deploy_installs_every_reachable_machine_and_reports_the_unreachab
     for name, unit, identity in (("b1", "fleet-agent", "r1"), ("station", "fleetd", "station")):
         # the unit files as systemd reads them, on the machine that holds their command lines
         verify = fleet.hosts.hosts[name].run(f"systemd-analyze verify /etc/systemd/system/{unit}.service")
-        assert verify.returncode == 0, verify.stderr
+        assert verify.returncode == 0 and verify.stderr.strip() == "", verify.stderr    # not even a warning
         # the service runs as the fleetd user; the key is readable by its group only; no CA key
         user = fleet.on(name, f"ps -o user= -p $(cat /run/fleetd/{unit}.pid)")
         assert user == "fleetd"
@@ -277,7 +277,8 @@ def test_rotating_a_boards_credentials_makes_its_old_certificate_worthless(fleet
     rc, report = fleet.deploy(_inventory(fleet.hosts, BOARDS), "--rotate", "r2")
     assert rc == 0, report
     assert set(report) == {"station", "b2"}
-    assert "the bus credentials" in report["b2"]["changed"] and "the bus credentials" in report["station"]["changed"]
+    assert "the bus credentials" in report["b2"]["changed"]
+    assert "the release's config" in report["station"]["changed"]     # its policy names r2@2 now
     subject = fleet.on("b2", "openssl x509 -noout -subject -in /etc/fleetd/bus/r2.pem")
     assert "r2@2" in subject
     heard = _heard(fleet, "r2", 7, (old / "r2.pem", old / "r2.key"), "forged-after")
