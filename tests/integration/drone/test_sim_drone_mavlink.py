@@ -11,6 +11,7 @@ import pytest
 from fleetd.drone.mavlink_io import mav
 from sim_backends.config.scenario import DroneSpec
 from sim_backends.world.autopilot import Mode
+from tests.conftest import wait_for
 
 GUIDED, LOITER, RTL = int(Mode.GUIDED), int(Mode.LOITER), int(Mode.RTL)
 CUSTOM = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -113,8 +114,11 @@ def test_auto_on_the_ground_waits_for_mission_start_and_home_moves_at_arming(rea
     drone, gcs = ready_drone
     home0 = home(gcs)
     upload(gcs, drone.frame, [(0.0, 10.0, 8.0)], takeoff=8.0, end=mav.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    x0 = drone.autopilot.state.x
     drone.bystander(lambda ap, now: setattr(ap, "state", ap.state.__class__(
         ap.state.x + 3.0, ap.state.y, 0.0, yaw=ap.state.yaw)) is None)      # pushed 3 m east on the ground
+    # the push runs in the vehicle's own loop: arm only once it has (a busy machine had armed first)
+    wait_for(lambda: drone.autopilot.state.x > x0 + 2.9, 20, "the push east")
     assert gcs.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, GUIDED) == mav.MAV_RESULT_ACCEPTED
     assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
     moved = home(gcs)
