@@ -12,7 +12,7 @@ import pytest
 from agents.config.loading import ConfigError, parse_config
 from fleetd.deploy.build import project_root, source_files, source_version
 from fleetd.deploy.credentials import FleetCredentials
-from fleetd.deploy.inventory import Inventory, load_inventory
+from fleetd.deploy.inventory import load_inventory
 from fleetd.deploy.units import agent_unit, station_unit
 
 INVENTORY = '''fleet = "field"
