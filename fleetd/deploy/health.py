@@ -15,8 +15,7 @@ import threading
 import time
 
 from agents.config.bus import BusConfig
-from agents.config.loading import ConfigError, load_config
-from agents.config.loading import FrozenConfig
+from agents.config.loading import ConfigError, FrozenConfig, load_config
 from agents.transport.bus import Bus, BusOpenError
 from agents.wire.agent_info import AgentInfo
 from agents.wire.keys import FleetKeys

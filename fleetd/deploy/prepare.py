@@ -71,15 +71,15 @@ def station_config(inv: Inventory, issued: dict[str, Issued], on_machine: bool =
     return raw
 
 
-def agent_config(inv: Inventory, board: Board, issued: dict[str, Issued], on_machine: bool = True) -> dict[str, Any]:
-    """A board's agent config: its robot, driver and the bus as a client of the station's router."""
+def agent_config(inv: Inventory, board: Board, issued: dict[str, Issued], origin: dict[str, float],
+                 on_machine: bool = True) -> dict[str, Any]:
+    """A board's agent config: its robot, driver and the bus as a client of the station's router;
+    ``origin``: the station's map.origin, unless the board's config names its own."""
     st = inv.station
     raw = deep_merge(deep_merge({"role": board.role.value, "clock": inv.clock}, inv.agent), board.config)
     raw["robot_id"] = board.robot_id
     raw["driver"] = board.driver
-    if "origin" not in raw:
-        origin = StationConfig.model_validate(station_config(inv, issued, on_machine=False)).map.origin
-        raw["origin"] = origin.model_dump()
+    raw.setdefault("origin", origin)
     raw["bus"] = {"mode": "client", "connect": [f"tls/{st.bus_address}:{st.bus_port}"], "fleet": inv.fleet,
                   "tls": _tls(issued[board.robot_id], on_machine)}
     return raw
@@ -120,16 +120,18 @@ def prepare(inv: Inventory, state: Path, source: Path | None = None, wheel_file:
     hosts: dict[str, dict[str, dict[str, Any]]] = {"station": {}, "boards": {}}
 
     st = inv.station
-    parse_config(station_config(inv, issued, on_machine=False), StationConfig, source=f"{source_name} [station]")
+    station = parse_config(station_config(inv, issued, on_machine=False), StationConfig,
+                           source=f"{source_name} [station]")
+    origin = station.map.origin.model_dump()
     text = tomli_w.dumps(station_config(inv, issued))
     hosts["station"][st.name] = _host(inv, st, state, wheel, "station", issued[STATION], "fleetd", "station.toml",
                                       text, station_unit(inv.deploy.watchdog_s))
     for b in inv.boards:
         if b.name in skipped:
             continue
-        parse_config(agent_config(inv, b, issued, on_machine=False), AgentConfig,
+        parse_config(agent_config(inv, b, issued, origin, on_machine=False), AgentConfig,
                      source=f"{source_name} [[boards]] {b.name}")
-        text = tomli_w.dumps(agent_config(inv, b, issued))
+        text = tomli_w.dumps(agent_config(inv, b, issued, origin))
         host = _host(inv, b, state, wheel, "agent", issued[b.robot_id], "fleet-agent", "agent.toml", text,
                      agent_unit(b.robot_id, b.device_nodes(), inv.deploy.watchdog_s))
         host["fleetd_robot_id"] = b.robot_id
