@@ -38,6 +38,19 @@ def load_config(path: str | Path, model: type[T], overrides: dict[str, Any] | No
     return parse_config(raw, model, source=str(path))
 
 
+def set_dotted(raw: dict[str, Any], overrides: dict[str, Any], source: str = "<config>") -> dict[str, Any]:
+    """``raw`` with dotted keys set (``{"mapping.tie.enabled": False}``), tables made as needed."""
+    for key, value in overrides.items():
+        *path, last = key.split(".")
+        node = raw
+        for part in path:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"{source}: {key}: {part} is not a table")
+        node[last] = value
+    return raw
+
+
 def parse_config(raw: dict[str, Any], model: type[T], source: str = "<config>") -> T:
     try:
         return model.model_validate(raw)

@@ -360,6 +360,29 @@ class FleetConfig(FrozenConfig):
         return frozenset(r.id for r in self.robots if r.lidar)
 
 
+class RecordingConfig(FrozenConfig):
+    """``[recording]``: every mission in an MCAP file (docs/recording.md).
+
+    Files go to ``dir`` (default ``<data_dir>/recordings``), one per mission: a file opens at
+    start-up and each time a mission ends, so the station's whole life is on disk, in order."""
+
+    enabled: bool = True
+    dir: str | None = None
+    # A chunk is written at the latest this often (s): what a SIGKILL can lose.
+    flush_s: float = Field(default=1.0, gt=0, le=60)
+    # Bounded rates of the heavy channels (Hz; 0: none recorded).
+    camera_hz: float = Field(default=0.5, ge=0, le=30)
+    mosaic_hz: float = Field(default=0.1, ge=0, le=5)
+    pose_hz: float = Field(default=10.0, gt=0, le=100)     # the Foxglove view's robot poses
+    # Messages waiting to be written; beyond this the newest are dropped and counted.
+    queue: int = Field(default=20000, ge=100)
+    # An idle station (no mission under way) starts a new file after this long (s).
+    rotate_idle_s: float = Field(default=3600.0, gt=0)
+
+    def path(self, data_dir: Path) -> Path:
+        return Path(self.dir).expanduser() if self.dir else data_dir / "recordings"
+
+
 class StationConfig(FrozenConfig):
     station_id: str = "station"
     # Where the station keeps what must outlive it (the API's users); "~" is expanded.
@@ -378,6 +401,7 @@ class StationConfig(FrozenConfig):
     # The leader's lidar SLAM (S4) on the station: docs/slam.md.
     slam: config_model(LeaderSlamParams) = config_model(LeaderSlamParams)()
     fleet: FleetConfig = FleetConfig()
+    recording: RecordingConfig = RecordingConfig()
 
     def data_path(self) -> Path:
         return Path(self.data_dir).expanduser()

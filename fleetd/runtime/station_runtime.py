@@ -24,7 +24,7 @@ from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotStat
 from fleetd.config import StationConfig
 from fleetd.runtime.mission_store import MissionStore
 from fleetd.station import Station
-from fleetd.station.events import CollisionReported, DroneModeChanged, DroneTelemetryProblem
+from fleetd.station.events import DroneModeChanged, DroneTelemetryProblem
 
 log = logging.getLogger(__name__)
 
@@ -159,7 +159,7 @@ class StationRuntime:
             self.bus.drops.count(key, "wrong_robot", f"robot_id {msg.robot_id!r} does not match its key")
             return
         with self.lock:
-            self.station.builds.on_info(msg, self.now())
+            self.station.on_agent_info(msg, self.now())
 
     def _on_scan(self, key: str, msg: LidarScan) -> None:
         if self._stop.is_set():          # closing: the bus goes next, and the scan's SLAM fix with it
@@ -173,7 +173,7 @@ class StationRuntime:
 
     def _on_collision(self, _key: str, ev: CollisionEvent) -> None:
         with self.lock:
-            self.station.events.record(CollisionReported(ev.a, ev.b, ev.what), self.now())
+            self.station.on_collision(ev.a, ev.b, ev.what, self.now())
 
     def _on_presence(self, key: str, alive: bool) -> None:
         with self.lock:

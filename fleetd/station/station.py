@@ -37,6 +37,7 @@ from typing import Callable
 import numpy as np
 
 from agents.geometry import Pose
+from agents.wire.agent_info import AgentInfo
 from agents.wire.messages import (
     CameraFix,
     GroupCommand,
@@ -56,7 +57,7 @@ from fleetd.mapping.map_tie import TieOutcome
 from fleetd.mapping.world_map import GoalRejected
 from fleetd.slam.graph_slam import MapSnapshot
 from fleetd.station.coordination import CommandRefused, Coordination
-from fleetd.station.events import EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, ReformStalled, TurnReform, goals_text
+from fleetd.station.events import CollisionReported, EventLog, GoalRefused, GroupHeld, LeaderHandedOver, LeaderLost, MapTied, MissionRestored, MapTieRefused, MapUpdated, OperatorCommand, ReformStalled, TurnReform, goals_text
 from fleetd.station.robot_faults import Bench
 from fleetd.station.robot_versions import AgentBuilds
 from fleetd.station.fleet import Fleet, RobotRecord
@@ -232,6 +233,14 @@ class Station:
 
     def on_presence(self, robot_id: str, online: bool, now: float) -> None:
         self.fleet.on_presence(robot_id, online, now)
+
+    def on_agent_info(self, info: AgentInfo, now: float) -> None:
+        """An agent's build (`AgentBuilds`: another version warns, another wire schema is refused)."""
+        self.builds.on_info(info, now)
+
+    def on_collision(self, a: str, b: str, what: str, now: float) -> None:
+        """A contact the simulator reported (robots ``a`` and ``b``, or a robot and an obstacle): logged."""
+        self.events.record(CollisionReported(a, b, what), now)
 
     def on_scan(self, scan: LidarScan, now: float) -> SlamFix | None:
         """The leader's lidar: the SLAM (S4) corrects the pose it was taken at, and returns that are not

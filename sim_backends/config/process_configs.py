@@ -10,7 +10,7 @@ from pathlib import Path
 
 from agents.config.bus import BusConfig
 from agents.config import AgentConfig, ControlConfig, InitialPose, LimitsConfig, WatchdogConfig
-from agents.config.loading import ConfigError, parse_config
+from agents.config.loading import parse_config, set_dotted
 from fleetd.config import CameraConfig, StationConfig
 from sim_backends.config.scenario import RobotSpec, Scenario
 
@@ -60,14 +60,7 @@ def station_config_for(scenario: Scenario, bus: BusConfig | None = None, clock: 
         cam = scenario.drone.camera
         jitter_m = cam.jitter_rad * 30.0
         raw["mapping"] = {"pose_std_m": max(jitter_m, 0.05), "yaw_std_deg": 0.3, "attitude_std_rad": cam.jitter_rad}
-    for key, value in (overrides or {}).items():
-        *path, last = key.split(".")
-        node = raw
-        for part in path:
-            node = node.setdefault(part, {})
-            if not isinstance(node, dict):
-                raise ConfigError(f"scenario {scenario.scenario.name}: station override {key}: {part} is not a table")
-        node[last] = value
+    set_dotted(raw, overrides or {}, source=f"scenario {scenario.scenario.name}: station override")
     return parse_config(raw, StationConfig, source=f"scenario {scenario.scenario.name}")
 
 

@@ -10,15 +10,18 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from agents.agent import Agent
-from agents.wire.messages import RobotRole
+from agents.runtime.build_info import installed_version
+from agents.wire.keys import FleetKeys
+from agents.wire.messages import CollisionEvent, RobotRole
 from fleetd.coordinator import CoordinatorState
 from fleetd.mapping.occupancy import OCCUPIED, UNKNOWN, rasterise
 from fleetd.station import Station
-from fleetd.station.events import CollisionReported, CoordinatorTransition
+from fleetd.station.events import CoordinatorTransition
 from sim_backends.config.process_configs import agent_config_for, station_config_for
 from sim_backends.adapters.inprocess_driver import InProcessDriver
 from sim_backends.world.metrics import FormationErrorStats, occupancy_iou, outline, time_in_states
@@ -73,21 +76,34 @@ class MissionMetrics:
 class InProcessRuntime:
     def __init__(self, scenario: Scenario, seed: int | None = None, agent_hz: float = 25.0, station_hz: float = 20.0,
                  with_drone: bool = True, estimator: str | None = None, camera_fixes: bool = True,
-                 station_overrides: dict[str, object] | None = None):
+                 station_overrides: dict[str, object] | None = None, record: str | Path | None = None):
         """``estimator`` overrides every agent's (``fusion.estimator``); ``camera_fixes`` False keeps
         the drone's sightings from the agents (the map is still built); ``station_overrides`` set
-        dotted keys of the station's config (`station_config_for`)."""
+        dotted keys of the station's config (`station_config_for`); ``record``: an MCAP file to
+        record the run in, as fleetd records its missions (`fleetd.recording`, on the simulated clock)."""
         self.scenario = scenario
         self.seed = scenario.scenario.seed if seed is None else seed
         self.world = SimWorld(scenario, np.random.default_rng(self.seed))
         cfg = station_config_for(scenario, clock="sim", overrides=station_overrides)
         # the session's epoch (agents refuse other sessions' commands), from the seed: a run repeats
-        self.station = Station(cfg, stopwatch=time.perf_counter, epoch=self.seed % 2 ** 62)
+        epoch = self.seed % 2 ** 62
+        self.recorder = None
+        if record is None:
+            self.station = Station(cfg, stopwatch=time.perf_counter, epoch=epoch)
+        else:
+            from fleetd.recording.station_recorder import StationRecorder
+            from fleetd.station.input_tape import TapedStation
+
+            self.recorder = StationRecorder(cfg, epoch, installed_version(), "inprocess", Path(record),
+                                            {"scenario": scenario.scenario.name, "seed": str(self.seed)})
+            self.station = TapedStation(cfg, self.recorder.tape, stopwatch=time.perf_counter, epoch=epoch,
+                                        version=installed_version())
+        self.keys = FleetKeys(cfg.bus.fleet)
         self.drone = None
         if scenario.drone is not None and with_drone:
             from sim_backends.runtime.inprocess_drone import InProcessDrone
 
-            self.drone = InProcessDrone(scenario, cfg, np.random.default_rng(self.seed + 1))
+            self.drone = InProcessDrone(scenario, cfg, np.random.default_rng(self.seed + 1), self.recorder)
         self.agents: dict[str, Agent] = {}
         self.drivers: dict[str, InProcessDriver] = {}
         self.camera_fixes = camera_fixes
@@ -116,12 +132,17 @@ class InProcessRuntime:
         self._tick += 1
         out = self.world.step(self.dt)
         now = self.world.t
+        rec = self.recorder
         for ev in out.collisions:          # as the station records them from the bus
-            self.station.events.record(CollisionReported(ev.a, ev.b, ev.what), now)
+            if rec is not None:
+                rec.bus_message(self.keys.sim_collision, CollisionEvent(stamp_s=now, a=ev.a, b=ev.b, what=ev.what), now)
+            self.station.on_collision(ev.a, ev.b, ev.what, now)
         for rid, sensor, msg in out.sensors:
             self.drivers[rid].deliver(sensor, msg)
         if self.drone is not None and self.station.coordinator.state is not CoordinatorState.INITIAL:
             for fix in self.drone.step(now, self.world, self.station):
+                if rec is not None:
+                    rec.bus_message(self.keys.robot_camera_fix(fix.robot_id), fix, now)
                 if self.camera_fixes:
                     self.agents[fix.robot_id].on_camera_fix(fix)
         if self._tick % self._agent_every == 0:
@@ -129,11 +150,17 @@ class InProcessRuntime:
             for rid, agent in self.agents.items():
                 result = agent.step(now, self.drivers[rid].read())
                 self.drivers[rid].set_velocity(result.velocity)
+                if rec is not None:
+                    rec.bus_message(self.keys.robot_state(rid), result.state, now)
                 self.station.on_robot_state(result.state, now)
                 states.append(result.state)
                 if result.scan_to_forward is not None:
+                    if rec is not None:
+                        rec.bus_message(self.keys.robot_scan(rid), result.scan_to_forward, now)
                     fix = self.station.on_scan(result.scan_to_forward, now)
                     if fix is not None:
+                        if rec is not None:
+                            rec.bus_message(self.keys.robot_slam_fix(fix.robot_id), fix, now)
                         self.agents[fix.robot_id].on_slam_fix(fix)
             for agent in self.agents.values():
                 if agent.listens_to_peers:
@@ -141,6 +168,8 @@ class InProcessRuntime:
                         agent.on_peer_state(state, now)
         if self._tick % self._station_every == 0:
             st = self.station.step(now)
+            if rec is not None:
+                self._record_step(st, now)
             for cmd in st.commands:
                 self.agents[cmd.robot_id].on_command(cmd, now)
             for agent in self.agents.values():
@@ -160,6 +189,23 @@ class InProcessRuntime:
                     anchor, length = self._formed_at
                     self.formation.formed(truth, self._leader, anchor.yaw, length)
                 self.formation.add(truth, self._leader, self.station.follower_offsets())
+
+    def _record_step(self, st, now: float) -> None:
+        """What the station sent, as on the bus, and its decisions and picture (`StationRecorder`)."""
+        rec = self.recorder
+        for cmd in st.commands:
+            rec.bus_message(self.keys.robot_cmd(cmd.robot_id), cmd, now)
+        if st.heartbeat is not None:
+            rec.bus_message(self.keys.station_heartbeat, st.heartbeat, now)
+        if st.group is not None:
+            rec.bus_message(self.keys.group_cmd, st.group, now)
+        if rec.due("truth", now):
+            rec.bus_message(self.keys.sim_truth, self.world.truth(), now)
+        drone = None
+        if self.drone is not None:
+            s = self.drone.autopilot.state
+            drone = (s.x, s.y, s.z, s.yaw)
+        rec.after_step(self.station, now, drone_pose=drone)
 
     def _localisation_error(self) -> None:
         """Each agent's estimate against the truth, summed for the RMS figures."""
@@ -190,6 +236,8 @@ class InProcessRuntime:
             if started and state is CoordinatorState.INITIAL or until is not None and until(self):
                 break
         wall = time.perf_counter() - wall0
+        if self.recorder is not None:
+            self.recorder.close()
         mission = self.station.mission
         done = mission.remaining == 0 and self.station.coordinator.state is CoordinatorState.INITIAL
         collisions = self.world.collision_count

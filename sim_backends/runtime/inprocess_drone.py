@@ -19,6 +19,7 @@ import logging
 import cv2
 import numpy as np
 
+from agents.wire.frame import pack_frame
 from agents.wire.messages import CameraFix
 from fleetd.config import StationConfig
 from fleetd.drone_guidance.escort import EscortParams, escort_target, hold_altitude
@@ -47,7 +48,9 @@ class _NoSource:
 
 
 class InProcessDrone:
-    def __init__(self, scenario: Scenario, cfg: StationConfig, rng: np.random.Generator):
+    def __init__(self, scenario: Scenario, cfg: StationConfig, rng: np.random.Generator, recorder=None):
+        """``recorder``: a `StationRecorder` its frames and map layers go to, as fleetd's do."""
+        self.recorder = recorder
         spec = scenario.drone
         self.autopilot = Autopilot(spec)
         self.camera = CameraFeed(scenario, rng, np.random.default_rng(scenario.scenario.seed))
@@ -108,6 +111,9 @@ class InProcessDrone:
         obstacles = [(name, poly.array) for name, poly in world.obstacles_from_air()]
         robots = [(rid, r.state.x, r.state.y, r.state.yaw) for rid, r in world.robots.items()]
         header, jpeg = self.camera.frame(now, self.autopilot.state, obstacles, robots)
+        if self.recorder is not None:
+            self.recorder.camera_frame(self.recorder.keys.drone_frame(header.drone_id),
+                                       lambda: pack_frame(header, jpeg), now)
         image = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
         frame = Frame(header.stamp_s, image, header.x_m, header.y_m, header.z_m, header.yaw_rad, header.roll_rad,
                       header.pitch_rad, header.seq, self.model, header.drone_id)
@@ -116,6 +122,8 @@ class InProcessDrone:
         self.frames += 1
         if self.map.version != self._version and self.map.layers is not None:
             self._version = self.map.version
+            if self.recorder is not None:
+                self.recorder.map_layers(self.map.layers, now)
             station.on_map_layers(list(self.map.layers.obstacles_m), self.map.version, self.map.frames_used, now)
             outcome = self.map.tie_to_slam(self.map.layers, station.slam_map)
             if outcome is not None:
