@@ -16,7 +16,8 @@ from fastapi.responses import JSONResponse, Response
 from fastapi_offline import FastAPIOffline
 
 from fleetd import dashboard
-from fleetd.api import camera_routes, drone_routes, formation_routes, map_routes, session_routes
+from fleetd.api import camera_routes, drone_routes, formation_routes, map_routes, recording_routes, session_routes
+from fleetd.api.audit import AuditTrail
 from fleetd.api.fleet_frames import FleetFrames
 from fleetd.api.guard import ApiGuard
 from fleetd.api.schemas import ErrorOut, Point, EventsOut, FleetOut, GoalsOut, GoalsRequest, MissionOut, PlanOut, RobotOut
@@ -185,8 +186,10 @@ def create_app(rt: StationRuntime) -> FastAPI:
     map_routes.install(api, rt)
     camera_routes.install(api, rt)
     formation_routes.install(api, rt)
+    recording_routes.install(api, rt)
     session_routes.install(api, rt, users, sessions)
     app.include_router(api)
     dashboard.install(app)           # the operator's dashboard at /, after every API route
     app.add_middleware(ApiGuard, hosts=cfg.hosts(), users=users, sessions=sessions)
+    app.add_middleware(AuditTrail, rt=rt)      # outside the guard: refused commands are kept too
     return app

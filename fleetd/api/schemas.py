@@ -198,6 +198,28 @@ class SurveyOut(BaseModel):
     drone: DroneOut
 
 
+class RecorderOut(BaseModel):
+    """The mission recorder (docs/recording.md): whether it writes, where, and what went wrong."""
+
+    enabled: bool
+    ok: bool = Field(default=True, description="false: nothing is being written now (see error)")
+    path: str | None = Field(default=None, description="the file being written")
+    error: str | None = Field(default=None, description="why not: a directory that cannot be written, a full disk")
+    files: int = 0
+    messages: int = Field(default=0, description="written this session")
+    bytes: int = 0
+    dropped: int = Field(default=0, description="messages not written (the writer fell behind, or no file)")
+    session: str | None = None
+
+
+class RecordingOut(BaseModel):
+    id: str = Field(description="the file's name: GET /api/v1/recordings/{id} downloads it")
+    size_bytes: int
+    modified_s: float = Field(description="when last written, UTC epoch s")
+    finished: bool = Field(description="closed properly; false: being written, or left by a killed fleetd")
+    recording: bool = Field(description="the file fleetd is writing now")
+
+
 class FleetOut(BaseModel):
     fleet: str
     station_id: str
@@ -214,6 +236,7 @@ class FleetOut(BaseModel):
     bus_dropped: dict[str, int]
     mission: MissionOut
     drone: DroneOut | None = None
+    recorder: RecorderOut = RecorderOut(enabled=False)
 
 
 class StreamOut(FleetOut):

@@ -13,6 +13,7 @@ from fleetd.api.schemas import (
     HomeOut,
     EventOut,
     EventsOut,
+    RecorderOut,
     FleetOut,
     MissionOut,
     PlanOut,
@@ -165,4 +166,5 @@ def fleet_view(rt: StationRuntime) -> FleetOut:
         station_version=st.builds.version, wire_schema=SCHEMA_VERSION,
         coordinator_state=st.coordinator.state.value, simulator_online=rt.sim_online, bounds_m=st.cfg.map.bounds_m,
         robots_online=sum(r.online for r in robots), robots=robots, collisions=st.events.counts["collision"],
-        bus_dropped=rt.bus.drops.by_reason(), mission=mission_view(rt), drone=drone_view(rt))
+        bus_dropped=rt.bus.drops.by_reason(), mission=mission_view(rt), drone=drone_view(rt),
+        recorder=RecorderOut(**rt.recorder.status()) if rt.recorder is not None else RecorderOut(enabled=False))

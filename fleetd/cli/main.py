@@ -37,6 +37,14 @@ def main(argv: list[str] | None = None) -> int:
         from fleetd.cli.deploy import main as deploy_main
 
         return deploy_main(argv[1:])
+    if argv[:1] == ["record"]:
+        from fleetd.cli.record import main as record_main
+
+        return record_main(argv[1:])
+    if argv[:1] == ["replay"]:
+        from fleetd.cli.replay import main as replay_main
+
+        return replay_main(argv[1:])
     if argv[:1] == ["plan"]:
         from fleetd.cli.plan import main as plan_main
 
@@ -44,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="fleetd", description="Run the fleetd ground station "
                                                             "(`fleetd map --help`: tools for recorded flights; "
                                                             "`fleetd plan --help`: planning tools; "
+                                                            "`fleetd record --help`: recordings; "
+                                                            "`fleetd replay --help`: a recording into a fresh station; "
                                                             "`fleetd bus-credentials --help`: the bus's certificates; "
                                                             "`fleetd deploy --help`: onto the fleet's machines; "
                                                             "`fleetd users --help`: the API's users; "
@@ -51,6 +61,9 @@ def main(argv: list[str] | None = None) -> int:
                                                             "`fleetd slam --help`: lidar SLAM on logs).")
     ap.add_argument("--config", help="station config TOML (see docs/config.md); defaults apply without it")
     ap.add_argument("--port", type=int, help="API port (overrides api.port)")
+    ap.add_argument("--record", nargs="?", const="", metavar="DIR",
+                    help="record every mission (MCAP, docs/recording.md) even if the config turns it off; "
+                         "in DIR if given (default: recording.dir, or <data_dir>/recordings)")
     ap.add_argument("--log-level", default="INFO")
     args = ap.parse_args(argv)
     logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
@@ -61,6 +74,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.port is not None:
         cfg = cfg.model_copy(update={"api": cfg.api.model_copy(update={"port": args.port})})
+    if args.record is not None:
+        rec = {"enabled": True, **({"dir": args.record} if args.record else {})}
+        cfg = cfg.model_copy(update={"recording": cfg.recording.model_copy(update=rec)})
 
     if cfg.api.auth.enabled:
         _first_operator(cfg)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 import struct
 from collections import Counter
@@ -120,6 +121,17 @@ def decode(rec: Recording, ch: Channel, data: bytes) -> dict:
     raise ValueError(f"{ch.topic}: message encoding {ch.message_encoding!r} is not one this build reads")
 
 
+def _finite(obj):
+    """NaN and infinities (a beam with no return) as null: strict JSON."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    return obj
+
+
 def _flat(d: dict, prefix: str = "") -> dict:
     out: dict = {}
     for k, v in d.items():
@@ -137,14 +149,15 @@ def export(path: Path | str, topics: list[str], fmt: str, out: IO[str]) -> int:
     """Write the messages of ``topics`` (all when empty) as JSON lines or CSV; returns how many.
 
     Each row starts with ``log_time_s`` and ``topic``; CSV flattens nested fields with dots
-    and writes lists as JSON, its columns those of the first message (others are left out)."""
+    and writes lists as JSON, its columns those of the first message (others are left out).  NaN and
+    infinities (a lidar beam with no return) are written as null / empty."""
     if fmt not in ("jsonl", "csv"):
         raise ValueError(f"--format {fmt!r}: one of jsonl, csv")
     rec, messages = read(path, topics or None)
     writer = None
     n = 0
     for ch, m in messages:
-        row = {"log_time_s": m.log_time / 1e9, "topic": ch.topic, **decode(rec, ch, m.data)}
+        row = _finite({"log_time_s": m.log_time / 1e9, "topic": ch.topic, **decode(rec, ch, m.data)})
         if fmt == "jsonl":
             out.write(json.dumps(row, separators=(",", ":")) + "\n")
         else:

@@ -37,9 +37,20 @@ class StationRuntime:
         self.bus = bus or Bus(cfg.bus)
         self.keys = FleetKeys(cfg.bus.fleet)
         # a new session's epoch: agents follow it from the heartbeat and refuse other sessions' commands
-        self.station = Station(cfg, stopwatch=time.perf_counter, epoch=secrets.randbits(62), version=installed_version())
+        epoch, version = secrets.randbits(62), installed_version()
         self.lock = threading.RLock()
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
+        self.recorder = None
+        if cfg.recording.enabled:
+            from fleetd.recording.station_recorder import StationRecorder
+            from fleetd.station.input_tape import TapedStation
+
+            self.recorder = StationRecorder(cfg, epoch, version, "bus")
+            self.station = TapedStation(cfg, self.recorder.tape, stopwatch=time.perf_counter, epoch=epoch,
+                                        version=version)
+            self._tap_bus()
+        else:
+            self.station = Station(cfg, stopwatch=time.perf_counter, epoch=epoch, version=version)
         self.scans: Counter[str] = Counter()
         self.sim_online = False
         self._stop = threading.Event()
@@ -75,9 +86,23 @@ class StationRuntime:
             self.map = MapService(cfg, self._frame_source(cfg), self._on_placement, self._robot_positions,
                                   self._on_map_layers, self.store)
 
+    def _tap_bus(self) -> None:
+        """Every recorded bus message, received or sent (Zenoh hands a session its own puts too), as
+        its bytes; drone frames at the recording's camera rate."""
+        from fleetd.recording.bus_topics import subscriptions
+
+        rec, frames = self.recorder, self.keys.drone_frame("*")
+        for key in subscriptions(self.keys):
+            if key == frames:
+                self.bus.subscribe_raw(key, lambda k, payload: rec.camera_frame(k, payload, self.now()))
+            else:
+                self.bus.subscribe_raw(key, lambda k, payload: rec.bus_bytes(k, payload, self.now()))
+
     def _on_map_layers(self, layers) -> None:
         """The drone map's obstacles go into the planning layer (routes through them are re-planned);
         when due, the map is tied to the leader's SLAM map (S5), off the station's lock."""
+        if self.recorder is not None:
+            self.recorder.map_layers(layers, self.now())
         with self.lock:
             self.station.on_map_layers(list(layers.obstacles_m), self.map.version, self.map.frames_used, self.now())
         outcome = self.map.tie_to_slam(layers, self._slam_map)
@@ -131,7 +156,13 @@ class StationRuntime:
                                            gcs_heartbeat_hz=d.gcs_heartbeat_hz, signing_key=key, streams=d.streams,
                                            stale_after_s=d.stale_after_s)
         cam = CameraModel(d.camera.width_px, d.camera.height_px, d.camera.fx_px, d.camera.fy_px)
-        self.drone = DroneSupervisor(self.drone_link, cam, self._group_for_escort, EscortParams(**d.escort.model_dump()),
+        link = self.drone_link
+        if self.recorder is not None:
+            from fleetd.recording.drone_commands import RecordedDroneLink
+
+            rec = self.recorder
+            link = RecordedDroneLink(link, lambda name, args, error: rec.drone_command(self.now(), name, args, error))
+        self.drone = DroneSupervisor(link, cam, self._group_for_escort, EscortParams(**d.escort.model_dump()),
                                      setpoint_hz=d.setpoint_hz, takeoff_alt_m=d.takeoff_alt_m,
                                      limits=TakeoffLimits(d.ready_timeout_s, d.climb_timeout_s, d.airborne_alt_m),
                                      home_m=d.home_m)
@@ -176,6 +207,8 @@ class StationRuntime:
             self.station.on_collision(ev.a, ev.b, ev.what, self.now())
 
     def _on_presence(self, key: str, alive: bool) -> None:
+        if self.recorder is not None:
+            self.recorder.presence(key, alive, self.now())
         with self.lock:
             if key == self.keys.alive_sim:
                 self.sim_online = alive
@@ -221,6 +254,8 @@ class StationRuntime:
                 self._note_drone(now)
             out = self.station.step(now)
             self.ticks += 1
+            if self.recorder is not None:
+                self.recorder.after_step(self.station, now, self.drone_link.telemetry() if self.drone_link else None)
             new = self.station.events.after(self._events_logged)
             if new:
                 self._events_logged = new[-1].seq
@@ -278,6 +313,8 @@ class StationRuntime:
             self._thread.join(timeout=2.0)
         self._saved_at = -float("inf")
         self._persist()
+        if self.recorder is not None:
+            self.recorder.close()
         self.store.close()
         self.bus.close()
         self.notifier.close()

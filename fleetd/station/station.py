@@ -39,17 +39,8 @@ import numpy as np
 from agents.geometry import Pose
 from agents.wire.agent_info import AgentInfo
 from agents.wire.messages import (
-    CameraFix,
-    GroupCommand,
-    RejoinRequest,
-    HaltReason,
-    LidarScan,
-    RobotAutomatonState,
-    RobotRole,
-    RobotState,
-    SlamFix,
-    SlotCommand,
-    StationHeartbeat,
+    CameraFix, GroupCommand, RejoinRequest, HaltReason, LidarScan, RobotAutomatonState, RobotRole, RobotState,
+    SlamFix, SlotCommand, StationHeartbeat,
 )
 from fleetd.config import StationConfig
 from fleetd.coordinator import CoordinatorInput, CoordinatorState

@@ -36,6 +36,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.station_set and not args.headless:
         print("fleet-sim run: --station-set is for --headless runs", file=sys.stderr)
         return 2
+    if args.record and not args.headless:
+        print("fleet-sim run: --record is for --headless runs (fleetd records the distributed run's missions "
+              "in its data directory: docs/recording.md)", file=sys.stderr)
+        return 2
     if args.headless:
         from sim_backends.runtime.inprocess import InProcessRuntime
 
@@ -50,7 +54,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             except json.JSONDecodeError:
                 overrides[key] = value          # a bare word is a string
         try:
-            runtime = InProcessRuntime(scenario, seed=args.seed, station_overrides=overrides)
+            runtime = InProcessRuntime(scenario, seed=args.seed, station_overrides=overrides, record=args.record)
         except ConfigError as exc:
             print(f"fleet-sim run: {exc}", file=sys.stderr)
             return 2
@@ -205,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--station-set", action="append", default=[], metavar="KEY=VALUE",
                      help="set a station config key for a --headless run, dotted, the value JSON or a word "
                           "(e.g. mapping.tie.enabled=false); repeatable")
+    run.add_argument("--record", metavar="FILE", help="record the --headless run in this MCAP file "
+                                                      "(`fleetd replay FILE` replays it: docs/recording.md)")
     run.add_argument("--time-limit", type=float, help="override the scenario's time limit (simulated s)")
     run.add_argument("--speed", type=float, help="speed factor of the distributed run (default: the scenario's)")
     run.add_argument("--port", type=int, default=8080, help="fleetd API port of the distributed run")

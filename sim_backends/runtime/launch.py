@@ -36,7 +36,9 @@ def _dump(model) -> dict:
 class Stack:
     def __init__(self, scenario_path: str | Path, run_dir: str | Path, base_port: int = 17450, api_port: int = 8080,
                  speed_factor: float | None = None, fleet: str = "sim", log_level: str = "INFO",
-                 with_drone: bool = True, secure: bool = True):
+                 with_drone: bool = True, secure: bool = True, station_overrides: dict | None = None):
+        """``station_overrides``: dotted keys of fleetd's config set on top (`station_config_for`)."""
+        self.station_overrides = dict(station_overrides or {})
         self.scenario_path = Path(scenario_path)
         self.scenario: Scenario = load_scenario(scenario_path)
         self.run_dir = Path(run_dir)
@@ -116,7 +118,8 @@ class Stack:
         drone_url = f"udpin:127.0.0.1:{self.drone_port}" if self.drone_port else None
         st = station_config_for(self.scenario, self.bus_for("fleetd"), clock="sim", api_port=self.api_port,
                                 drone_url=drone_url, speed_factor=self.speed, data_dir=str(self.run_dir / "data"),
-                                drone_signing_key=str(self.mavlink_key) if self.drone_port else None)
+                                drone_signing_key=str(self.mavlink_key) if self.drone_port else None,
+                                overrides=self.station_overrides)
         (self.run_dir / "fleetd.toml").write_text(tomli_w.dumps(_dump(st)))
         (self.run_dir / "sim-bus.toml").write_text(tomli_w.dumps({"bus": _dump(self.bus_for("sim"))}))
         for robot in self.scenario.robots:
