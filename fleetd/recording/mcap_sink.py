@@ -28,6 +28,7 @@ from mcap.writer import CompressionType, Writer
 log = logging.getLogger(__name__)
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 Payload = bytes | Callable[[], bytes]
+ROTATE = object()          # in the queue: the file ends here
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,6 @@ class McapSink:
         self._file: _File | None = None
         self._file_seq = 0
         self._next_label: str | None = None
-        self._rotate = False
         self._retry_at = 0.0
         self._closed_bytes = 0
         self.status = SinkStatus()
@@ -127,12 +127,13 @@ class McapSink:
         self._queue.append((topic, log_ns, log_ns if publish_ns is None else publish_ns, sequence, payload))
 
     def rotate(self, label: str | None = None) -> None:
-        """Close the file now; the next message opens another (``label`` goes in its name).  A sink
-        on one ``path`` does not rotate."""
+        """Close the file after what was handed over so far; what comes next goes to another
+        (``label`` in its name).  The cut is at this point of the queue: handed over from one
+        thread (the station's, under its lock), the tape and the decisions end exactly here.  A
+        sink on one ``path`` does not rotate."""
         if self.fixed_path is not None:
             return
-        self._next_label = label
-        self._rotate = True
+        self._queue.append((ROTATE, 0, 0, 0, label))
         self._wake.set()
 
     def close(self) -> None:
@@ -150,9 +151,8 @@ class McapSink:
             self._wake.clear()
             self._drain()
             now = time.monotonic()
-            if self._file is not None and (self._rotate or stopping):
+            if self._file is not None and stopping:
                 self._finish()
-            self._rotate = False
             if self._file is not None and now - last_flush >= self.flush_s:
                 self._flush()
                 last_flush = now
@@ -162,6 +162,11 @@ class McapSink:
     def _drain(self) -> None:
         while self._queue:
             topic, log_ns, pub_ns, seq, payload = self._queue.popleft()
+            if topic is ROTATE:
+                if self._file is not None:
+                    self._finish()
+                self._next_label = payload
+                continue
             f = self._open()
             if f is None:
                 self.status.dropped += 1

@@ -133,7 +133,9 @@ def run(tape: Tape, cfg: StationConfig, warmup: list[Tape] = ()) -> Run:
     t0 = time.perf_counter()
     for w in warmup:
         for _seq, kind, now, args in w.inputs:
-            apply_input(station, kind, now, args)
+            result = apply_input(station, kind, now, args)
+            if kind == "step":      # a step's commands can reach the bus after its file closed
+                out.commands.extend(_normal(c.model_dump(mode="json", by_alias=True)) for c in result.commands)
     seen = station.events.last_seq
     for _seq, kind, now, args in tape.inputs:
         result = apply_input(station, kind, now, args)
@@ -159,7 +161,7 @@ def run(tape: Tape, cfg: StationConfig, warmup: list[Tape] = ()) -> Run:
 class Comparison:
     same: bool
     decisions: tuple[int, int]                 # recorded, replayed
-    commands: tuple[int, int]
+    commands: tuple[int, int]                  # recorded, of them sent alike by the replay
     first_difference: dict | None = None       # {"what", "index", "recorded", "replayed"}
 
 
@@ -175,15 +177,17 @@ def compare(tape: Tape, replayed: Run) -> Comparison:
         i = min(len(rec), len(rep))
         diff = {"what": "decision", "index": i, "recorded": rec[i] if i < len(rec) else None,
                 "replayed": rep[i] if i < len(rep) else None}
-    if diff is None:
-        for i, (a, b) in enumerate(zip(tape.commands, replayed.commands)):
-            if a != b:
-                diff = {"what": "slot command", "index": i, "recorded": a, "replayed": b}
-                break
-        if diff is None and len(tape.commands) != len(replayed.commands):
-            diff = {"what": "slot command count", "index": min(len(tape.commands), len(replayed.commands)),
-                    "recorded": len(tape.commands), "replayed": len(replayed.commands)}
-    return Comparison(diff is None, (len(rec), len(rep)), (len(tape.commands), len(replayed.commands)), diff)
+    # Slot commands by robot and number: the bus's copy of a file's last step can land in the next
+    # file, so each recorded one must be the replay's of that number, wherever it was sent.
+    sent = {(c["robot_id"], c["seq"]): c for c in replayed.commands}
+    matched = 0
+    for i, c in enumerate(tape.commands):
+        again = sent.get((c["robot_id"], c["seq"]))
+        if again == c:
+            matched += 1
+        elif diff is None:
+            diff = {"what": "slot command", "index": i, "recorded": c, "replayed": again}
+    return Comparison(diff is None, (len(rec), len(rep)), (len(tape.commands), matched), diff)
 
 
 def replay(path: Path | str, overrides: dict | None = None) -> dict:
@@ -196,7 +200,7 @@ def replay(path: Path | str, overrides: dict | None = None) -> dict:
     report = {"file": str(tape.path), "inputs": len(tape.inputs), "gaps": tape.gaps, "torn": tape.torn,
               "earlier_files": [str(w.path) for w in warmup], "earlier_files_missing": missing,
               "same": cmp.same, "decisions": {"recorded": cmp.decisions[0], "replayed": cmp.decisions[1]},
-              "commands": {"recorded": cmp.commands[0], "replayed": cmp.commands[1]},
+              "commands": {"recorded": cmp.commands[0], "identical": cmp.commands[1]},
               "first_difference": cmp.first_difference, "replay_wall_s": round(base.wall_s, 3),
               "kinds": _kinds(base)}
     if overrides:
@@ -241,8 +245,8 @@ def to_text(report: dict) -> str:
         lines.append(f"  the file ends early (unfinished: {report['torn']}); replayed up to its last chunk")
     d, c = report["decisions"], report["commands"]
     verdict = "SAME decisions" if report["same"] else "DIFFERENT decisions"
-    lines.append(f"  {verdict}: {d['replayed']} of {d['recorded']} recorded decisions, "
-                 f"{c['replayed']} of {c['recorded']} slot commands")
+    lines.append(f"  {verdict}: {d['replayed']} decisions replayed for {d['recorded']} recorded; "
+                 f"{c['identical']} of {c['recorded']} recorded slot commands identical")
     lines.append("  " + ", ".join(f"{k} {v}" for k, v in sorted(report["kinds"].items())))
     if report["first_difference"]:
         f = report["first_difference"]

@@ -46,13 +46,14 @@ class Observer:
         self.bus.close()
 
 
-def start_stack(scenario: str, tmp_path, with_drone: bool = False, speed: float = E2E_SPEED, secure: bool = True) -> Stack:
+def start_stack(scenario: str, tmp_path, with_drone: bool = False, speed: float = E2E_SPEED, secure: bool = True,
+                station_overrides: dict | None = None) -> Stack:
     """A scenario's processes on fresh loopback ports and a fleet name of their own, started
     (at ``speed`` times real time), on a secured bus unless ``secure`` is false; the caller
     stops them."""
     base = free_port_range(9)
     s = Stack(scenario, tmp_path / "run", base_port=base, api_port=free_port(), speed_factor=speed,
-              fleet=f"e2e{base}", with_drone=with_drone, secure=secure)
+              fleet=f"e2e{base}", with_drone=with_drone, secure=secure, station_overrides=station_overrides)
     s.start()
     return s
 

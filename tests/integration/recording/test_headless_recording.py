@@ -76,7 +76,7 @@ def test_replay_takes_the_same_decisions(recorded):
     report = json.loads(r.stdout)
     assert r.returncode == 0 and report["same"], report["first_difference"]
     assert report["decisions"]["recorded"] == report["decisions"]["replayed"] > 10
-    assert report["commands"]["recorded"] == report["commands"]["replayed"] > 1000
+    assert report["commands"]["recorded"] == report["commands"]["identical"] > 1000
     assert report["kinds"]["goal_reached"] == metrics["goals_total"]
 
 
