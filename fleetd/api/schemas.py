@@ -210,6 +210,7 @@ class RecorderOut(BaseModel):
     bytes: int = 0
     dropped: int = Field(default=0, description="messages not written (the writer fell behind, or no file)")
     session: str | None = None
+    live_port: int | None = Field(default=None, description="the Foxglove live view's WebSocket port (fleetd --foxglove)")
 
 
 class RecordingOut(BaseModel):

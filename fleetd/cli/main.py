@@ -64,6 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--record", nargs="?", const="", metavar="DIR",
                     help="record every mission (MCAP, docs/recording.md) even if the config turns it off; "
                          "in DIR if given (default: recording.dir, or <data_dir>/recordings)")
+    ap.add_argument("--foxglove", nargs="?", type=int, const=8765, metavar="PORT",
+                    help="also serve the live data over Foxglove's WebSocket protocol (default port 8765, "
+                         "on recording.foxglove_host: loopback unless the config says otherwise)")
     ap.add_argument("--log-level", default="INFO")
     args = ap.parse_args(argv)
     logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
@@ -77,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.record is not None:
         rec = {"enabled": True, **({"dir": args.record} if args.record else {})}
         cfg = cfg.model_copy(update={"recording": cfg.recording.model_copy(update=rec)})
+    if args.foxglove is not None:
+        cfg = cfg.model_copy(update={"recording": cfg.recording.model_copy(update={"foxglove_port": args.foxglove})})
 
     if cfg.api.auth.enabled:
         _first_operator(cfg)

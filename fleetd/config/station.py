@@ -378,6 +378,9 @@ class RecordingConfig(FrozenConfig):
     queue: int = Field(default=20000, ge=100)
     # An idle station (no mission under way) starts a new file after this long (s).
     rotate_idle_s: float = Field(default=3600.0, gt=0)
+    # The live view over Foxglove's WebSocket protocol (`fleetd --foxglove [PORT]`); None: off.
+    foxglove_port: int | None = Field(default=None, ge=0, le=65535)
+    foxglove_host: str = "127.0.0.1"
 
     def path(self, data_dir: Path) -> Path:
         return Path(self.dir).expanduser() if self.dir else data_dir / "recordings"

@@ -81,10 +81,13 @@ def is_finished(path: Path) -> bool:
 class McapSink:
     def __init__(self, directory: Path, name_prefix: str, metadata: Callable[[int], dict[str, str]],
                  flush_s: float = 1.0, queue_max: int = 20000, retry_s: float = 10.0,
-                 chunk_bytes: int = 4 * 1024 * 1024, path: Path | None = None, blocking: bool = False):
+                 chunk_bytes: int = 4 * 1024 * 1024, path: Path | None = None, blocking: bool = False,
+                 files: bool = True, mirror: Callable[[ChannelSpec, int, bytes], None] | None = None):
         """``metadata(file_seq)``: the ``fleetd`` record opening each file (strings only); ``path``:
         one file, never rotated; ``blocking``: `put` waits for room instead of dropping (for a run
-        on a simulated clock, which has no deadline to keep)."""
+        on a simulated clock, which has no deadline to keep); ``files`` False: no file at all (a
+        live view only); ``mirror(spec, log_ns, data)``: each message's bytes also go there (the
+        Foxglove live view), on this sink's thread."""
         self.directory = Path(directory)
         self.prefix = name_prefix
         self._metadata = metadata
@@ -95,6 +98,8 @@ class McapSink:
         self._queue_max = queue_max
         self.fixed_path = None if path is None else Path(path)
         self.blocking = blocking
+        self.files = files
+        self.mirror = mirror
         self._specs: dict[str, ChannelSpec] = {}
         self._file: _File | None = None
         self._file_seq = 0
@@ -167,12 +172,24 @@ class McapSink:
                     self._finish()
                 self._next_label = payload
                 continue
-            f = self._open()
-            if f is None:
+            f = self._open() if self.files else None
+            if f is None and self.mirror is None:
                 self.status.dropped += 1
                 continue
             try:
                 data = payload() if callable(payload) else payload
+            except Exception as exc:              # a message that does not encode is lost, not the file
+                self.status.dropped += 1
+                log.warning("recording: a message on %s was not written: %s", topic, exc)
+                continue
+            if self.mirror is not None:
+                try:
+                    self.mirror(self._specs[topic], log_ns, data)
+                except Exception as exc:
+                    log.warning("live view: a message on %s was not sent: %s", topic, exc)
+            if f is None:
+                continue
+            try:
                 ch = f.channels.get(topic)
                 if ch is None:
                     ch = self._register(f, self._specs[topic])
@@ -182,9 +199,6 @@ class McapSink:
                 self.status.messages += 1
             except OSError as exc:
                 self._failed(f"cannot write {f.path}: {exc}")
-            except Exception as exc:              # a message that does not encode is lost, not the file
-                self.status.dropped += 1
-                log.warning("recording: a message on %s was not written: %s", topic, exc)
 
     def _register(self, f: _File, spec: ChannelSpec) -> int:
         sid = f.schemas.get(spec.schema_name)
@@ -258,7 +272,7 @@ class McapSink:
         """Files a killed process left unfinished are rewritten whole (`reading.repair`)."""
         from fleetd.recording.reading import repair
 
-        if self.fixed_path is not None:
+        if self.fixed_path is not None or not self.files:
             return
         try:
             leftovers = [p for p in sorted(self.directory.glob(f"{self.prefix}_*.mcap")) if not is_finished(p)]

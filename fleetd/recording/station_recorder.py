@@ -92,19 +92,27 @@ def _fg_spec(topic: str, cls) -> ChannelSpec:
 
 class StationRecorder:
     def __init__(self, cfg: StationConfig, epoch: int, version: str, runtime: str, path: Path | None = None,
-                 extra: dict[str, str] | None = None):
+                 extra: dict[str, str] | None = None, files: bool = True):
         """``runtime``: "bus" (fleetd) or "inprocess" (a headless run, which waits for the writer
         rather than drop anything); ``path``: one file there (no rotation) instead of the config's
-        directory (`RecordingConfig`); ``extra``: more of the ``fleetd`` metadata (a scenario, its seed)."""
+        directory (`RecordingConfig`); ``extra``: more of the ``fleetd`` metadata (a scenario, its seed);
+        ``files`` False: no files, only the live view (``recording.foxglove_port``)."""
         self.cfg = cfg
         self.rc = cfg.recording
         self.keys = FleetKeys(cfg.bus.fleet)
         self.session = secrets.token_hex(6)
         self.epoch, self.version, self.runtime = epoch, version, runtime
         self.extra = dict(extra or {})
+        self.live = None
+        if self.rc.foxglove_port is not None:
+            from fleetd.recording.foxglove_live import FoxgloveLive
+
+            self.live = FoxgloveLive(self.rc.foxglove_host, self.rc.foxglove_port)
+        self.files = files
         self.sink = McapSink(self.rc.path(cfg.data_path()) if path is None else path.parent, cfg.station_id,
                              self._metadata, flush_s=self.rc.flush_s, queue_max=self.rc.queue, path=path,
-                             blocking=runtime == "inprocess")
+                             blocking=runtime == "inprocess", files=files,
+                             mirror=self.live.log if self.live is not None else None)
         self._seq = 0                      # the tape's order, across the session's files
         self._events_seen = 0
         self._plan_count = -1
@@ -314,11 +322,14 @@ class StationRecorder:
 
     def status(self) -> dict:
         s = self.sink.status
-        return {"enabled": True, "ok": s.ok, "path": s.path, "error": s.error, "files": s.files,
-                "messages": s.messages, "bytes": s.bytes, "dropped": s.dropped, "session": self.session}
+        return {"enabled": self.files, "ok": s.ok, "path": s.path, "error": s.error, "files": s.files,
+                "messages": s.messages, "bytes": s.bytes, "dropped": s.dropped, "session": self.session,
+                "live_port": self.live.port if self.live is not None else None}
 
     def close(self) -> None:
         self.sink.close()
+        if self.live is not None:
+            self.live.close()
 
 
 __all__ = ["INPUT_KINDS", "INPUT_PREFIX", "StationRecorder", "ns"]

@@ -41,11 +41,11 @@ class StationRuntime:
         self.lock = threading.RLock()
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
         self.recorder = None
-        if cfg.recording.enabled:
+        if cfg.recording.enabled or cfg.recording.foxglove_port is not None:
             from fleetd.recording.station_recorder import StationRecorder
             from fleetd.station.input_tape import TapedStation
 
-            self.recorder = StationRecorder(cfg, epoch, version, "bus")
+            self.recorder = StationRecorder(cfg, epoch, version, "bus", files=cfg.recording.enabled)
             self.station = TapedStation(cfg, self.recorder.tape, stopwatch=time.perf_counter, epoch=epoch,
                                         version=version)
             self._tap_bus()

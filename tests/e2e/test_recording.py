@@ -61,12 +61,43 @@ def _get_bytes(stack, path):
         return resp.read(), resp.headers
 
 
+def _live_view(port: int, robots: set[str]) -> None:
+    """Foxglove's WebSocket protocol, as its app speaks it: the channels advertised, /tf subscribed,
+    its binary messages decoded against the schema the server sent."""
+    import base64
+
+    import websockets.sync.client
+
+    from fleetd.recording.protobuf_schemas import parse_protobuf
+
+    with websockets.sync.client.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+        channels: dict[str, dict] = {}
+        deadline = time.monotonic() + 60
+        while not {"/tf", "/events/log", "/fleetd/events"} <= set(channels) and time.monotonic() < deadline:
+            m = ws.recv(timeout=30)
+            if isinstance(m, str) and json.loads(m)["op"] == "advertise":
+                channels.update({c["topic"]: c for c in json.loads(m)["channels"]})
+        assert {"/tf", "/events/log", "/fleetd/events"} <= set(channels), sorted(channels)
+        assert not any(t.startswith("/fleetd/input/") for t in channels), "the tape is not shown live"
+        tf = channels["/tf"]
+        ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": tf["id"]}]}))
+        while True:
+            m = ws.recv(timeout=30)
+            if isinstance(m, bytes) and m[0] == 1 and int.from_bytes(m[1:5], "little") == 7:
+                break
+        msg = parse_protobuf(tf["schemaName"], base64.b64decode(tf["schema"]), m[13:])
+        assert {t.child_frame_id for t in msg.transforms} == robots
+
+
 def test_a_mission_is_recorded_downloaded_replayed_and_survives_sigkill(tmp_path):
-    stack = start_stack("default", tmp_path)
+    live_port = free_port()
+    stack = start_stack("default", tmp_path, station_overrides={"recording.foxglove_port": live_port})
     listener = Listener(stack)
     recordings = stack.run_dir / "data" / "recordings"
     try:
         stack.wait_online(timeout_s=90)
+        assert stack.request("GET", "/fleet")[1]["recorder"]["live_port"] == live_port
+        _live_view(live_port, {r.id for r in stack.scenario.robots})
         status, body = stack.request("POST", "/mission/resume")       # refused, and audited as such
         assert status == 409
         stack.start_mission()
