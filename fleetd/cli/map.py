@@ -6,7 +6,8 @@ registration convention of `fleetd.mapping.registration` (exit 1 when registrati
 2 when an image cannot be read).
 
 ``fleetd map build FRAMES_DIR [--poses poses.csv] --out DIR`` builds the mosaic, obstacles
-and occupancy from a folder of frames (in file-name order) with a progress bar, and writes
+and occupancy from a folder of frames (in file-name order), or from a recording's drone frames
+(``fleetd map build FILE.mcap --out DIR``: each carries its pose), with a progress bar, and writes
 ``mosaic.png``, ``occupancy.png``, ``obstacles.json``, ``map.json`` (georeference and grid)
 and ``report.md`` / ``report.json`` (frames used and rejected, extent, timings).  Exit 1
 when no frame could be placed, 2 on bad input (folder, poses file, config).
@@ -31,8 +32,9 @@ def main(argv: list[str]) -> int:
     reg.add_argument("--method", choices=("robust", "fourier_mellin", "features"), default="robust",
                      help="robust (default): Fourier-Mellin cross-checked by ORB features + RANSAC, the "
                           "features as the fallback; or either alone")
-    build = sub.add_parser("build", help="mosaic, obstacles and occupancy from a folder of frames")
-    build.add_argument("frames_dir")
+    build = sub.add_parser("build", help="mosaic, obstacles and occupancy from a folder of frames, or from a "
+                                         "recording's drone frames (FILE.mcap)")
+    build.add_argument("frames_dir", help="a folder of images, or a recording (.mcap: its frames carry their poses)")
     build.add_argument("--poses", help="CSV of poses (file,stamp_s,x_m,y_m,alt_m,yaw_rad); default FRAMES_DIR/poses.csv")
     build.add_argument("--out", required=True, help="output folder (created)")
     build.add_argument("--config", help="station config TOML: its [mapping], [map] and [drone.camera] apply")

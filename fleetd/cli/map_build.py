@@ -1,4 +1,5 @@
-"""``fleetd map build``: the global map from a folder of recorded frames (see `fleetd.cli.map`)."""
+"""``fleetd map build``: the global map from a folder of recorded frames, or from a recording's
+drone frames (``FILE.mcap``: `fleetd.frames.recorded`; see `fleetd.cli.map`)."""
 from __future__ import annotations
 
 import argparse
@@ -45,19 +46,31 @@ def build_map(args: argparse.Namespace) -> int:
         if v <= 0:
             return _fail(f"--{k.replace('_', '-')} must be > 0, got {v}")
     mapping = cfg.mapping.model_copy(update=overrides)
-    try:
-        source = DirectoryFrameSource(args.frames_dir, args.poses)
-    except ValueError as exc:
-        return _fail(str(exc))
-    first = cv2.imread(str(source.files[0]), cv2.IMREAD_COLOR)
-    if first is None:
-        return _fail(f"cannot read {source.files[0]}")
-    cam_cfg = cfg.drone.camera if cfg.drone is not None else None
-    fx = args.fx_px or (cam_cfg.fx_px if cam_cfg else None)
-    camera = None
-    if fx is not None or source.poses:
-        fx = fx or 1000.0
-        camera = CameraModel(first.shape[1], first.shape[0], fx, args.fy_px or fx)
+    if Path(args.frames_dir).suffix == ".mcap":       # a recording: its frames carry pose and camera
+        from fleetd.frames.recorded import RecordingFrameSource
+
+        if not Path(args.frames_dir).is_file():
+            return _fail(f"{args.frames_dir}: no such recording")
+        try:
+            source = RecordingFrameSource(args.frames_dir)
+        except ValueError as exc:
+            return _fail(str(exc))
+        names, camera = source.names, source.camera
+    else:
+        try:
+            source = DirectoryFrameSource(args.frames_dir, args.poses)
+        except ValueError as exc:
+            return _fail(str(exc))
+        names = [f.name for f in source.files]
+        first = cv2.imread(str(source.files[0]), cv2.IMREAD_COLOR)
+        if first is None:
+            return _fail(f"cannot read {source.files[0]}")
+        cam_cfg = cfg.drone.camera if cfg.drone is not None else None
+        fx = args.fx_px or (cam_cfg.fx_px if cam_cfg else None)
+        camera = None
+        if fx is not None or source.poses:
+            fx = fx or 1000.0
+            camera = CameraModel(first.shape[1], first.shape[0], fx, args.fy_px or fx)
     builder = MapBuilder(mapping, _bounds(source, cfg.map.bounds_m), camera, args.m_per_px)
 
     from tqdm import tqdm
@@ -65,7 +78,7 @@ def build_map(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     frame_ms = []
     rejected: list[dict] = []
-    bar = tqdm(total=len(source.files), unit="frame", desc="map build", disable=args.no_progress, file=sys.stderr)
+    bar = tqdm(total=len(names), unit="frame", desc="map build", disable=args.no_progress, file=sys.stderr)
     while True:
         t = time.perf_counter()
         frame = source.next_frame()
@@ -74,7 +87,8 @@ def build_map(args: argparse.Namespace) -> int:
         placement = builder.add_frame(frame)
         frame_ms.append((time.perf_counter() - t) * 1000.0)
         if placement.status == "rejected":
-            rejected.append({"file": source.files[frame.seq].name, "reason": placement.reason})
+            name = getattr(source, "last_name", None) or names[frame.seq]
+            rejected.append({"file": name, "reason": placement.reason})
         bar.update(1)
         bar.set_postfix(placed=builder.stats.seeded + builder.stats.registered, rejected=builder.stats.rejected_total)
     bar.close()
@@ -107,7 +121,7 @@ def build_map(args: argparse.Namespace) -> int:
     }, indent=1) + "\n")
     s = builder.stats
     report = {
-        "frames": len(source.files), "placed": s.seeded + s.registered, "registered": s.registered,
+        "frames": len(names), "placed": s.seeded + s.registered, "registered": s.registered,
         "seeded": s.seeded, "rejected": s.rejected_total, "rejected_by_reason": dict(s.rejected),
         "rejected_files": rejected, "markers_seen": s.markers_seen, "extent_m": extent,
         "area_seen_m2": round(float(layers.seen.sum()) * layers.res_m ** 2, 1), "obstacles": len(obstacles),

@@ -94,3 +94,17 @@ def test_replay_with_another_planner_sets_both_side_by_side(recorded):
     bad = subprocess.run([sys.executable, "-m", "fleetd.cli.main", "replay", str(path), "--planner", "warp"],
                          capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and "unknown planner 'warp'" in bad.stderr
+
+
+def test_the_map_is_built_again_from_the_recording(recorded, tmp_path):
+    path, metrics = recorded
+    out = tmp_path / "map"
+    r = subprocess.run([sys.executable, "-m", "fleetd.cli.main", "map", "build", str(path), "--out", str(out),
+                        "--no-progress"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    report = json.loads((out / "report.json").read_text())
+    assert report["frames"] > 20 and report["placed"] >= report["frames"] - 3
+    assert report["obstacles"] >= 1 and (out / "mosaic.png").stat().st_size > 10000
+    bad = subprocess.run([sys.executable, "-m", "fleetd.cli.main", "map", "build", str(tmp_path / "none.mcap"),
+                          "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "no such recording" in bad.stderr
