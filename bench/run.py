@@ -13,7 +13,8 @@ import socket
 import time
 from pathlib import Path
 
-from bench import cpu, dashboard, drivers, formation, latency, mapping, planning, registration, runtime_speed, stream_load
+from bench import (cpu, dashboard, drivers, formation, latency, mapping, planning, recording, registration, runtime_speed,
+                   stream_load)
 
 GROUPS = {
     "runtime_speed": runtime_speed.run,
@@ -28,6 +29,7 @@ GROUPS = {
     "formation": formation.run,
     "stream_load": stream_load.run,
     "dashboard": dashboard.run,
+    "recording": recording.run,
 }
 
 

@@ -91,6 +91,9 @@ class Bus:
             raise BusOpenError(f"cannot open the bus (bus.listen = {list(cfg.listen)}, "
                                f"bus.connect = {list(cfg.connect)}): {err}") from None
         self.drops = DropCounter()
+        # Called with (key, payload) for every message this session puts, and every valid one its
+        # subscriptions decode: a recorder's view of the bus without subscriptions of its own.
+        self.tap: Callable[[str, bytes], None] | None = None
         self._publishers: dict[tuple[str, bool], zenoh.Publisher] = {}
         self._keep: list[object] = []
         self._lock = threading.Lock()
@@ -108,16 +111,21 @@ class Bus:
                 pub = self.session.declare_publisher(key, congestion_control=cc)
                 self._publishers[(key, reliable)] = pub
         pub.put(payload)
+        if self.tap is not None:
+            self.tap(key, payload)
 
     def subscribe(self, key: str, expected: type[M], callback: Callable[[str, M], None]) -> None:
         """Call ``callback(key_expr, message)`` for each valid message; bad ones are counted in `drops`."""
 
         def on_sample(sample: zenoh.Sample) -> None:
             key_expr = str(sample.key_expr)
-            msg = self.drops.decode(key_expr, sample.payload.to_bytes(), expected)
+            payload = sample.payload.to_bytes()
+            msg = self.drops.decode(key_expr, payload, expected)
             if msg is None:
                 return
             try:
+                if self.tap is not None:
+                    self.tap(key_expr, payload)
                 callback(key_expr, msg)
             except Exception:  # a handler bug must not kill Zenoh's thread
                 log.exception("handler for %s failed", key_expr)

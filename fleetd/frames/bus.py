@@ -20,15 +20,20 @@ from fleetd.frames import Frame
 class BusFrameSource:
     """Keeps the newest ``keep`` frames (undecoded); a reader slower than the camera skips the older ones."""
 
-    def __init__(self, bus: Bus, drone_id: str = "*", keep: int = 4):
+    def __init__(self, bus: Bus, drone_id: str = "*", keep: int = 4, tap=None):
+        """``tap(key, payload)``: each frame's bytes as they arrive (the recorder's)."""
         self._bus = bus
+        self._tap = tap
         self._pending: deque[tuple[str, bytes]] = deque(maxlen=keep)
         self._ready = threading.Condition()
         self._sub = bus.session.declare_subscriber(FleetKeys(bus.cfg.fleet).drone_frame(drone_id), self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
+        key, payload = str(sample.key_expr), sample.payload.to_bytes()
+        if self._tap is not None:
+            self._tap(key, payload)
         with self._ready:
-            self._pending.append((str(sample.key_expr), sample.payload.to_bytes()))
+            self._pending.append((key, payload))
             self._ready.notify()
 
     def next_frame(self, timeout_s: float) -> Frame | None:

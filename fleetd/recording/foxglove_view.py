@@ -1,7 +1,7 @@
 """The station's picture in Foxglove's own schemas (`foxglove-sdk`'s typed messages).
 
 Foxglove's 3D panel shows these with no layout of ours: robots and the drone as frames on
-``/tf`` under ``world`` (ENU metres; the ground at z = 0), each robot's pose, its lidar scans
+``/tf`` under ``world`` (ENU metres; the ground at z = 0), the robots' lidar scans
 in its own frame, the leader's route and the goals, the obstacles the station knows, the
 planning grid's occupancy, and the event log as ``foxglove.Log``.  Camera frames and the
 mosaic are ``foxglove.CompressedImage`` (the Image panel).
@@ -21,10 +21,6 @@ TOPICS = {
     "tf": "/tf", "route": "/map/route", "obstacles": "/map/obstacles", "occupancy": "/map/occupancy",
     "mosaic": "/map/mosaic", "log": "/events/log",
 }
-
-
-def robot_pose_topic(robot_id: str) -> str:
-    return f"/robots/{robot_id}/pose"
 
 
 def robot_scan_topic(robot_id: str) -> str:
@@ -53,18 +49,13 @@ def transforms(t_s: float, frames: list[tuple[str, float, float, float, float]])
         for name, x, y, z, yaw in frames])
 
 
-def pose(t_s: float, x: float, y: float, yaw: float, z: float = 0.0) -> fg.PoseInFrame:
-    return fg.PoseInFrame(timestamp=stamp(t_s), frame_id=WORLD,
-                          pose=fg.Pose(position=fg.Vector3(x=x, y=y, z=z), orientation=_yaw(yaw)))
-
-
-def laser_scan(t_s: float, robot_id: str, angle_min: float, increment: float, ranges: np.ndarray) -> fg.LaserScan:
+def laser_scan(t_s: float, robot_id: str, angle_min: float, increment: float, ranges: list[float]) -> fg.LaserScan:
     """A scan in the robot's frame (the beams with no return, +inf, left as they are)."""
     n = len(ranges)
     return fg.LaserScan(timestamp=stamp(t_s), frame_id=robot_id,
                         pose=fg.Pose(position=fg.Vector3(x=0.0, y=0.0, z=0.0), orientation=_yaw(0.0)),
                         start_angle=angle_min, end_angle=angle_min + increment * max(n - 1, 0),
-                        ranges=[float(r) for r in ranges], intensities=[])
+                        ranges=ranges, intensities=[])
 
 
 def _line(points: list[tuple[float, float]], kind: fg.LinePrimitiveLineType, rgba: tuple, z: float = 0.05,

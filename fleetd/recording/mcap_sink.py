@@ -3,7 +3,7 @@
 `McapSink.put` only appends to a bounded queue (it never blocks and never raises: when the
 queue is full the message is dropped and counted); a writer thread encodes what was handed
 over lazily, writes it and finishes a chunk every ``flush_s`` seconds, so a process killed
-with SIGKILL loses at most the last ``flush_s`` (plus the queue's few tens of milliseconds).
+with SIGKILL loses at most the last ``flush_s`` (plus the queue's last ``WAKE_S``).
 Such a file lacks its summary; `fleetd.recording.reading.repair` rewrites it whole, which
 the next start of the sink does for every unfinished file in its directory.
 
@@ -29,6 +29,10 @@ log = logging.getLogger(__name__)
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 Payload = bytes | Callable[[], bytes]
 ROTATE = object()          # in the queue: the file ends here
+# The writer drains the queue this often (s).  Waking every 50 ms instead cost a headless run
+# 12 % more CPU for the same messages (the two threads trading the GIL); half a second is
+# inside ``flush_s`` and cost nothing measurable.
+WAKE_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -152,7 +156,7 @@ class McapSink:
         last_flush = time.monotonic()
         while True:
             stopping = self._stop.is_set()
-            self._wake.wait(0.05)
+            self._wake.wait(WAKE_S)
             self._wake.clear()
             self._drain()
             now = time.monotonic()

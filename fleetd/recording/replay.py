@@ -1,7 +1,8 @@
 """``fleetd replay``: a recording's inputs fed into a fresh `Station`, and its decisions compared.
 
 The tape (`fleetd.station.input_tape`) is every call that changed the recorded station, in
-order, with its fleet-clock time; fed into a new station built from the recorded config,
+order (the messages' MCAP ``sequence``), with its fleet-clock time (their ``publish_time``): robot
+states and agents' builds on their bus keys, the rest on ``/fleetd/input/<kind>``; fed into a new station built from the recorded config,
 epoch and version, it must take the same decisions, bit for bit: the same coordinator
 transitions, plans, formations and slot assignments at the same times, and the same slot
 commands.  A recording that is one of several of a session (fleetd opens a file per
@@ -24,7 +25,7 @@ from pathlib import Path
 from agents.config.loading import parse_config, set_dotted
 from fleetd.config import StationConfig
 from fleetd.recording.reading import read
-from fleetd.recording.station_recorder import INPUT_PREFIX
+from fleetd.recording.station_recorder import INPUT_PREFIX, TAPED_ON_THE_BUS
 from fleetd.station import Station
 from fleetd.station.input_tape import apply_input
 
@@ -50,11 +51,14 @@ class Tape:
 def load_tape(path: Path | str) -> Tape:
     rec, messages = read(path)
     inputs, decisions, commands = [], [], []
+    taped = {pattern: kind for kind, pattern in TAPED_ON_THE_BUS.items()}
     for ch, m in messages:
         t = ch.topic
         if t.startswith(INPUT_PREFIX):
-            p = json.loads(m.data)
-            inputs.append((m.sequence, t[len(INPUT_PREFIX):], p["now"], p["args"]))
+            inputs.append((m.sequence, t[len(INPUT_PREFIX):], m.publish_time / 1e9, json.loads(m.data)["args"]))
+        elif m.sequence and ch.metadata.get("fleetd.pattern") in taped:
+            inputs.append((m.sequence, taped[ch.metadata["fleetd.pattern"]], m.publish_time / 1e9,
+                           {"msg": json.loads(m.data)}))
         elif t == "/fleetd/events":
             e = json.loads(m.data)
             if e["kind"] in DECISIONS:

@@ -22,6 +22,7 @@ import json
 import math
 import platform
 import secrets
+import struct
 from pathlib import Path
 from typing import Any, Callable
 
@@ -39,6 +40,9 @@ from fleetd.station.input_tape import INPUT_KINDS, encode_input
 
 FORMAT = "fleetd-recording/1"
 INPUT_PREFIX = "/fleetd/input/"
+# Inputs recorded as the bus message they came in (their key, their wire JSON): the bulk of the tape.
+TAPED_ON_THE_BUS = {"robot_state": "robot/*/state", "agent_info": "robot/*/info"}
+TAPED_PATTERNS = frozenset(TAPED_ON_THE_BUS.values())
 
 
 def ns(t_s: float) -> int:
@@ -67,7 +71,7 @@ def _json_schema(title: str, properties: dict, required: tuple[str, ...] = ()) -
 ANY = {}
 NUM = {"type": "number"}
 STR = {"type": "string"}
-INPUT_SCHEMA = _json_schema("fleetd.StationInput", {"now": NUM, "args": {"type": "object"}}, ("now", "args"))
+INPUT_SCHEMA = _json_schema("fleetd.StationInput", {"args": {"type": "object"}}, ("args",))
 EVENT_SCHEMA = _json_schema("fleetd.Event", {"seq": {"type": "integer"}, "stamp_s": NUM, "kind": STR, "level": STR,
                                              "summary": STR, "data": {"type": "object"}})
 PLAN_SCHEMA = _json_schema("fleetd.Plan", {"stamp_s": NUM, "planner": STR, "goal": ANY, "error": ANY,
@@ -114,12 +118,15 @@ class StationRecorder:
                              blocking=runtime == "inprocess", files=files,
                              mirror=self.live.log if self.live is not None else None)
         self._seq = 0                      # the tape's order, across the session's files
+        self._bus_keys: dict[str, tuple | None] = {}
+        self._input_specs = {k: _spec(INPUT_PREFIX + k, "fleetd.StationInput", INPUT_SCHEMA, "input")
+                             for k in INPUT_KINDS}
         self._events_seen = 0
         self._plan_count = -1
         self._due: dict[str, float] = {}   # channel -> next fleet time it is due (bounded rates)
         self._layer_version = -1
         self._drone_polys: object = None
-        self._file_started = 0.0
+        self._file_started: float | None = None     # fleet time the file in hand began
         self._mission_under_way = False
         self.missions = 0
 
@@ -147,40 +154,69 @@ class StationRecorder:
 
     # ---------------------------------------------------------------- inputs and the bus
     def tape(self, kind: str, now: float, args: tuple) -> None:
+        """One station input, in order (the MCAP ``sequence``), at its time (``publish_time``, in
+        whole ns as the `TapedStation` took it; ``log_time`` too, unless a clock reset put it back).
+        Robot states and agents' builds are the bus messages themselves, on their keys; the rest
+        go on ``/fleetd/input/<kind>`` as JSON."""
         self._seq += 1
-        spec = _spec(INPUT_PREFIX + kind, "fleetd.StationInput", INPUT_SCHEMA, "input")
-        self._put(spec, now, lambda: _dumps({"now": now, "args": encode_input(kind, args)}), self._seq)
+        if kind in TAPED_ON_THE_BUS:
+            msg = args[0]
+            key = (self.keys.robot_state if kind == "robot_state" else self.keys.robot_info)(msg.robot_id)
+            got = self._topic(key)
+            if got is not None:
+                self._put(got[1], now, lambda: msg.model_dump_json(by_alias=True).encode(), self._seq)
+                return
+        if kind == "clock_reset":
+            self.sink.rotate()          # a file's times never go back: the reset starts the next
+        spec = self._input_specs[kind]
+        self._put(spec, now, lambda: _dumps({"args": encode_input(kind, args)}), self._seq)
 
     def _bus_spec(self, key: str, topic: BusTopic) -> ChannelSpec:
         return ChannelSpec(key, f"fleetd.{topic.model.__name__}", "jsonschema", topic.schema_json,
                            topic.encoding, (("fleetd.kind", "bus"), ("fleetd.pattern", topic.pattern)))
 
+    def _topic(self, key: str) -> tuple[BusTopic, ChannelSpec] | None:
+        """The recorded kind and channel of a bus key (cached; a flood of forged keys is not)."""
+        got = self._bus_keys.get(key, False)
+        if got is False:
+            topic = topic_of(self.keys, key)
+            got = None if topic is None else (topic, self._bus_spec(key, topic))
+            if len(self._bus_keys) < 4096:
+                self._bus_keys[key] = got
+        return got
+
     def bus_bytes(self, key: str, payload: bytes, now: float) -> None:
-        """A bus message as it travelled (the raw subscription's bytes)."""
-        topic = topic_of(self.keys, key)
-        if topic is None:
+        """A bus message as it travelled (its wire bytes).  Robot states and builds are left to
+        the tape, which records each one the station takes, in its order."""
+        got = self._topic(key)
+        if got is None or got[0].pattern in TAPED_PATTERNS:
             return
-        self._put(self._bus_spec(key, topic), now, payload)
+        topic, spec = got
+        self._put(spec, now, payload)
         if topic.pattern == "robot/*/scan":
             self._scan_view(key, payload, now)
 
     def bus_message(self, key: str, msg: WireModel, now: float) -> None:
         """A wire message handed over as an object (the in-process runtime): encoded as on the bus."""
-        topic = topic_of(self.keys, key)
-        if topic is None:
+        got = self._topic(key)
+        if got is None:
             return
-        self._put(self._bus_spec(key, topic), now, lambda: encode(msg))
+        topic, spec = got
+        self._put(spec, now, lambda: encode(msg))
         if topic.pattern == "robot/*/scan":
             self._scan_view(key, msg, now)
 
     def _scan_view(self, key: str, scan, now: float) -> None:
         """The scan in Foxglove's schema, in its robot's frame (decoded on the sink's thread)."""
         def make() -> bytes:
-            from agents.wire.scan import unpack_scan
-
-            s = unpack_scan(scan) if isinstance(scan, bytes) else scan
-            return fx.laser_scan(s.stamp_s, s.robot_id, s.angle_min_rad, s.angle_increment_rad,
-                                 np.asarray(s.ranges_m)).encode()
+            if isinstance(scan, bytes):        # the wire layout read in place: no pydantic model
+                (n,) = struct.unpack_from("<I", scan, 6)
+                h = json.loads(scan[10:10 + n])
+                ranges = np.frombuffer(scan, "<f4", offset=10 + n).astype(float).tolist()
+                return fx.laser_scan(h["stamp_s"], h["robot_id"], h["angle_min_rad"], h["angle_increment_rad"],
+                                     ranges).encode()
+            return fx.laser_scan(scan.stamp_s, scan.robot_id, scan.angle_min_rad, scan.angle_increment_rad,
+                                 list(scan.ranges_m)).encode()
 
         rid = self.keys.robot_id_from(key)
         if rid:
@@ -193,7 +229,8 @@ class StationRecorder:
     # ---------------------------------------------------------------- decisions and the picture
     def after_step(self, station, now: float, drone_telemetry=None, drone_pose=None) -> None:
         """Once per station step, under the runtime's lock (cheap: values are copied, not encoded).
-        ``drone_telemetry``: the link's `DroneTelemetry`; or ``drone_pose`` (x, y, z m, yaw rad)."""
+        ``drone_telemetry``: a function giving the link's `DroneTelemetry` (asked only when due);
+        or ``drone_pose`` (x, y, z m, yaw rad)."""
         self._events(station, now)
         route = station.route
         if route.plan_info.count != self._plan_count:
@@ -212,7 +249,7 @@ class StationRecorder:
         if self._due_now("pose", now, self.rc.pose_hz):
             frames = [(r.robot_id, r.state.pose.x_m, r.state.pose.y_m, 0.0, r.state.pose.yaw_rad)
                       for r in station.fleet.robots.values() if r.state is not None]
-            t = drone_telemetry
+            t = drone_telemetry() if drone_telemetry is not None else None
             if drone_pose is not None:
                 frames.append(("drone", *drone_pose))
             if t is not None and not math.isnan(t.x_m):
@@ -223,9 +260,6 @@ class StationRecorder:
                           lambda: _dumps(tel))
             self._put(_fg_spec(fx.TOPICS["tf"], fx.fg.FrameTransforms), now,
                       lambda: fx.transforms(now, frames).encode())
-            for name, x, y, z, yaw in frames:
-                self._put(_fg_spec(fx.robot_pose_topic(name), fx.fg.PoseInFrame), now,
-                          lambda x=x, y=y, z=z, yaw=yaw: fx.pose(now, x, y, yaw, z).encode())
         self._map_view(station, now)
         self._missions(station, now)
 
@@ -266,6 +300,8 @@ class StationRecorder:
     def _missions(self, station, now: float) -> None:
         """A file per mission: the next opens when one ends; an idle station's after ``rotate_idle_s``."""
         under_way = station.coordinator.state.value != "initial"
+        if self._file_started is None:
+            self._file_started = now
         if under_way and not self._mission_under_way:
             self.missions += 1
         if self._mission_under_way and not under_way:
@@ -297,6 +333,13 @@ class StationRecorder:
         if not self._due_now(f"camera:{key}", now, self.rc.camera_hz):
             return
         payload = payload() if callable(payload) else payload
+        from agents.wire.codec import WireError
+        from agents.wire.frame import unpack_frame
+
+        try:
+            unpack_frame(payload)          # a malformed frame is the frame source's to count, not recorded
+        except WireError:
+            return
         self.bus_bytes(key, payload, now)
 
         def make() -> bytes:
@@ -332,4 +375,4 @@ class StationRecorder:
             self.live.close()
 
 
-__all__ = ["INPUT_KINDS", "INPUT_PREFIX", "StationRecorder", "ns"]
+__all__ = ["INPUT_KINDS", "INPUT_PREFIX", "TAPED_ON_THE_BUS", "StationRecorder", "ns"]

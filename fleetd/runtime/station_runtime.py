@@ -87,16 +87,12 @@ class StationRuntime:
                                   self._on_map_layers, self.store)
 
     def _tap_bus(self) -> None:
-        """Every recorded bus message, received or sent (Zenoh hands a session its own puts too), as
-        its bytes; drone frames at the recording's camera rate."""
-        from fleetd.recording.bus_topics import subscriptions
-
-        rec, frames = self.recorder, self.keys.drone_frame("*")
-        for key in subscriptions(self.keys):
-            if key == frames:
-                self.bus.subscribe_raw(key, lambda k, payload: rec.camera_frame(k, payload, self.now()))
-            else:
-                self.bus.subscribe_raw(key, lambda k, payload: rec.bus_bytes(k, payload, self.now()))
+        """Every recorded bus message fleetd puts or decodes, through the bus's tap (no subscriptions
+        of its own: each would cost every message another delivery), and the simulator's truth,
+        which fleetd does not read otherwise.  Drone frames come through the frame source's tap."""
+        rec = self.recorder
+        self.bus.tap = lambda key, payload: rec.bus_bytes(key, payload, self.now())
+        self.bus.subscribe_raw(self.keys.sim_truth, lambda key, payload: rec.bus_bytes(key, payload, self.now()))
 
     def _on_map_layers(self, layers) -> None:
         """The drone map's obstacles go into the planning layer (routes through them are re-planned);
@@ -122,7 +118,9 @@ class StationRuntime:
         if cfg.mapping.video_url is None:
             from fleetd.frames.bus import BusFrameSource
 
-            return BusFrameSource(self.bus)
+            rec = self.recorder
+            tap = (lambda key, payload: rec.camera_frame(key, payload, self.now())) if rec is not None else None
+            return BusFrameSource(self.bus, tap=tap)
         from fleetd.perception.camera_model import CameraModel
         from fleetd.frames.posed import TelemetryPosedSource
         from fleetd.frames.video import VideoFrameSource
@@ -255,7 +253,7 @@ class StationRuntime:
             out = self.station.step(now)
             self.ticks += 1
             if self.recorder is not None:
-                self.recorder.after_step(self.station, now, self.drone_link.telemetry() if self.drone_link else None)
+                self.recorder.after_step(self.station, now, self.drone_link.telemetry if self.drone_link else None)
             new = self.station.events.after(self._events_logged)
             if new:
                 self._events_logged = new[-1].seq

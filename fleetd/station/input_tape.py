@@ -36,80 +36,105 @@ INPUT_KINDS = ("robot_state", "scan", "agent_info", "presence", "collision", "ma
                "clock_reset", "restore", "step", *OPERATOR_INPUTS)
 
 
+def whole_ns(t_s: float) -> float:
+    """``t_s`` on whole nanoseconds: what a recording's log time (integer ns) gives back exactly."""
+    return round(t_s * 1e9) / 1e9
+
+
 class TapedStation(Station):
-    """A `Station` whose every input is also handed to ``tape`` (see the module's docstring)."""
+    """A `Station` whose every input is also handed to ``tape`` (see the module's docstring).
+
+    It takes each input's time on whole nanoseconds (`whole_ns`), so the time is exactly the
+    recording's log time of the input: a recorded run differs from an unrecorded one by those
+    fractions of a nanosecond, and its replay from the recording by nothing."""
 
     def __init__(self, cfg: StationConfig, tape: Tape, **kwargs):
         super().__init__(cfg, **kwargs)
         self.tape = tape
 
     def on_robot_state(self, state: RobotState, now: float) -> None:
+        now = whole_ns(now)
         self.tape("robot_state", now, (state,))
         super().on_robot_state(state, now)
 
     def on_scan(self, scan: LidarScan, now: float):
+        now = whole_ns(now)
         self.tape("scan", now, (scan,))
         return super().on_scan(scan, now)
 
     def on_agent_info(self, info: AgentInfo, now: float) -> None:
+        now = whole_ns(now)
         self.tape("agent_info", now, (info,))
         super().on_agent_info(info, now)
 
     def on_presence(self, robot_id: str, online: bool, now: float) -> None:
+        now = whole_ns(now)
         self.tape("presence", now, (robot_id, online))
         super().on_presence(robot_id, online, now)
 
     def on_collision(self, a: str, b: str, what: str, now: float) -> None:
+        now = whole_ns(now)
         self.tape("collision", now, (a, b, what))
         super().on_collision(a, b, what, now)
 
     def on_map_layers(self, obstacles_m: list, version: int, frames_used: int, now: float) -> None:
         obstacles = [np.array(p, float) for p in obstacles_m]     # a copy: the tape is written later
+        now = whole_ns(now)
         self.tape("map_layers", now, (obstacles, version, frames_used))
         super().on_map_layers(obstacles, version, frames_used, now)
 
     def on_map_tie(self, outcome: TieOutcome, now: float) -> None:
+        now = whole_ns(now)
         self.tape("map_tie", now, (outcome,))
         super().on_map_tie(outcome, now)
 
     def on_clock_reset(self, now: float) -> None:
+        now = whole_ns(now)
         self.tape("clock_reset", now, ())
         super().on_clock_reset(now)
 
     def restore(self, snap: dict, now: float) -> None:
+        now = whole_ns(now)
         self.tape("restore", now, (snap,))
         super().restore(snap, now)
 
     def step(self, now: float):
+        now = whole_ns(now)
         self.tape("step", now, ())
         return super().step(now)
 
     def set_goals(self, goals, append: bool = False, now: float | None = None):
-        now = self.now if now is None else now
+        now = whole_ns(self.now if now is None else now)
         self.tape("set_goals", now, ([tuple(map(float, g)) for g in goals], append))
         return super().set_goals(goals, append, now)
 
     def start(self, now: float) -> None:
+        now = whole_ns(now)
         self.tape("start", now, ())
         super().start(now)
 
     def pause(self, now: float) -> None:
+        now = whole_ns(now)
         self.tape("pause", now, ())
         super().pause(now)
 
     def resume(self, now: float) -> None:
+        now = whole_ns(now)
         self.tape("resume", now, ())
         super().resume(now)
 
     def stop(self, now: float) -> None:
+        now = whole_ns(now)
         self.tape("stop", now, ())
         super().stop(now)
 
     def rejoin(self, robot_id: str, now: float) -> None:
+        now = whole_ns(now)
         self.tape("rejoin", now, (robot_id,))
         super().rejoin(robot_id, now)
 
     def set_formation(self, name: str, now: float) -> None:
+        now = whole_ns(now)
         self.tape("set_formation", now, (name,))
         super().set_formation(name, now)
 

@@ -150,9 +150,7 @@ class InProcessRuntime:
             for rid, agent in self.agents.items():
                 result = agent.step(now, self.drivers[rid].read())
                 self.drivers[rid].set_velocity(result.velocity)
-                if rec is not None:
-                    rec.bus_message(self.keys.robot_state(rid), result.state, now)
-                self.station.on_robot_state(result.state, now)
+                self.station.on_robot_state(result.state, now)     # recorded on its key by the tape
                 states.append(result.state)
                 if result.scan_to_forward is not None:
                     if rec is not None:

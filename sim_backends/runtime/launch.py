@@ -305,6 +305,8 @@ def run_demo(scenario_path: str, run_dir: str, api_port: int, speed: float | Non
               f"{stack.api}/fleet)", flush=True)
         print(f"bus:             mutual TLS and access control, credentials in {stack.run_dir / 'bus'} "
               f"(a tool that listens: [bus.tls] with observer.pem; docs/security.md)", flush=True)
+        print(f"recordings:      {stack.run_dir / 'data' / 'recordings'} (a file per mission: Foxglove opens it, "
+              f"`fleetd replay FILE` replays it; docs/recording.md)", flush=True)
         if auto_start:
             stack.start_mission()
             print(f"mission started: {len(stack.scenario.mission.goals_m)} goals (Ctrl-C to stop; to drive the "

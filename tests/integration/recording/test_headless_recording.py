@@ -28,11 +28,13 @@ def test_the_file_holds_the_run(recorded):
     d = info(path)
     assert d["fleetd"]["scenario"] == "waypoints_ae" and d["fleetd"]["runtime"] == "inprocess"
     assert abs(d["end_s"] - metrics["sim_time_s"]) < 0.1
-    # The bus as the station saw it, and its inputs: every state it was handed is on both.
+    # The bus as the station saw it: every state it was handed (on its key: the tape's bulk), a
+    # command per robot and step, every scan forwarded (and the tape's exact copy).
+    steps = counts["/fleetd/input/step"]
     for rid in ("r1", "r2", "r3", "r4"):
-        assert counts[f"{FLEET}/robot/{rid}/state"] > 1000
-        assert counts[f"{FLEET}/robot/{rid}/cmd"] == counts["/fleetd/input/step"]
-    assert sum(counts[f"{FLEET}/robot/{r}/state"] for r in ("r1", "r2", "r3", "r4")) == counts["/fleetd/input/robot_state"]
+        assert 1.2 * steps <= counts[f"{FLEET}/robot/{rid}/state"] <= 1.3 * steps    # 25 Hz against 20 Hz
+        assert counts[f"{FLEET}/robot/{rid}/cmd"] == steps
+    assert "/fleetd/input/robot_state" not in counts
     assert counts[f"{FLEET}/robot/r1/scan"] == counts["/fleetd/input/scan"] == counts["/robots/r1/scan"]
     # The decisions, the map and the Foxglove view.
     events = [json.loads(line) for line in _export(path, "/fleetd/events")]
@@ -43,7 +45,7 @@ def test_the_file_holds_the_run(recorded):
     plans = [json.loads(line) for line in _export(path, "/fleetd/decisions/plan")]
     assert plans and all(p["waypoints"] and p["planner"] == metrics["planner"] for p in plans[1:])
     for topic in ("/tf", "/map/route", "/map/obstacles", "/map/occupancy", "/map/mosaic", "/drone/drone1/camera",
-                  f"{FLEET}/drone/drone1/frame", f"{FLEET}/sim/truth", "/robots/r1/pose"):
+                  f"{FLEET}/drone/drone1/frame", f"{FLEET}/sim/truth"):
         assert counts.get(topic, 0) > 0, f"nothing on {topic}"
     tf = json.loads(_export(path, "/tf")[-1])
     assert {t["child_frame_id"] for t in tf["transforms"]} == {"r1", "r2", "r3", "r4", "drone"}

@@ -1,0 +1,115 @@
+"""What recording costs (issue 18): fleetd's CPU with the recorder on beside off, in the default
+scenario with the drone at real time (4 robots, the camera, the map), the mission under way; and
+how many MB a minute the files take, in all and by kind of channel.
+
+The two run side by side, at the same time, twice: two stacks (one recording, one not) started
+together, their missions and drones under way, measured over the same seconds once both maps
+grow, so a busy machine loads both alike (measured one after the other, two runs of the same
+configuration differed by 25 %: the map's work depends on where the drone is).  The reference
+is fleetd with recording off, in the same seconds.
+"""
+from __future__ import annotations
+
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import psutil
+
+from bench.cpu import _cpu_percent, _port
+from fleetd.recording.reading import read
+from sim_backends.runtime.launch import Stack
+
+
+def _group(topic: str, kind: str | None) -> str:
+    if kind == "input":
+        return "station inputs (the replay tape)"
+    if kind == "foxglove":
+        return "images (camera, mosaic)" if topic.endswith(("/camera", "/mosaic")) else "Foxglove view"
+    if topic.endswith("/frame"):
+        return "images (camera, mosaic)"
+    if kind == "bus":
+        return "bus messages"
+    return "events, decisions, audit, drone"
+
+
+def _start(recording: bool, tmp: Path, k: int) -> Stack:
+    stack = Stack("default", tmp / f"run{k}", base_port=20000 + _port() % 12000, api_port=_port(), speed_factor=1.0,
+                  fleet=f"benchrec{k}", log_level="WARNING", with_drone=True,
+                  station_overrides={"recording.enabled": recording})
+    stack.start()
+    return stack
+
+
+def _mapping(stack: Stack) -> bool:
+    status, body = stack.request("GET", "/map")
+    return status == 200 and body.get("growing", False)
+
+
+def _pair(seconds: float, tmp: Path, k: int) -> tuple[float, float, Path | None]:
+    """fleetd's CPU off and on, measured over the same seconds; the recording's largest file."""
+    stacks = {"off": _start(False, tmp, k), "on": _start(True, tmp, k + 1)}
+    try:
+        for s in stacks.values():
+            s.wait_online(timeout_s=120)
+        for s in stacks.values():
+            s.start_mission()
+        deadline = time.monotonic() + 120
+        for s in stacks.values():           # refused (409) until the drone's link is up: asked again
+            while s.request("POST", "/drone/escort", {"arm_and_takeoff": True})[0] not in (200, 202):
+                if time.monotonic() > deadline:
+                    raise RuntimeError("the drone refused the escort for 120 s")
+                time.sleep(1.0)
+        while not all(_mapping(s) for s in stacks.values()) and time.monotonic() < deadline:
+            time.sleep(1.0)
+        if not all(_mapping(s) for s in stacks.values()):
+            raise RuntimeError("the drones' maps did not start growing within 120 s: no comparable load")
+        cpu = _cpu_percent({n: psutil.Process(s.procs["fleetd"].pid) for n, s in stacks.items()}, seconds)
+    finally:
+        for s in stacks.values():
+            s.stop()
+    files = sorted((stacks["on"].run_dir / "data" / "recordings").glob("*.mcap"))
+    return cpu["off"], cpu["on"], (max(files, key=lambda p: p.stat().st_size) if files else None)
+
+
+def run(seconds: float = 30.0) -> list[dict]:
+    off, on = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        path = None
+        for k in (0, 2):
+            a, b, path = _pair(seconds, Path(tmp), k)
+            off.append(a)
+            on.append(b)
+        info = _sizes(path)
+    a, b = sum(off) / len(off), sum(on) / len(on)
+    rows = [{
+        "figure": "fleetd CPU with the recorder on, default scenario with the drone, real time (% of one core)",
+        "value": round(b, 2), "unit": "% core", "target": "<= 1.05 x off (issue 18)",
+        "reference": "the same with recording off, side by side over the same seconds", "reference_value": round(a, 2),
+        "ratio": round(b / a, 3) if a else None,
+    }, {
+        "figure": "recording size, 4 robots and the drone, mission under way (MB a minute, zstd chunks)",
+        "value": info["mb_per_min"], "unit": "MB/min", "target": "",
+        "reference": "uncompressed (MB a minute)", "reference_value": info["raw_mb_per_min"],
+        "ratio": round(info["mb_per_min"] / info["raw_mb_per_min"], 3) if info["raw_mb_per_min"] else None,
+    }]
+    for group, mb in sorted(info["raw_by_group"].items(), key=lambda kv: -kv[1]):
+        rows.append({"figure": f"recording, uncompressed: {group} (MB a minute)", "value": mb, "unit": "MB/min",
+                     "target": "", "reference": "all channels, uncompressed", "reference_value": info["raw_mb_per_min"],
+                     "ratio": round(mb / info["raw_mb_per_min"], 3) if info["raw_mb_per_min"] else None})
+    return rows
+
+
+def _sizes(path: Path) -> dict:
+    rec, messages = read(path)
+    raw = defaultdict(int)
+    first = last = None
+    for ch, m in messages:
+        raw[_group(ch.topic, ch.metadata.get("fleetd.kind"))] += len(m.data)
+        first = m.log_time if first is None else min(first, m.log_time)
+        last = m.log_time if last is None else max(last, m.log_time)
+    minutes = (last - first) / 1e9 / 60.0
+    return {"mb_per_min": round(path.stat().st_size / 1e6 / minutes, 2),
+            "raw_mb_per_min": round(sum(raw.values()) / 1e6 / minutes, 2),
+            "raw_by_group": {g: round(v / 1e6 / minutes, 3) for g, v in raw.items()}}
