@@ -5,6 +5,8 @@ and reject unknown keys, so a typo is an error at start, not a silent default.
 """
 from __future__ import annotations
 
+import json
+
 import tomllib
 import typing
 from pathlib import Path
@@ -49,6 +51,21 @@ def set_dotted(raw: dict[str, Any], overrides: dict[str, Any], source: str = "<c
                 raise ConfigError(f"{source}: {key}: {part} is not a table")
         node[last] = value
     return raw
+
+
+def parse_assignments(items: list[str], option: str) -> dict[str, Any]:
+    """Command-line ``KEY=VALUE`` items as dotted overrides: the value JSON, or a bare word as a
+    string; raises `ConfigError` naming ``option`` and the item that is not ``KEY=VALUE``."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"{option} {item!r}: expected KEY=VALUE")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
 
 
 def parse_config(raw: dict[str, Any], model: type[T], source: str = "<config>") -> T:

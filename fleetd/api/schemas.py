@@ -211,6 +211,7 @@ class RecorderOut(BaseModel):
     dropped: int = Field(default=0, description="messages not written (the writer fell behind, or no file)")
     session: str | None = None
     live_port: int | None = Field(default=None, description="the Foxglove live view's WebSocket port (fleetd --foxglove)")
+    writer_cpu_s: float = Field(default=0.0, description="CPU time the writer's thread used this session (s)")
 
 
 class RecordingOut(BaseModel):

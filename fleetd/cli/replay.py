@@ -27,22 +27,18 @@ def main(argv: list[str]) -> int:
     if not Path(args.file).is_file():
         print(f"fleetd replay: {args.file}: no such file", file=sys.stderr)
         return 2
-    overrides: dict = {}
+    from agents.config.loading import ConfigError, parse_assignments
+    from fleetd.recording.replay import replay, to_text
+
+    try:
+        overrides = parse_assignments(args.set, "--set")
+    except ConfigError as exc:
+        print(f"fleetd replay: {exc}", file=sys.stderr)
+        return 2
     if args.planner:
         overrides["planner"] = args.planner
     if args.formation:
         overrides["mission.formation"] = args.formation
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            print(f"fleetd replay: --set {item!r}: expected KEY=VALUE", file=sys.stderr)
-            return 2
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            overrides[key] = value
-    from agents.config.loading import ConfigError
-    from fleetd.recording.replay import replay, to_text
 
     try:
         report = replay(args.file, overrides or None)

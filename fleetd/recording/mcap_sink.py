@@ -60,6 +60,7 @@ class SinkStatus:
     messages: int = 0                # written this session
     bytes: int = 0                   # of the files written this session (closed ones and the open one)
     dropped: int = 0                 # handed over but not written (queue full, or no file)
+    writer_cpu_s: float = 0.0        # CPU the writer's thread used this session (encoding, writing)
 
 
 @dataclass
@@ -154,7 +155,9 @@ class McapSink:
     def _run(self) -> None:
         self._repair_leftovers()
         last_flush = time.monotonic()
+        cpu0 = time.thread_time()
         while True:
+            self.status.writer_cpu_s = time.thread_time() - cpu0
             stopping = self._stop.is_set()
             self._wake.wait(WAKE_S)
             self._wake.clear()

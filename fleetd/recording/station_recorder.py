@@ -367,6 +367,7 @@ class StationRecorder:
         s = self.sink.status
         return {"enabled": self.files, "ok": s.ok, "path": s.path, "error": s.error, "files": s.files,
                 "messages": s.messages, "bytes": s.bytes, "dropped": s.dropped, "session": self.session,
+                "writer_cpu_s": round(s.writer_cpu_s, 3),
                 "live_port": self.live.port if self.live is not None else None}
 
     def close(self) -> None:

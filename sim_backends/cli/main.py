@@ -43,17 +43,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.headless:
         from sim_backends.runtime.inprocess import InProcessRuntime
 
-        overrides = {}
-        for item in args.station_set:
-            key, sep, value = item.partition("=")
-            if not sep or not key:
-                print(f"fleet-sim run: --station-set {item!r}: expected KEY=VALUE", file=sys.stderr)
-                return 2
-            try:
-                overrides[key] = json.loads(value)
-            except json.JSONDecodeError:
-                overrides[key] = value          # a bare word is a string
+        from agents.config.loading import parse_assignments
+
         try:
+            overrides = parse_assignments(args.station_set, "--station-set")
             runtime = InProcessRuntime(scenario, seed=args.seed, station_overrides=overrides, record=args.record)
         except ConfigError as exc:
             print(f"fleet-sim run: {exc}", file=sys.stderr)
