@@ -47,8 +47,9 @@ def _mapping(stack: Stack) -> bool:
     return status == 200 and body.get("growing", False)
 
 
-def _pair(seconds: float, tmp: Path, k: int) -> tuple[float, float, Path | None]:
-    """fleetd's CPU off and on, measured over the same seconds; the recording's largest file."""
+def _pair(seconds: float, tmp: Path, k: int) -> tuple[dict, Path | None]:
+    """fleetd's CPU off and on, measured over the same seconds, and the recorder's own (its writer's
+    thread and the hand-over calls, as it counts them); the recording's largest file."""
     stacks = {"off": _start(False, tmp, k), "on": _start(True, tmp, k + 1)}
     try:
         for s in stacks.values():
@@ -65,25 +66,37 @@ def _pair(seconds: float, tmp: Path, k: int) -> tuple[float, float, Path | None]
             time.sleep(1.0)
         if not all(_mapping(s) for s in stacks.values()):
             raise RuntimeError("the drones' maps did not start growing within 120 s: no comparable load")
+        r0, w0 = stacks["on"].request("GET", "/fleet")[1]["recorder"], time.perf_counter()
         cpu = _cpu_percent({n: psutil.Process(s.procs["fleetd"].pid) for n, s in stacks.items()}, seconds)
+        r1, wall = stacks["on"].request("GET", "/fleet")[1]["recorder"], time.perf_counter() - w0
+        own = 100.0 * sum(r1[k] - r0[k] for k in ("writer_cpu_s", "handover_cpu_s")) / wall
+        cpu["own"] = own
+        cpu["messages_per_s"] = (r1["messages"] - r0["messages"]) / wall
     finally:
         for s in stacks.values():
             s.stop()
     files = sorted((stacks["on"].run_dir / "data" / "recordings").glob("*.mcap"))
-    return cpu["off"], cpu["on"], (max(files, key=lambda p: p.stat().st_size) if files else None)
+    return cpu, (max(files, key=lambda p: p.stat().st_size) if files else None)
 
 
 def run(seconds: float = 30.0) -> list[dict]:
-    off, on = [], []
+    runs = []
     with tempfile.TemporaryDirectory() as tmp:
         path = None
         for k in (0, 2):
-            a, b, path = _pair(seconds, Path(tmp), k)
-            off.append(a)
-            on.append(b)
+            cpu, path = _pair(seconds, Path(tmp), k)
+            runs.append(cpu)
         info = _sizes(path)
-    a, b = sum(off) / len(off), sum(on) / len(on)
+    a, b = (sum(r[n] for r in runs) / len(runs) for n in ("off", "on"))
+    own = sum(r["own"] for r in runs) / len(runs)
+    rate = sum(r["messages_per_s"] for r in runs) / len(runs)
     rows = [{
+        "figure": f"the recorder's own CPU (writer thread + hand-over calls, {rate:.0f} messages/s), as a share "
+                  f"of fleetd's with it (%)",
+        "value": round(100.0 * own / b, 2), "unit": "%", "target": "<= 5 (issue 18)",
+        "reference": "fleetd's CPU recording (% of one core)", "reference_value": round(b, 2),
+        "ratio": round(own / b, 4) if b else None,
+    }, {
         "figure": "fleetd CPU with the recorder on, default scenario with the drone, real time (% of one core)",
         "value": round(b, 2), "unit": "% core", "target": "<= 1.05 x off (issue 18)",
         "reference": "the same with recording off, side by side over the same seconds", "reference_value": round(a, 2),

@@ -212,6 +212,8 @@ class RecorderOut(BaseModel):
     session: str | None = None
     live_port: int | None = Field(default=None, description="the Foxglove live view's WebSocket port (fleetd --foxglove)")
     writer_cpu_s: float = Field(default=0.0, description="CPU time the writer's thread used this session (s)")
+    handover_cpu_s: float = Field(default=0.0, description="CPU time handing messages to the writer took the "
+                                                           "station's and the bus's threads this session (s)")
 
 
 class RecordingOut(BaseModel):

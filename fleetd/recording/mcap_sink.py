@@ -27,7 +27,7 @@ from mcap.writer import CompressionType, Writer
 
 log = logging.getLogger(__name__)
 MCAP_MAGIC = b"\x89MCAP0\r\n"
-Payload = bytes | Callable[[], bytes]
+Payload = bytes | Callable[[], bytes | str]
 ROTATE = object()          # in the queue: the file ends here
 # The writer drains the queue this often (s).  Waking every 50 ms instead cost a headless run
 # 12 % more CPU for the same messages (the two threads trading the GIL); half a second is
@@ -172,26 +172,33 @@ class McapSink:
                 return
 
     def _drain(self) -> None:
-        while self._queue:
-            topic, log_ns, pub_ns, seq, payload = self._queue.popleft()
+        queue, status, mirror, specs = self._queue, self.status, self.mirror, self._specs
+        f = None
+        while queue:
+            topic, log_ns, pub_ns, seq, payload = queue.popleft()
             if topic is ROTATE:
                 if self._file is not None:
                     self._finish()
                 self._next_label = payload
+                f = None
                 continue
-            f = self._open() if self.files else None
-            if f is None and self.mirror is None:
-                self.status.dropped += 1
+            if f is None and self.files:
+                f = self._open()
+            if f is None and mirror is None:
+                status.dropped += 1
                 continue
-            try:
-                data = payload() if callable(payload) else payload
-            except Exception as exc:              # a message that does not encode is lost, not the file
-                self.status.dropped += 1
-                log.warning("recording: a message on %s was not written: %s", topic, exc)
-                continue
-            if self.mirror is not None:
+            if callable(payload):
                 try:
-                    self.mirror(self._specs[topic], log_ns, data)
+                    payload = payload()
+                    if type(payload) is str:      # a model's own JSON (`model_dump_json`)
+                        payload = payload.encode()
+                except Exception as exc:          # a message that does not encode is lost, not the file
+                    status.dropped += 1
+                    log.warning("recording: a message on %s was not written: %s", topic, exc)
+                    continue
+            if mirror is not None:
+                try:
+                    mirror(specs[topic], log_ns, payload)
                 except Exception as exc:
                     log.warning("live view: a message on %s was not sent: %s", topic, exc)
             if f is None:
@@ -199,13 +206,16 @@ class McapSink:
             try:
                 ch = f.channels.get(topic)
                 if ch is None:
-                    ch = self._register(f, self._specs[topic])
-                log_ns = max(log_ns, f.last_ns.get(topic, 0))      # per channel, never back in time
+                    ch = self._register(f, specs[topic])
+                last = f.last_ns.get(topic, 0)
+                if log_ns < last:                  # per channel, never back in time
+                    log_ns = last
                 f.last_ns[topic] = log_ns
-                f.writer.add_message(ch, log_time=log_ns, data=data, publish_time=max(pub_ns, 0), sequence=seq)
-                self.status.messages += 1
+                f.writer.add_message(ch, log_ns, payload, pub_ns if pub_ns > 0 else 0, seq)
+                status.messages += 1
             except OSError as exc:
                 self._failed(f"cannot write {f.path}: {exc}")
+                f = None
 
     def _register(self, f: _File, spec: ChannelSpec) -> int:
         sid = f.schemas.get(spec.schema_name)

@@ -23,6 +23,8 @@ import math
 import platform
 import secrets
 import struct
+import time
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
 
@@ -36,6 +38,7 @@ from fleetd.recording import foxglove_view as fx
 from fleetd.recording.bus_topics import BusTopic, topic_of
 from fleetd.recording.mcap_sink import ChannelSpec, McapSink
 from fleetd.station.events import CoordinatorTransition
+from fleetd.slam.log_odds import logit
 from fleetd.station.input_tape import INPUT_KINDS, encode_input
 
 FORMAT = "fleetd-recording/1"
@@ -43,6 +46,19 @@ INPUT_PREFIX = "/fleetd/input/"
 # Inputs recorded as the bus message they came in (their key, their wire JSON): the bulk of the tape.
 TAPED_ON_THE_BUS = {"robot_state": "robot/*/state", "agent_info": "robot/*/info"}
 TAPED_PATTERNS = frozenset(TAPED_ON_THE_BUS.values())
+
+
+def _timed(method):
+    """Adds the CPU a call takes on its thread to ``self.handover_cpu_s`` (what recording costs the
+    threads that hand messages over, beside the writer's own: `McapSink`'s ``writer_cpu_s``)."""
+    def timed(self, *args, **kwargs):
+        t0 = time.thread_time()
+        try:
+            return method(self, *args, **kwargs)
+        finally:
+            self.handover_cpu_s += time.thread_time() - t0
+    timed.__name__, timed.__doc__ = method.__name__, method.__doc__
+    return timed
 
 
 def ns(t_s: float) -> int:
@@ -89,7 +105,9 @@ def _spec(topic: str, title: str, schema: bytes, kind: str) -> ChannelSpec:
     return ChannelSpec(topic, title, "jsonschema", schema, "json", (("fleetd.kind", kind),))
 
 
+@lru_cache(maxsize=1024)
 def _fg_spec(topic: str, cls) -> ChannelSpec:
+    """A Foxglove channel (its schema from `foxglove-sdk`), made once per topic."""
     s = cls.get_schema()
     return ChannelSpec(topic, s.name, s.encoding, bytes(s.data), "protobuf", (("fleetd.kind", "foxglove"),))
 
@@ -118,7 +136,10 @@ class StationRecorder:
                              blocking=runtime == "inprocess", files=files,
                              mirror=self.live.log if self.live is not None else None)
         self._seq = 0                      # the tape's order, across the session's files
+        self.handover_cpu_s = 0.0          # CPU of the calls above on the callers' threads (`_timed`)
         self._bus_keys: dict[str, tuple | None] = {}
+        self._taped_specs: dict[tuple[str, str], ChannelSpec | None] = {}
+        self._declared: set[str] = set()           # topics the sink knows
         self._input_specs = {k: _spec(INPUT_PREFIX + k, "fleetd.StationInput", INPUT_SCHEMA, "input")
                              for k in INPUT_KINDS}
         self._events_seen = 0
@@ -138,9 +159,12 @@ class StationRecorder:
 
     # ---------------------------------------------------------------- helpers
     def _put(self, spec: ChannelSpec, t_s: float, payload, sequence: int = 0) -> None:
-        if not self.sink.has_channel(spec.topic):
+        topic = spec.topic
+        if topic not in self._declared:
             self.sink.channel(spec)
-        self.sink.put(spec.topic, ns(t_s), payload, sequence=sequence)
+            self._declared.add(topic)
+        t_ns = int(round(t_s * 1e9))
+        self.sink.put(topic, t_ns if t_ns > 0 else 0, payload, None, sequence)
 
     def due(self, name: str, t_s: float) -> bool:
         """Whether something recorded at ``pose_hz`` (ground truth, poses) is due again at ``t_s``."""
@@ -153,6 +177,7 @@ class StationRecorder:
         return True
 
     # ---------------------------------------------------------------- inputs and the bus
+    @_timed
     def tape(self, kind: str, now: float, args: tuple) -> None:
         """One station input, in order (the MCAP ``sequence``), at its time (``publish_time``, in
         whole ns as the `TapedStation` took it; ``log_time`` too, unless a clock reset put it back).
@@ -161,10 +186,15 @@ class StationRecorder:
         self._seq += 1
         if kind in TAPED_ON_THE_BUS:
             msg = args[0]
-            key = (self.keys.robot_state if kind == "robot_state" else self.keys.robot_info)(msg.robot_id)
-            got = self._topic(key)
-            if got is not None:
-                self._put(got[1], now, lambda: msg.model_dump_json(by_alias=True).encode(), self._seq)
+            spec = self._taped_specs.get((kind, msg.robot_id), False)
+            if spec is False:
+                key = (self.keys.robot_state if kind == "robot_state" else self.keys.robot_info)(msg.robot_id)
+                got = self._topic(key)
+                spec = None if got is None else got[1]
+                if len(self._taped_specs) < 4096:
+                    self._taped_specs[(kind, msg.robot_id)] = spec
+            if spec is not None:
+                self._put(spec, now, msg.model_dump_json, self._seq)
                 return
         if kind == "clock_reset":
             self.sink.rotate()          # a file's times never go back: the reset starts the next
@@ -185,9 +215,13 @@ class StationRecorder:
                 self._bus_keys[key] = got
         return got
 
+    @_timed
     def bus_bytes(self, key: str, payload: bytes, now: float) -> None:
         """A bus message as it travelled (its wire bytes).  Robot states and builds are left to
         the tape, which records each one the station takes, in its order."""
+        self._bus_bytes(key, payload, now)
+
+    def _bus_bytes(self, key: str, payload: bytes, now: float) -> None:
         got = self._topic(key)
         if got is None or got[0].pattern in TAPED_PATTERNS:
             return
@@ -196,6 +230,7 @@ class StationRecorder:
         if topic.pattern == "robot/*/scan":
             self._scan_view(key, payload, now)
 
+    @_timed
     def bus_message(self, key: str, msg: WireModel, now: float) -> None:
         """A wire message handed over as an object (the in-process runtime): encoded as on the bus."""
         got = self._topic(key)
@@ -222,11 +257,13 @@ class StationRecorder:
         if rid:
             self._put(_fg_spec(fx.robot_scan_topic(rid), fx.fg.LaserScan), now, make)
 
+    @_timed
     def presence(self, key: str, alive: bool, now: float) -> None:
         self._put(_spec("/fleetd/presence", "fleetd.Presence", PRESENCE_SCHEMA, "presence"), now,
                   _dumps({"key": key, "alive": alive}))
 
     # ---------------------------------------------------------------- decisions and the picture
+    @_timed
     def after_step(self, station, now: float, drone_telemetry=None, drone_pose=None) -> None:
         """Once per station step, under the runtime's lock (cheap: values are copied, not encoded).
         ``drone_telemetry``: a function giving the link's `DroneTelemetry` (asked only when due);
@@ -290,12 +327,17 @@ class StationRecorder:
         if layer is not None and layer.version != self._layer_version and self._due_now("occupancy", now, 0.5):
             self._layer_version = layer.version
             lidar = layer.lidar
-            cells = np.full(layer.shape, 50, np.uint8)
-            cells[lidar.free()] = 0
-            cells[lidar.occupied() | (layer.drone > 0)] = 100
+            log_odds, drone_cells = lidar.l.copy(), layer.drone.copy()   # the rest on the writer's thread
+            occ_t, free_t = logit(lidar.params.occupied_above), logit(lidar.params.free_below)
             res, x0, y0 = layer.res_m, layer.x0_m, layer.y0_m
-            self._put(_fg_spec(fx.TOPICS["occupancy"], fx.fg.Grid), now,
-                      lambda: fx.occupancy_grid(now, cells, res, x0, y0).encode())
+
+            def make() -> bytes:
+                cells = np.full(log_odds.shape, 50, np.uint8)
+                cells[log_odds < free_t] = 0
+                cells[(log_odds > occ_t) | (drone_cells > 0)] = 100
+                return fx.occupancy_grid(now, cells, res, x0, y0).encode()
+
+            self._put(_fg_spec(fx.TOPICS["occupancy"], fx.fg.Grid), now, make)
 
     def _missions(self, station, now: float) -> None:
         """A file per mission: the next opens when one ends; an idle station's after ``rotate_idle_s``."""
@@ -313,6 +355,7 @@ class StationRecorder:
         self._mission_under_way = under_way
 
     # ---------------------------------------------------------------- from the map, the API, the drone
+    @_timed
     def map_layers(self, layers, now: float) -> None:
         """The drone map's layers (`MapLayers`), when re-derived: the mosaic at ``mosaic_hz``."""
         if layers is None or not self._due_now("mosaic", now, self.rc.mosaic_hz):
@@ -327,6 +370,7 @@ class StationRecorder:
 
         self._put(_fg_spec(fx.TOPICS["mosaic"], fx.fg.CompressedImage), now, make)
 
+    @_timed
     def camera_frame(self, key: str, payload: bytes | Callable[[], bytes], now: float) -> None:
         """A drone frame (its wire bytes, or a function making them): on its key and as an image,
         at ``camera_hz``."""
@@ -340,7 +384,7 @@ class StationRecorder:
             unpack_frame(payload)          # a malformed frame is the frame source's to count, not recorded
         except WireError:
             return
-        self.bus_bytes(key, payload, now)
+        self._bus_bytes(key, payload, now)
 
         def make() -> bytes:
             from agents.wire.frame import unpack_frame
@@ -351,12 +395,14 @@ class StationRecorder:
         drone = self.keys.robot_id_from(key) or key.split("/")[-2]
         self._put(_fg_spec(fx.camera_topic(drone), fx.fg.CompressedImage), now, make)
 
+    @_timed
     def audit(self, now: float, user: str | None, role: str | None, method: str, path: str, body: Any,
               status: int, answer: Any) -> None:
         row = {"stamp_s": now, "user": user, "role": role, "method": method, "path": path, "body": body,
                "status": status, "answer": answer}
         self._put(_spec("/fleetd/audit", "fleetd.Audit", AUDIT_SCHEMA, "audit"), now, lambda: _dumps(row))
 
+    @_timed
     def drone_command(self, now: float, command: str, args: tuple, error: str | None) -> None:
         row = {"stamp_s": now, "command": command, "args": [a if isinstance(a, (int, float, str, type(None)))
                                                              else repr(a) for a in args], "error": error}
@@ -367,7 +413,7 @@ class StationRecorder:
         s = self.sink.status
         return {"enabled": self.files, "ok": s.ok, "path": s.path, "error": s.error, "files": s.files,
                 "messages": s.messages, "bytes": s.bytes, "dropped": s.dropped, "session": self.session,
-                "writer_cpu_s": round(s.writer_cpu_s, 3),
+                "writer_cpu_s": round(s.writer_cpu_s, 3), "handover_cpu_s": round(self.handover_cpu_s, 3),
                 "live_port": self.live.port if self.live is not None else None}
 
     def close(self) -> None:

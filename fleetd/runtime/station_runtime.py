@@ -89,10 +89,17 @@ class StationRuntime:
     def _tap_bus(self) -> None:
         """Every recorded bus message fleetd puts or decodes, through the bus's tap (no subscriptions
         of its own: each would cost every message another delivery), and the simulator's truth,
-        which fleetd does not read otherwise.  Drone frames come through the frame source's tap."""
+        which fleetd does not read otherwise (at ``recording.pose_hz``).  Drone frames come through
+        the frame source's tap."""
         rec = self.recorder
         self.bus.tap = lambda key, payload: rec.bus_bytes(key, payload, self.now())
-        self.bus.subscribe_raw(self.keys.sim_truth, lambda key, payload: rec.bus_bytes(key, payload, self.now()))
+
+        def on_truth(key: str, payload: bytes) -> None:      # at the recording's pose rate
+            now = self.now()
+            if rec.due("truth", now):
+                rec.bus_bytes(key, payload, now)
+
+        self.bus.subscribe_raw(self.keys.sim_truth, on_truth)
 
     def _on_map_layers(self, layers) -> None:
         """The drone map's obstacles go into the planning layer (routes through them are re-planned);
