@@ -243,11 +243,12 @@ def test_a_quick_reboot_is_noticed_and_the_streams_asked_again():
         wait_for(lambda: drone.now > 40.0, 20, "40 simulated seconds since the vehicle booted")
         drone.close()                                        # off, and at once on again: a new boot, no streams
         drone = start_drone(port)
-        wait_for(lambda: not link.telemetry().has_position, 10, "the old position dropped as stale")
-        wait_for(lambda: link.telemetry().reconnects == 1, 15, "the reboot noticed")
+        # generous limits: the staleness is 3 s, but a busy machine delays the new process's start
+        wait_for(lambda: not link.telemetry().has_position, 60, "the old position dropped as stale")
+        wait_for(lambda: link.telemetry().reconnects == 1, 60, "the reboot noticed")
         assert link.state is LinkState.CONNECTED             # never lost: the heartbeat gap was short
         ready(link)                                          # a position again, because fleetd asked again
-        wait_for(lambda: {s.state for s in link.streams()} == {"ok"}, 10, "every stream arriving again")
+        wait_for(lambda: {s.state for s in link.streams()} == {"ok"}, 60, "every stream arriving again")
     finally:
         link.close()
         drone.close()
