@@ -37,7 +37,6 @@ from fleetd.config import StationConfig
 from fleetd.recording import foxglove_view as fx
 from fleetd.recording.bus_topics import BusTopic, topic_of
 from fleetd.recording.mcap_sink import ChannelSpec, McapSink
-from fleetd.station.events import CoordinatorTransition
 from fleetd.slam.log_odds import logit
 from fleetd.station.input_tape import INPUT_KINDS, encode_input
 
