@@ -123,9 +123,6 @@ class McapSink:
         self._specs.setdefault(spec.topic, spec)
         return spec.topic
 
-    def has_channel(self, topic: str) -> bool:
-        return topic in self._specs
-
     def put(self, topic: str, log_ns: int, payload: Payload, publish_ns: int | None = None, sequence: int = 0) -> None:
         """Hand a message over; ``payload`` is bytes or a function that makes them on the writer's thread."""
         while self.blocking and len(self._queue) >= self._queue_max and self._thread.is_alive():

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import IO, Iterable, Iterator
 
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Metadata, Schema
+from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import CompressionType, Writer
 
@@ -70,6 +70,22 @@ def read(path: Path | str, topics: Iterable[str] | None = None) -> tuple[Recordi
                 rec.torn = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
 
     return rec, walk()
+
+
+def fleetd_metadata(path: Path | str) -> dict[str, str]:
+    """The file's ``fleetd`` metadata record, read without walking its messages: the sink writes it
+    right after the header, before any chunk ({} when the file has none)."""
+    with open(path, "rb") as f:
+        try:
+            for r in StreamReader(f).records:
+                if isinstance(r, Metadata):
+                    if r.name == "fleetd":
+                        return dict(r.metadata)
+                elif not isinstance(r, (Header, Schema, Channel)):
+                    break                       # the chunks have begun: no record of ours
+        except TORN:
+            pass
+    return {}
 
 
 def info(path: Path | str) -> dict:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from agents.config.loading import parse_config, set_dotted
 from fleetd.config import StationConfig
-from fleetd.recording.reading import read
+from fleetd.recording.reading import fleetd_metadata, read
 from fleetd.recording.station_recorder import INPUT_PREFIX, TAPED_ON_THE_BUS
 from fleetd.station import Station
 from fleetd.station.input_tape import apply_input
@@ -83,12 +83,9 @@ def earlier_files(tape: Tape) -> list[Path]:
         if p == tape.path:
             continue
         try:
-            rec, messages = read(p, topics=())
-            for _ in messages:
-                pass
+            m = fleetd_metadata(p)
         except OSError:
             continue
-        m = rec.fleetd
         if m.get("session") == tape.meta.get("session") and int(m.get("file_seq", "0")) < seq:
             found[int(m["file_seq"])] = p
     return [found[k] for k in sorted(found)]

@@ -100,7 +100,9 @@ DRONE_COMMAND_SCHEMA = _json_schema("fleetd.DroneCommand", {"stamp_s": NUM, "com
                                                             "error": ANY})
 
 
+@lru_cache(maxsize=256)
 def _spec(topic: str, title: str, schema: bytes, kind: str) -> ChannelSpec:
+    """A JSON channel of fleetd's own, made once per topic."""
     return ChannelSpec(topic, title, "jsonschema", schema, "json", (("fleetd.kind", kind),))
 
 
