@@ -91,9 +91,10 @@ class Bus:
             raise BusOpenError(f"cannot open the bus (bus.listen = {list(cfg.listen)}, "
                                f"bus.connect = {list(cfg.connect)}): {err}") from None
         self.drops = DropCounter()
-        # Called with (key, payload) for every message this session puts, and every valid one its
-        # subscriptions decode: a recorder's view of the bus without subscriptions of its own.
-        self.tap: Callable[[str, bytes], None] | None = None
+        # Called with (key, payload, message) for every message this session puts (message None),
+        # and every valid one its subscriptions decode, on the thread that then hands the message
+        # to its callback: a recorder's view of the bus without subscriptions of its own.
+        self.tap: Callable[[str, bytes, WireModel | None], None] | None = None
         self._publishers: dict[tuple[str, bool], zenoh.Publisher] = {}
         self._keep: list[object] = []
         self._lock = threading.Lock()
@@ -112,7 +113,7 @@ class Bus:
                 self._publishers[(key, reliable)] = pub
         pub.put(payload)
         if self.tap is not None:
-            self.tap(key, payload)
+            self.tap(key, payload, None)
 
     def subscribe(self, key: str, expected: type[M], callback: Callable[[str, M], None]) -> None:
         """Call ``callback(key_expr, message)`` for each valid message; bad ones are counted in `drops`."""
@@ -125,7 +126,7 @@ class Bus:
                 return
             try:
                 if self.tap is not None:
-                    self.tap(key_expr, payload)
+                    self.tap(key_expr, payload, msg)
                 callback(key_expr, msg)
             except Exception:  # a handler bug must not kill Zenoh's thread
                 log.exception("handler for %s failed", key_expr)

@@ -1,4 +1,5 @@
-"""MCAP files written off the control loop: chunked, zstd, a chunk at least every ``flush_s``.
+"""MCAP files written off the control loop: chunked, zstd, a chunk at least every ``flush_s``
+(through `ChunkedMcapWriter`).
 
 `McapSink.put` only appends to a bounded queue (it never blocks and never raises: when the
 queue is full the message is dropped and counted); a writer thread encodes what was handed
@@ -23,7 +24,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable
 
-from mcap.writer import CompressionType, Writer
+from fleetd.recording.mcap_writer import ChunkedMcapWriter
 
 log = logging.getLogger(__name__)
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -67,7 +68,7 @@ class SinkStatus:
 class _File:
     path: Path
     stream: object
-    writer: Writer
+    writer: ChunkedMcapWriter
     channels: dict[str, int] = field(default_factory=dict)    # topic -> channel id
     schemas: dict[str, int] = field(default_factory=dict)     # schema name -> id
     last_ns: dict[str, int] = field(default_factory=dict)     # topic -> last log time (kept monotonic)
@@ -236,7 +237,7 @@ class McapSink:
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
             stream = open(path, "wb")
-            writer = Writer(stream, chunk_size=self.chunk_bytes, compression=CompressionType.ZSTD)
+            writer = ChunkedMcapWriter(stream, chunk_size=self.chunk_bytes)
             writer.start(profile="", library="fleetd")
             writer.add_metadata("fleetd", self._metadata(self._file_seq))
             stream.flush()

@@ -58,7 +58,7 @@ def load_tape(path: Path | str) -> Tape:
             inputs.append((m.sequence, t[len(INPUT_PREFIX):], m.publish_time / 1e9, json.loads(m.data)["args"]))
         elif m.sequence and ch.metadata.get("fleetd.pattern") in taped:
             inputs.append((m.sequence, taped[ch.metadata["fleetd.pattern"]], m.publish_time / 1e9,
-                           {"msg": json.loads(m.data)}))
+                           {"wire": m.data}))
         elif t == "/fleetd/events":
             e = json.loads(m.data)
             if e["kind"] in DECISIONS:

@@ -5,7 +5,8 @@ queued on the `McapSink` as values; encoding to JSON, protobuf and JPEG happens 
 sink's thread.  The calls come from the runtime:
 
 * ``tape`` (the `TapedStation`'s, under the runtime's lock: its order is the station's);
-* ``bus_bytes`` / ``bus_message``: a bus message fleetd received or sent, on its key;
+* ``bus_tap`` (the bus's tap), ``bus_bytes`` / ``bus_message``: a bus message fleetd received
+  or sent, on its key;
 * ``presence``: a liveliness token appeared or went;
 * ``after_step``: once per station step, under the lock: new events, a new plan, and at
   bounded rates the robots' poses, the drone, the obstacles and the occupancy;
@@ -23,6 +24,7 @@ import math
 import platform
 import secrets
 import struct
+import threading
 import time
 from functools import lru_cache
 from pathlib import Path
@@ -42,9 +44,13 @@ from fleetd.station.input_tape import INPUT_KINDS, encode_input
 
 FORMAT = "fleetd-recording/1"
 INPUT_PREFIX = "/fleetd/input/"
-# Inputs recorded as the bus message they came in (their key, their wire JSON): the bulk of the tape.
-TAPED_ON_THE_BUS = {"robot_state": "robot/*/state", "agent_info": "robot/*/info"}
+# Inputs recorded as the bus message they came in (on their key, in their wire encoding): the bulk
+# of the tape.  A scan handed over as an object (the in-process runtime's, ranges in float64,
+# which the wire's float32 would round) goes on ``/fleetd/input/scan`` instead.
+TAPED_ON_THE_BUS = {"robot_state": "robot/*/state", "agent_info": "robot/*/info", "scan": "robot/*/scan"}
 TAPED_PATTERNS = frozenset(TAPED_ON_THE_BUS.values())
+# The JSON of an input with no arguments, made once.
+NO_ARGS = b'{"args":{}}'
 
 
 def _timed(method):
@@ -139,6 +145,11 @@ class StationRecorder:
         self._seq = 0                      # the tape's order, across the session's files
         self.handover_cpu_s = 0.0          # CPU of the calls above on the callers' threads (`_timed`)
         self._bus_keys: dict[str, tuple | None] = {}
+        # The wire bytes of the bus message this thread is handing the station now (`bus_tap`),
+        # for the tape to record as they came (the same object: its bytes, not another's).
+        self._wire = threading.local()
+        self._taped_key = {"robot_state": self.keys.robot_state, "agent_info": self.keys.robot_info,
+                           "scan": self.keys.robot_scan}
         self._taped_specs: dict[tuple[str, str], ChannelSpec | None] = {}
         self._declared: set[str] = set()           # topics the sink knows
         self._input_specs = {k: _spec(INPUT_PREFIX + k, "fleetd.StationInput", INPUT_SCHEMA, "input")
@@ -182,25 +193,33 @@ class StationRecorder:
     def tape(self, kind: str, now: float, args: tuple) -> None:
         """One station input, in order (the MCAP ``sequence``), at its time (``publish_time``, in
         whole ns as the `TapedStation` took it; ``log_time`` too, unless a clock reset put it back).
-        Robot states and agents' builds are the bus messages themselves, on their keys; the rest
-        go on ``/fleetd/input/<kind>`` as JSON."""
+        Robot states, agents' builds and scans are the bus messages themselves, on their keys, in
+        the bytes they came in; the rest go on ``/fleetd/input/<kind>`` as JSON."""
         self._seq += 1
         if kind in TAPED_ON_THE_BUS:
-            msg = args[0]
-            spec = self._taped_specs.get((kind, msg.robot_id), False)
-            if spec is False:
-                key = (self.keys.robot_state if kind == "robot_state" else self.keys.robot_info)(msg.robot_id)
-                got = self._topic(key)
-                spec = None if got is None else got[1]
-                if len(self._taped_specs) < 4096:
-                    self._taped_specs[(kind, msg.robot_id)] = spec
-            if spec is not None:
-                self._put(spec, now, msg.model_dump_json, self._seq)
-                return
+            msg, wire = args[0], self._wire
+            payload = wire.payload if getattr(wire, "msg", None) is msg else None
+            wire.msg = wire.payload = None
+            if payload is not None or kind != "scan":
+                spec = self._taped_spec(kind, msg.robot_id)
+                if spec is not None:
+                    self._put(spec, now, msg.model_dump_json if payload is None else payload, self._seq)
+                    if kind == "scan":
+                        self._scan_view(spec.topic, payload, now)
+                    return
         if kind == "clock_reset":
             self.sink.rotate()          # a file's times never go back: the reset starts the next
         spec = self._input_specs[kind]
-        self._put(spec, now, lambda: _dumps({"args": encode_input(kind, args)}), self._seq)
+        self._put(spec, now, (lambda: _dumps({"args": encode_input(kind, args)})) if args else NO_ARGS, self._seq)
+
+    def _taped_spec(self, kind: str, robot_id: str) -> ChannelSpec | None:
+        spec = self._taped_specs.get((kind, robot_id), False)
+        if spec is False:
+            got = self._topic(self._taped_key[kind](robot_id))
+            spec = None if got is None else got[1]
+            if len(self._taped_specs) < 4096:
+                self._taped_specs[(kind, robot_id)] = spec
+        return spec
 
     def _bus_spec(self, key: str, topic: BusTopic) -> ChannelSpec:
         return ChannelSpec(key, f"fleetd.{topic.model.__name__}", "jsonschema", topic.schema_json,
@@ -218,18 +237,44 @@ class StationRecorder:
 
     @_timed
     def bus_bytes(self, key: str, payload: bytes, now: float) -> None:
-        """A bus message as it travelled (its wire bytes).  Robot states and builds are left to
-        the tape, which records each one the station takes, in its order."""
+        """A bus message as it travelled (its wire bytes).  Robot states, builds and scans are
+        left to the tape, which records each one the station takes, in its order."""
         self._bus_bytes(key, payload, now)
 
     def _bus_bytes(self, key: str, payload: bytes, now: float) -> None:
         got = self._topic(key)
-        if got is None or got[0].pattern in TAPED_PATTERNS:
-            return
-        topic, spec = got
-        self._put(spec, now, payload)
-        if topic.pattern == "robot/*/scan":
-            self._scan_view(key, payload, now)
+        if got is not None and got[0].pattern not in TAPED_PATTERNS:
+            self._put(got[1], now, payload)
+
+    def bus_tap(self, clock: Callable[[], float]) -> Callable[[str, bytes, WireModel | None], None]:
+        """`bus_bytes` as the bus's tap (`agents.transport.bus.Bus.tap`), for every message the
+        station's session puts or decodes: each key's channel is looked up once; a taped kind's
+        bytes are kept for the tape (this thread hands the station that message next), the
+        rest handed over at ``clock()`` (fleet s)."""
+        routes: dict[str, tuple | None] = {}       # key -> (channel, taped), None: not recorded
+        wire, put, declared = self._wire, self.sink.put, self._declared
+        thread_time = time.thread_time
+
+        def tap(key: str, payload: bytes, msg: WireModel | None) -> None:
+            t0 = thread_time()
+            route = routes.get(key, False)
+            if route is False:
+                got = self._topic(key)
+                route = None if got is None else (got[1], got[0].pattern in TAPED_PATTERNS)
+                if len(routes) < 4096:
+                    routes[key] = route
+            if route is not None:
+                if route[1]:
+                    if msg is not None:
+                        wire.msg, wire.payload = msg, payload
+                else:
+                    if key not in declared:
+                        self.sink.channel(route[0])
+                        declared.add(key)
+                    put(key, ns(clock()), payload)
+            self.handover_cpu_s += thread_time() - t0
+
+        return tap
 
     @_timed
     def bus_message(self, key: str, msg: WireModel, now: float) -> None:
@@ -248,7 +293,7 @@ class StationRecorder:
             if isinstance(scan, bytes):        # the wire layout read in place: no pydantic model
                 (n,) = struct.unpack_from("<I", scan, 6)
                 h = json.loads(scan[10:10 + n])
-                ranges = np.frombuffer(scan, "<f4", offset=10 + n).astype(float).tolist()
+                ranges = np.frombuffer(scan, "<f4", offset=10 + n).tolist()
                 return fx.laser_scan(h["stamp_s"], h["robot_id"], h["angle_min_rad"], h["angle_increment_rad"],
                                      ranges).encode()
             return fx.laser_scan(scan.stamp_s, scan.robot_id, scan.angle_min_rad, scan.angle_increment_rad,
@@ -267,8 +312,8 @@ class StationRecorder:
     @_timed
     def after_step(self, station, now: float, drone_telemetry=None, drone_pose=None) -> None:
         """Once per station step, under the runtime's lock (cheap: values are copied, not encoded).
-        ``drone_telemetry``: a function giving the link's `DroneTelemetry` (asked only when due);
-        or ``drone_pose`` (x, y, z m, yaw rad)."""
+        ``drone_telemetry``: a function giving the link's `DroneTelemetry` (asked only when due;
+        frozen, so encoded later); or ``drone_pose`` (x, y, z m, yaw rad)."""
         self._events(station, now)
         route = station.route
         if route.plan_info.count != self._plan_count:
@@ -292,10 +337,9 @@ class StationRecorder:
                 frames.append(("drone", *drone_pose))
             if t is not None and not math.isnan(t.x_m):
                 frames.append(("drone", t.x_m, t.y_m, t.alt_m, t.yaw_rad))
-                tel = _finite({"stamp_s": now, **{k: v for k, v in t.__dict__.items() if k != "link"},
-                               "link": t.link.value})
                 self._put(_spec("/fleetd/drone/telemetry", "fleetd.DroneTelemetry", DRONE_SCHEMA, "drone"), now,
-                          lambda: _dumps(tel))
+                          lambda: _dumps(_finite({"stamp_s": now, **{k: v for k, v in t.__dict__.items() if k != "link"},
+                                                  "link": t.link.value})))
             self._put(_fg_spec(fx.TOPICS["tf"], fx.fg.FrameTransforms), now,
                       lambda: fx.transforms(now, frames).encode())
         self._map_view(station, now)

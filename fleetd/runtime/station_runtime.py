@@ -21,6 +21,7 @@ from agents.runtime.service_notify import ServiceNotifier
 from agents.wire.agent_info import AgentInfo
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotState, SimClock
+from fleetd.drone import DroneTelemetry
 from fleetd.config import StationConfig
 from fleetd.runtime.mission_store import MissionStore
 from fleetd.station import Station
@@ -92,7 +93,7 @@ class StationRuntime:
         which fleetd does not read otherwise (at ``recording.pose_hz``).  Drone frames come through
         the frame source's tap."""
         rec = self.recorder
-        self.bus.tap = lambda key, payload: rec.bus_bytes(key, payload, self.now())
+        self.bus.tap = rec.bus_tap(self.now)
 
         def on_truth(key: str, payload: bytes) -> None:      # at the recording's pose rate
             now = self.now()
@@ -222,9 +223,10 @@ class StationRuntime:
             if rid is not None and key.startswith(self.keys.alive_agent("")):
                 self.station.on_presence(rid, alive, self.now())
 
-    def _note_drone(self, now: float) -> None:
+    def _note_drone(self, now: float) -> DroneTelemetry | None:
         """Record the drone's link, mode, arming, behaviour and phase when any of them changed, the
-        supervisor's progress and failures, and telemetry that does not come (once per change)."""
+        supervisor's progress and failures, and telemetry that does not come (once per change);
+        returns the link's telemetry it looked at."""
         t = self.drone_link.telemetry()
         seen = (t.link.value, t.mode, t.armed) if t is not None else ("connecting", None, None)
         seen += (self.drone.behaviour, self.drone.phase)
@@ -244,6 +246,7 @@ class StationRuntime:
                         f"{self.drone_link.watch.wanted[name]:g} Hz")
                 self.station.events.record(DroneTelemetryProblem(what), now)
         self._drone_problems = problems
+        return t
 
     @staticmethod
     def _log_events(new) -> None:
@@ -255,12 +258,11 @@ class StationRuntime:
     def tick(self) -> None:
         with self.lock:
             now = self.now()
-            if self.drone is not None:
-                self._note_drone(now)
+            telemetry = self._note_drone(now) if self.drone is not None else None
             out = self.station.step(now)
             self.ticks += 1
             if self.recorder is not None:
-                self.recorder.after_step(self.station, now, self.drone_link.telemetry if self.drone_link else None)
+                self.recorder.after_step(self.station, now, (lambda: telemetry) if self.drone is not None else None)
             new = self.station.events.after(self._events_logged)
             if new:
                 self._events_logged = new[-1].seq

@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from agents.wire.agent_info import AgentInfo
+from agents.wire.codec import decode
 from agents.wire.messages import LidarScan, RobotState
 from fleetd.config import StationConfig
 from fleetd.mapping.map_matching import Similarity2D
@@ -34,6 +35,8 @@ REFUSALS = (CommandRefused, GoalRejected, ValueError)
 OPERATOR_INPUTS = ("set_goals", "start", "pause", "resume", "stop", "rejoin", "set_formation")
 INPUT_KINDS = ("robot_state", "scan", "agent_info", "presence", "collision", "map_layers", "map_tie",
                "clock_reset", "restore", "step", *OPERATOR_INPUTS)
+# Inputs that may be taped as the bus message they came in (``{"wire": bytes}``, see `apply_input`).
+WIRE_MODELS = {"robot_state": RobotState, "agent_info": AgentInfo, "scan": LidarScan}
 
 
 def whole_ns(t_s: float) -> float:
@@ -182,8 +185,14 @@ def encode_input(kind: str, args: tuple) -> dict:
 
 
 def apply_input(station: Station, kind: str, now: float, p: dict):
-    """Feed one taped input into ``station``; returns what the call returned (a step's output,
+    """Feed one taped input into ``station`` (``p``: `encode_input`'s dict, or ``{"wire": bytes}``
+    for one of `WIRE_MODELS` taped as it came over the bus); returns what the call returned (a step's output,
     a scan's SLAM fix), None for an operator command the station refused (as it did when taped)."""
+    if "wire" in p:             # a bus message as it came: robot states, builds, scans
+        msg = decode(p["wire"], WIRE_MODELS[kind])
+        if kind == "robot_state":
+            return station.on_robot_state(msg, now)
+        return station.on_scan(msg, now) if kind == "scan" else station.on_agent_info(msg, now)
     if kind == "robot_state":
         return station.on_robot_state(RobotState.model_validate(p["msg"]), now)
     if kind == "scan":

@@ -155,12 +155,18 @@ def test_a_mission_is_recorded_downloaded_replayed_and_survives_sigkill(tmp_path
     rec, messages = read(mission_path)
     recorded_cmds: dict[str, set] = {}
     audit = []
+    taped_scans = 0
     for ch, m in messages:
+        assert ch.topic != "/fleetd/input/scan", "fleetd tapes the scans it took as their wire bytes"
+        if ch.metadata.get("fleetd.pattern") == "robot/*/scan":
+            assert m.sequence > 0, "a scan on its key is the one the station took, in the tape's order"
+            taped_scans += 1
         if ch.metadata.get("fleetd.pattern") == "robot/*/cmd":
             d = json.loads(m.data)
             recorded_cmds.setdefault(ch.topic, set()).add((d["stamp_s"], d["seq"]))
         elif ch.topic == "/fleetd/audit":
             audit.append(json.loads(m.data))
+    assert taped_scans > 10
     assert set(recorded_cmds) == set(heard_cmds) and len(recorded_cmds) == len(stack.scenario.robots)
     for key, heard in heard_cmds.items():
         lo, hi = min(heard)[0], max(recorded_cmds[key])[0]     # both listening, and the file open

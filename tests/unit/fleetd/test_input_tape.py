@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from agents.wire.agent_info import AgentInfo
+from agents.wire.codec import decode, encode
 from agents.wire.messages import LidarScan, Pose2D, RobotRole
 from fleetd.mapping.map_matching import Similarity2D
 from fleetd.mapping.map_tie import TieOutcome
@@ -45,6 +46,18 @@ def test_a_scan_comes_back_bit_for_bit_infinite_beams_too():
     apply_input(spy, "scan", 1.0000000000000002, _through_json("scan", (SCAN,)))
     _, scan, now = spy.got[0]
     assert scan == SCAN and now == 1.0000000000000002
+
+
+def test_a_scan_taped_as_its_wire_bytes_comes_back_as_the_station_took_it():
+    """Over the bus the station takes the scan its float32 wire bytes decode to; a replay of those
+    bytes gives it that scan again (and a state's JSON its state)."""
+    spy = Spy(CFG)
+    taken = decode(encode(SCAN), LidarScan)
+    apply_input(spy, "scan", 1.5, {"wire": encode(SCAN)})
+    assert spy.got[0][1] == taken and spy.got[0][1] != SCAN      # float32 ranges, not SCAN's
+    st = Station(CFG)
+    apply_input(st, "robot_state", 0.5, {"wire": encode(state("r1", 1.0 / 3.0, 0.0))})
+    assert st.fleet.robots["r1"].state == state("r1", 1.0 / 3.0, 0.0)
 
 
 def test_map_layers_and_ties_come_back_exactly():
