@@ -27,9 +27,11 @@ def _calls(seed: int = 7):
     return calls
 
 
-def _write(writer, stream, calls):
+def _write(writer, stream, calls, finish: bool = True):
+    """Make ``calls`` on ``writer``; the bytes, and after each flush the messages so far and the bytes then."""
     writer.start(profile="", library="fleetd")
     writer.add_metadata("fleetd", {"session": "s1", "config": "{}"})
+    written, flushes = 0, []
     for c in calls:
         if c[0] == "schema":
             writer.register_schema(*c[1:])
@@ -37,10 +39,13 @@ def _write(writer, stream, calls):
             writer.register_channel(*c[1:])
         elif c[0] == "message":
             writer.add_message(*c[1:])
+            written += 1
         else:
             writer.flush()
-    writer.finish()
-    return stream.getvalue()
+            flushes.append((written, stream.getvalue()))
+    if finish:
+        writer.finish()
+    return stream.getvalue(), flushes
 
 
 def _read(data: bytes, seeking: bool):
@@ -54,8 +59,8 @@ def _read(data: bytes, seeking: bool):
 def test_its_files_read_back_as_the_mcap_packages_own():
     calls = _calls()
     theirs, ours = io.BytesIO(), io.BytesIO()
-    theirs_data = _write(Writer(theirs, chunk_size=64 * 1024, compression=CompressionType.ZSTD), theirs, calls)
-    ours_data = _write(ChunkedMcapWriter(ours, chunk_size=64 * 1024), ours, calls)
+    theirs_data, _ = _write(Writer(theirs, chunk_size=64 * 1024, compression=CompressionType.ZSTD), theirs, calls)
+    ours_data, _ = _write(ChunkedMcapWriter(ours, chunk_size=64 * 1024), ours, calls)
     for seeking in (True, False):
         _, a = _read(theirs_data, seeking)
         _, b = _read(ours_data, seeking)
@@ -77,23 +82,9 @@ def test_its_files_read_back_as_the_mcap_packages_own():
 
 def test_a_file_cut_after_a_flush_streams_every_flushed_message():
     """What a killed process leaves: everything up to the last flush reads back."""
-    calls = _calls()
     out = io.BytesIO()
-    w = ChunkedMcapWriter(out, chunk_size=1 << 30)
-    w.start()
-    w.add_metadata("fleetd", {"session": "s1"})
-    flushed = written = 0
-    for c in calls:
-        if c[0] == "schema":
-            w.register_schema(*c[1:])
-        elif c[0] == "channel":
-            w.register_channel(*c[1:])
-        elif c[0] == "message":
-            w.add_message(*c[1:])
-            written += 1
-        else:
-            w.flush()
-            flushed, cut = written, out.getvalue()
+    _, flushes = _write(ChunkedMcapWriter(out, chunk_size=1 << 30), out, _calls(), finish=False)
+    flushed, cut = flushes[-1]
     got = []
     with pytest.raises(EndOfFile):
         for _, _, m in NonSeekingReader(io.BytesIO(cut), validate_crcs=True).iter_messages(log_time_order=False):
