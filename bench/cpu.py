@@ -16,6 +16,7 @@ from agents.config.bus import BusConfig
 from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
 from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
+from bench.precondition import PreconditionFailed
 from fleetd.security.api_users import UserStore
 from sim_backends.runtime.launch import Stack
 
@@ -92,6 +93,7 @@ def _fleetd_cpu(n_robots: int, seconds: float) -> float:
             gen.declare_presence(keys.alive_agent(rid))
         try:
             import json
+            import urllib.error
             import urllib.request
 
             def publish_states() -> None:
@@ -111,18 +113,25 @@ def _fleetd_cpu(n_robots: int, seconds: float) -> float:
                 with urllib.request.urlopen(req, timeout=5) as r:
                     return json.loads(r.read())
 
-            deadline = time.monotonic() + 30
-            while time.monotonic() < deadline:
+            deadline, online = time.monotonic() + 60, 0
+            while True:
                 publish_states()
                 try:
                     fleet = api("GET", "/fleet")   # online and reported (a leader with a state can start)
-                    if fleet["robots_online"] == n_robots and all(r["pose"] for r in fleet["robots"]):
+                    online = sum(1 for r in fleet["robots"] if r["online"] and r["pose"])
+                    if fleet["robots_online"] == n_robots and online == n_robots:
                         break
                 except OSError:
                     pass
+                if time.monotonic() > deadline:
+                    raise PreconditionFailed(f"{online} of {n_robots} robots online and reported after 60 s")
                 time.sleep(0.04)
-            api("POST", "/mission/goals", {"goals": [{"x_m": 100.0, "y_m": 0.0}]})
-            api("POST", "/mission/start")   # re-forming: a slot command per robot per tick
+            for method, path, body in (("POST", "/mission/goals", {"goals": [{"x_m": 100.0, "y_m": 0.0}]}),
+                                       ("POST", "/mission/start", None)):   # re-forming: a slot command a robot a tick
+                try:
+                    api(method, path, body)
+                except urllib.error.HTTPError as err:
+                    raise PreconditionFailed(f"{method} {path} answered {err.code}: {err.read()[:200]!r}") from None
             p = psutil.Process(proc.pid)
             t0, w0 = p.cpu_times(), time.perf_counter()
             next_t = time.perf_counter()

@@ -21,7 +21,8 @@ import statistics
 import tempfile
 import threading
 import time
-from pathlib import Path
+
+from bench.precondition import PreconditionFailed
 
 ROBOTS = 50
 STATE_HZ = 10.0
@@ -90,7 +91,7 @@ def run() -> list[dict]:
             deadline = time.monotonic() + 30
             while len([r for r in rt.station.fleet.robots.values() if r.online]) < ROBOTS:
                 if time.monotonic() > deadline:
-                    raise RuntimeError("the 50 robots did not all come online")
+                    raise PreconditionFailed("the 50 robots did not all come online")
                 time.sleep(0.2)
             url = f"ws://127.0.0.1:{api_port}/api/v1/stream"
             sizes, t_first = [], None

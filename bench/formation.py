@@ -1,5 +1,6 @@
 """Group control (S10, S13): the auction against scipy's ``linear_sum_assignment`` for n = 10,
-50, 200 (squared distances between random positions and slots; median of repeats, same run),
+50, 200 (squared distances between random positions and slots; the two interleaved, medians,
+every answer checked against scipy's optimum),
 and the station's step (coordinator + formation slots + assignment) per tick for 4, 12 and 50
 robots keeping formation, against the step for 4; and with slots along the leader's trail,
 against the rigid leader frame."""
@@ -15,30 +16,39 @@ from fleetd.formation.auction import auction
 from fleetd.station import Station
 
 
-def _median_ms(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1000.0 * float(np.median(times))
-
-
-def _auction_rows() -> list[dict]:
+def _auction_rows(passes: int = 3) -> list[dict]:
+    """The auction and scipy on the same matrix, one after the other, matrix by matrix; the
+    median and p95 of each; every auction's total checked against scipy's optimum (a total above
+    it by more than the auction's tolerance fails the row)."""
     from scipy.optimize import linear_sum_assignment
 
     rng = np.random.default_rng(3)
     auction(np.zeros((2, 2)))   # compile outside the timings
     rows = []
     for n in (10, 50, 200):
-        p, s = rng.uniform(-50, 50, (n, 2)), rng.uniform(-50, 50, (n, 2))
-        cost = ((p[:, None] - s[None]) ** 2).sum(axis=2)
-        reps = 50 if n < 200 else 10
-        ours = _median_ms(lambda: auction(cost), reps)
-        ref = _median_ms(lambda: linear_sum_assignment(cost), reps)
-        rows.append({"figure": f"auction, {n} robots to {n} slots (squared distances)", "value": round(ours, 3),
-                     "unit": "ms", "target": "", "reference": "scipy linear_sum_assignment",
-                     "reference_value": round(ref, 3), "ratio": round(ours / ref, 2)})
+        count = 20 if n < 200 else 5
+        costs = [((p[:, None] - s[None]) ** 2).sum(axis=2)
+                 for p, s in ((rng.uniform(-50, 50, (n, 2)), rng.uniform(-50, 50, (n, 2))) for _ in range(count))]
+        ours, ref, worst = [], [], 0.0
+        for _ in range(passes):
+            for cost in costs:
+                t0 = time.perf_counter()
+                slots, _bids = auction(cost)
+                ours.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                r, c = linear_sum_assignment(cost)
+                ref.append(time.perf_counter() - t0)
+                best = float(cost[r, c].sum())
+                worst = max(worst, (float(cost[np.arange(n), slots].sum()) - best) / best)
+        med, p95 = 1000.0 * float(np.median(ours)), 1000.0 * float(np.percentile(ours, 95))
+        rmed = 1000.0 * float(np.median(ref))
+        row = {"figure": f"auction, {n} robots to {n} slots (squared distances), median (p95 {p95:.3f} ms); "
+                         f"{count} matrices x {passes} passes, interleaved; total at most {worst:.1e} above the optimum",
+               "value": round(med, 3), "unit": "ms", "target": "", "reference": "scipy linear_sum_assignment, median",
+               "reference_value": round(rmed, 3), "ratio": round(med / rmed, 2)}
+        if worst > 1e-6:
+            row["failed"] = f"an assignment's total {worst:.2e} above scipy's optimum"
+        rows.append(row)
     return rows
 
 

@@ -15,14 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.precondition import PreconditionFailed
 from fleetd.planning.grid_search import AStar, JumpPoint, PlanningGrid
 from fleetd.datasets.movingai import load
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/movingai"
 MAPS = ("den312d", "Boston_0_256", "random512-40-5")
 LANDMARKS = 16
-# The anchors, measured on this kind of machine (median per query).
-WARTHOG_ASTAR_MS = {"den312d": "(0.037 ms)", "Boston_0_256": "(0.33 ms)", "random512-40-5": "(7.6 ms)"}
 
 
 def _time(fn, problems) -> tuple[np.ndarray, np.ndarray]:
@@ -90,8 +89,7 @@ def replan_1000(rng: np.random.Generator, trials: int = 10) -> dict[str, float]:
 
 def run(per_map: int = 200) -> list[dict]:
     if not DATA.is_dir():
-        return [{"figure": "grid planners on Moving AI maps", "value": "skipped", "unit": "",
-                 "target": "", "reference": f"{DATA} absent", "reference_value": None, "ratio": None}]
+        raise PreconditionFailed(f"the Moving AI maps are not there: {DATA} (../shared/data, data/README.md)")
     try:
         import pyastar2d
     except ImportError:
@@ -103,7 +101,7 @@ def run(per_map: int = 200) -> list[dict]:
         problems = [problems[i] for i in idx]
         grid = PlanningGrid.from_blocked(blocked)
         jps, plain_jps, astar = JumpPoint(landmarks=LANDMARKS), JumpPoint(), AStar()
-        PlanningGrid.from_blocked(blocked).landmarks(1)          # compile outside the timings
+        PlanningGrid.from_blocked(np.zeros((4, 4), np.uint8)).landmarks(1)   # compile outside the timings
         t0 = time.perf_counter()
         grid.landmarks(LANDMARKS)
         table_ms = (time.perf_counter() - t0) * 1000.0
@@ -115,7 +113,7 @@ def run(per_map: int = 200) -> list[dict]:
         rows += [
             {"figure": f"{name}: jump_point ({LANDMARKS} landmarks) query time, median / p95",
              "value": f"{np.median(jt):.3f} / {np.percentile(jt, 95):.3f}", "unit": "ms",
-             "target": "<= 10 (random512); faster than warthog A* " + WARTHOG_ASTAR_MS[name],
+             "target": "<= 10 (random512)",
              "reference": "our astar, median", "reference_value": round(float(np.median(at)), 3),
              "ratio": round(float(np.median(jt) / np.median(at)), 3)},
             {"figure": f"{name}: jump_point ({LANDMARKS} landmarks) expansions, median / p95",

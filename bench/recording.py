@@ -18,6 +18,7 @@ from pathlib import Path
 import psutil
 
 from bench.cpu import _cpu_percent, _port
+from bench.precondition import PreconditionFailed
 from fleetd.recording.reading import read
 from sim_backends.runtime.launch import Stack
 
@@ -60,12 +61,12 @@ def _pair(seconds: float, tmp: Path, k: int) -> tuple[dict, Path | None]:
         for s in stacks.values():           # refused (409) until the drone's link is up: asked again
             while s.request("POST", "/drone/escort", {"arm_and_takeoff": True})[0] not in (200, 202):
                 if time.monotonic() > deadline:
-                    raise RuntimeError("the drone refused the escort for 120 s")
+                    raise PreconditionFailed("the drone refused the escort for 120 s")
                 time.sleep(1.0)
         while not all(_mapping(s) for s in stacks.values()) and time.monotonic() < deadline:
             time.sleep(1.0)
         if not all(_mapping(s) for s in stacks.values()):
-            raise RuntimeError("the drones' maps did not start growing within 120 s: no comparable load")
+            raise PreconditionFailed("the drones' maps did not start growing within 120 s: no comparable load")
         r0, w0 = stacks["on"].request("GET", "/fleet")[1]["recorder"], time.perf_counter()
         cpu = _cpu_percent({n: psutil.Process(s.procs["fleetd"].pid) for n, s in stacks.items()}, seconds)
         r1, wall = stacks["on"].request("GET", "/fleet")[1]["recorder"], time.perf_counter() - w0

@@ -3,17 +3,19 @@
 Pairs are cut from the real orthophoto (``../shared/data/aerial``) when it is there, else
 from the simulator's ground texture, with a known rotation (±20°), scale (0.9–1.1) and
 shift.  Beside ours, in the same run: a plain ``cv2.phaseCorrelate`` (translation only)
-and the ``imreg_dft`` package (full similarity), when it is installed (``.[bench]``).
+and the ``imreg_dft`` package (full similarity), when it is installed (``.[bench]``), timed
+pair by pair beside ours; our answers are checked against the known transform.
 """
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from fleetd.mapping.registration import register
+from fleetd.mapping.registration import RegistrationFailed, register
 
 SIZE = 512
 ORTHO = Path(__file__).resolve().parents[1].parent / "shared/data/aerial/brighton_beach_orthophoto_preview.jpg"
@@ -29,7 +31,8 @@ def _source() -> tuple[np.ndarray, str]:
     return cv2.cvtColor(tex, cv2.COLOR_BGR2GRAY), "simulator ground texture"
 
 
-def make_pairs(n: int, rng: np.random.Generator) -> tuple[list[tuple[np.ndarray, np.ndarray]], str]:
+def make_pairs(n: int, rng: np.random.Generator) -> tuple[list[tuple[np.ndarray, np.ndarray, tuple]], str]:
+    """``n`` pairs (A, B, the truth: rotation deg, scale, dx px, dy px) in `register`'s convention."""
     src, name = _source()
     pad = SIZE // 8   # the orthophoto has few 768² cuts without blank margins; 640² ones are plenty
     big_n = SIZE + 2 * pad
@@ -41,55 +44,89 @@ def make_pairs(n: int, rng: np.random.Generator) -> tuple[list[tuple[np.ndarray,
         if (big > 240).mean() > 0.05:
             continue   # blank outside the surveyed area
         c = ((big_n - 1) / 2, (big_n - 1) / 2)
-        m = cv2.getRotationMatrix2D(c, float(rng.uniform(-20, 20)), float(rng.uniform(0.9, 1.1)))
-        m[:, 2] += rng.uniform(-20, 20, 2)
+        rot, sc = float(rng.uniform(-20, 20)), float(rng.uniform(0.9, 1.1))
+        m = cv2.getRotationMatrix2D(c, rot, sc)
+        shift = rng.uniform(-20, 20, 2)
+        m[:, 2] += shift
         warped = cv2.warpAffine(big, m, (big_n, big_n))
         pairs.append((big[pad:pad + SIZE, pad:pad + SIZE].astype(np.float32),
-                      warped[pad:pad + SIZE, pad:pad + SIZE].astype(np.float32)))
+                      warped[pad:pad + SIZE, pad:pad + SIZE].astype(np.float32),
+                      (rot, sc, float(shift[0]), float(shift[1]))))
     return pairs, name
 
 
-def _rate(fn, pairs, repeats: int = 2) -> float:
-    best = 0.0
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for a, b in pairs:
-            fn(a, b)
-        best = max(best, len(pairs) / (time.perf_counter() - t0))
-    return best
+def _wrong(s, truth) -> bool:
+    """An answer off the truth by more than the tests' oracle allows (1°, 1 %, 3 px)."""
+    rot, sc, dx, dy = truth
+    return not (abs(s.rotation_deg - rot) < 1.0 and abs(s.scale / sc - 1.0) < 0.01
+                and math.hypot(s.dx_px - dx, s.dy_px - dy) < 3.0)
 
 
-def run(n_pairs: int = 30) -> list[dict]:
+def _summary(times_s: list[float]) -> tuple[float, float]:
+    """Pairs a second at the median time of one pair, and at its 95th percentile."""
+    t = np.array(times_s)
+    return 1.0 / float(np.median(t)), 1.0 / float(np.percentile(t, 95))
+
+
+def run(n_pairs: int = 30, passes: int = 3) -> list[dict]:
+    """Every method on the same pair, one after the other, pair by pair, ``passes`` times over
+    (so a busy second loads all alike); ours with its default confidence threshold, every answer
+    checked against the truth: a wrong one fails the row, a refusal is counted."""
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)   # "on one core"
     try:
+        import imreg_dft
+    except ImportError:
+        imreg_dft = None
+    prior = dict(rotation_prior_deg=0.0, rotation_tol_deg=25.0, scale_prior=1.0, scale_tol=0.15)
+    times: dict[str, list[float]] = {"ours": [], "prior": [], "phase": [], "ird": []}
+    wrong = {"ours": 0, "prior": 0}
+    refused = {"ours": 0, "prior": 0}
+    try:
         pairs, name = make_pairs(n_pairs, np.random.default_rng(1))
         win = cv2.createHanningWindow((SIZE, SIZE), cv2.CV_32F)
-        ours = _rate(lambda a, b: register(a, b, min_confidence=0.0), pairs)
-        ours_prior = _rate(lambda a, b: register(a, b, rotation_prior_deg=0.0, rotation_tol_deg=25.0, scale_prior=1.0,
-                                                 scale_tol=0.15, min_confidence=0.0), pairs)
-        phase = _rate(lambda a, b: cv2.phaseCorrelate(a, b, win), pairs)
-        try:
-            import imreg_dft
-
-            ird = _rate(lambda a, b: imreg_dft.similarity(a, b), pairs[:10], repeats=1)
-        except ImportError:
-            ird = None
+        register(pairs[0][0], pairs[0][1])           # first-call set-up (windows, filters) outside the timings
+        for k in range(passes):
+            for j, (a, b, truth) in enumerate(pairs):
+                for method, kwargs in (("ours", {}), ("prior", prior)):
+                    t0 = time.perf_counter()
+                    try:
+                        s = register(a, b, **kwargs)
+                    except RegistrationFailed:
+                        s = None
+                    times[method].append(time.perf_counter() - t0)
+                    if k == 0:
+                        if s is None:
+                            refused[method] += 1
+                        elif _wrong(s, truth):
+                            wrong[method] += 1
+                t0 = time.perf_counter()
+                cv2.phaseCorrelate(a, b, win)
+                times["phase"].append(time.perf_counter() - t0)
+                if imreg_dft is not None and k == 0 and j < 10:      # seconds a pair: ten, once
+                    t0 = time.perf_counter()
+                    imreg_dft.similarity(a, b)
+                    times["ird"].append(time.perf_counter() - t0)
     finally:
         cv2.setNumThreads(threads)
-    rows = [
-        {"figure": f"Fourier-Mellin registration, 512x512 pairs ({name}), no prior",
-         "value": round(ours, 1), "unit": "pairs/s", "target": ">= 30",
-         "reference": "cv2.phaseCorrelate (translation only)", "reference_value": round(phase, 1),
-         "ratio": round(ours / phase, 3)},
-        {"figure": "Fourier-Mellin registration, 512x512, with rotation and scale priors (one candidate)",
-         "value": round(ours_prior, 1), "unit": "pairs/s", "target": ">= 30",
-         "reference": "cv2.phaseCorrelate (translation only)", "reference_value": round(phase, 1),
-         "ratio": round(ours_prior / phase, 3)},
-    ]
-    rows.append({"figure": "Fourier-Mellin registration, 512x512, no prior, against imreg_dft",
-                 "value": round(ours, 1), "unit": "pairs/s", "target": "",
+    phase, phase95 = _summary(times["phase"])
+    rows = []
+    for method, what in (("ours", "no prior"), ("prior", "with rotation and scale priors (one candidate)")):
+        rate, rate95 = _summary(times[method])
+        row = {"figure": f"Fourier-Mellin registration, 512x512 pairs ({name}), {what}: pairs/s at the median "
+                         f"(p95: {rate95:.1f}); {n_pairs} pairs x {passes} passes, interleaved; "
+                         f"{refused[method]} refused, {wrong[method]} wrong",
+               "value": round(rate, 1), "unit": "pairs/s", "target": ">= 60 (issue 19)",
+               "reference": f"cv2.phaseCorrelate (translation only), median (p95 {phase95:.1f})",
+               "reference_value": round(phase, 1), "ratio": round(rate / phase, 3)}
+        if wrong[method]:
+            row["failed"] = f"{wrong[method]} of {n_pairs} answers off the truth by more than 1°, 1 % or 3 px"
+        rows.append(row)
+    ird = _summary(times["ird"])[0] if times["ird"] else None
+    rows.append({"figure": "Fourier-Mellin registration, 512x512, no prior, against imreg_dft (10 pairs, its "
+                           "answers not checked: another convention)",
+                 "value": round(_summary(times["ours"])[0], 1), "unit": "pairs/s", "target": "",
                  "reference": "imreg_dft.similarity (full similarity)" + ("" if ird else ": not installed"),
                  "reference_value": None if ird is None else round(ird, 2),
-                 "ratio": None if ird is None else round(ours / ird, 1)})
+                 "ratio": None if ird is None else round(_summary(times["ours"])[0] / ird, 1)})
     return rows

@@ -48,7 +48,9 @@ def main(argv: list[str]) -> int:
     planner = GRID_PLANNERS[args.planner]()
     if args.planner == "jump_point" and args.landmarks:
         planner.landmarks = args.landmarks
-        grid.landmarks(0)   # compile
+        # Compile the table's Dijkstra outside the timing, on a tiny grid (landmarks(0) would
+        # return before running it, and compilation landed inside the figure: ~0.75 s).
+        PlanningGrid.from_blocked(np.zeros((4, 4), np.uint8)).landmarks(1)
         t0 = time.perf_counter()
         grid.landmarks(args.landmarks)
         print(f"{args.landmarks} landmarks: table in {(time.perf_counter() - t0) * 1000:.0f} ms (once per map)")
