@@ -1,1 +1,1 @@
-"""Benchmarks (not tests): `make bench` runs them and writes bench/results/<machine>.{md,json}."""
+"""Benchmarks (not tests): `make bench` runs them and writes runs/bench/<processor>.{md,json} (`--commit`: bench/results/)."""
