@@ -15,6 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from fleetd.mapping import registration
 from fleetd.mapping.registration import RegistrationFailed, register
 
 SIZE = 512
@@ -68,6 +69,43 @@ def _summary(times_s: list[float]) -> tuple[float, float]:
     return 1.0 / float(np.median(t)), 1.0 / float(np.percentile(t, 95))
 
 
+class _TimedFFT:
+    """`scipy.fft` as `fleetd.mapping.registration` calls it, adding up the seconds of each call."""
+
+    def __init__(self, fft):
+        self.fft, self.seconds = fft, 0.0
+
+    def _timed(self, fn, *args, **kwargs):
+        t0 = time.perf_counter()
+        out = fn(*args, **kwargs)
+        self.seconds += time.perf_counter() - t0
+        return out
+
+    def rfft2(self, *args, **kwargs):
+        return self._timed(self.fft.rfft2, *args, **kwargs)
+
+    def irfft2(self, *args, **kwargs):
+        return self._timed(self.fft.irfft2, *args, **kwargs)
+
+
+def fft_share(pairs) -> float:
+    """The share of a registration's time (no prior) spent in its FFTs: one more pass over the
+    pairs with the module's FFT calls timed (apart from the rate passes: the timing costs a little)."""
+    timed = _TimedFFT(registration.sfft)
+    registration.sfft = timed
+    try:
+        t0 = time.perf_counter()
+        for a, b, _ in pairs:
+            try:
+                register(a, b)
+            except RegistrationFailed:
+                pass
+        total = time.perf_counter() - t0
+    finally:
+        registration.sfft = timed.fft
+    return timed.seconds / total
+
+
 def run(n_pairs: int = 30, passes: int = 3) -> list[dict]:
     """Every method on the same pair, one after the other, pair by pair, ``passes`` times over
     (so a busy second loads all alike); ours with its default confidence threshold, every answer
@@ -107,6 +145,7 @@ def run(n_pairs: int = 30, passes: int = 3) -> list[dict]:
                     t0 = time.perf_counter()
                     imreg_dft.similarity(a, b)
                     times["ird"].append(time.perf_counter() - t0)
+        share = fft_share(pairs)
     finally:
         cv2.setNumThreads(threads)
     phase, phase95 = _summary(times["phase"])
@@ -122,6 +161,10 @@ def run(n_pairs: int = 30, passes: int = 3) -> list[dict]:
         if wrong[method]:
             row["failed"] = f"{wrong[method]} of {n_pairs} answers off the truth by more than 1°, 1 % or 3 px"
         rows.append(row)
+    rows.append({"figure": "Fourier-Mellin registration, 512x512, no prior: share of its time in its FFTs "
+                           "(scipy.fft's real-input rfft2 / irfft2, float32)", "value": round(100.0 * share, 1),
+                 "unit": "%", "target": "", "reference": "the registration's whole time (100 %)",
+                 "reference_value": 100.0, "ratio": round(share, 3)})
     ird = _summary(times["ird"])[0] if times["ird"] else None
     rows.append({"figure": "Fourier-Mellin registration, 512x512, no prior, against imreg_dft (10 pairs, its "
                            "answers not checked: another convention)",

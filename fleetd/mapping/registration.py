@@ -16,8 +16,12 @@ confidence is the peak-to-sidelobe ratio of that last correlation divided by 25 
 match reads about 1 or more, unrelated frames about 0.2); below ``min_confidence`` the
 registration fails (`RegistrationFailed`) instead of returning garbage.
 
-Every transform runs through OpenCV's DFT in float32 (about 15 times faster than numpy's
-complex128 FFT at 512²); windows and filters are built once per frame size.
+Every transform is a real-input FFT in float32 (`scipy.fft.rfft2`: half the spectrum of a
+complex one, which a real image's spectrum is symmetric about); windows, filters and the
+log-polar sampling maps are built once per frame size.  The log-polar resampling reads the
+half spectrum directly (a point on the other half is read at its mirror image, where the
+magnitude is the same), and the second candidate's spectrum (B turned by 180°) is the first's
+conjugate times a phase ramp, so a registration takes four forward and three inverse FFTs.
 """
 from __future__ import annotations
 
@@ -27,6 +31,7 @@ from functools import lru_cache
 
 import cv2
 import numpy as np
+from scipy import fft as sfft
 
 N_ANGLE = 720      # polar samples over 360° (half of them are used): 0.5° per row
 N_RADIUS = 256     # log-radius samples
@@ -64,15 +69,26 @@ def _hann(h: int, w: int) -> np.ndarray:
 
 @lru_cache(maxsize=8)
 def _high_pass(n: int) -> np.ndarray:
-    """Reddy & Chatterji's emphasis on an fftshift-ed n x n spectrum: it suppresses the low
-    frequencies that dominate a magnitude spectrum."""
-    g = np.linspace(-0.5, 0.5, n, endpoint=False)
-    x = np.cos(np.pi * g)[:, None] * np.cos(np.pi * g)[None, :]
+    """Reddy & Chatterji's emphasis on the half spectrum of an n x n frame (`_half_magnitude`'s
+    layout: rows ky = -n/2 .. n/2, columns kx = 0 .. n/2): it suppresses the low frequencies
+    that dominate a magnitude spectrum."""
+    ky = np.arange(-n // 2, n // 2 + 1) / n
+    kx = np.arange(0, n // 2 + 1) / n
+    x = np.cos(np.pi * ky)[:, None] * np.cos(np.pi * kx)[None, :]
     return ((1.0 - x) * (2.0 - x)).astype(np.float32)
 
 
-def _dft(x: np.ndarray) -> np.ndarray:
-    return cv2.dft(x, flags=cv2.DFT_COMPLEX_OUTPUT)
+def _rfft(x: np.ndarray) -> np.ndarray:
+    return sfft.rfft2(x, workers=1)
+
+
+@lru_cache(maxsize=8)
+def _flip_ramp(h: int, w: int) -> np.ndarray:
+    """The phase ramp that turns a real frame's half spectrum X into that of the frame turned by
+    180° (``cv2.flip(x, -1)``): exp(2πi (u/h + v/w)) · conj(X)."""
+    u = np.arange(h, dtype=np.float64)[:, None] / h
+    v = np.arange(w // 2 + 1, dtype=np.float64)[None, :] / w
+    return np.exp(2j * np.pi * (u + v)).astype(np.complex64)
 
 
 def _peak_shift(corr: np.ndarray, allowed: np.ndarray | None) -> tuple[float, float, float]:
@@ -93,8 +109,9 @@ def _peak_shift(corr: np.ndarray, allowed: np.ndarray | None) -> tuple[float, fl
     # Peak-to-sidelobe ratio: the peak against the surface outside an 11x11 box around it.
     box = corr[np.ix_(np.arange(py - 5, py + 6) % h, np.arange(px - 5, px + 6) % w)]
     n = corr.size - box.size
-    s1 = float(corr.sum(dtype=np.float64)) - float(box.sum(dtype=np.float64))
-    s2 = float(np.dot(corr.ravel(), corr.ravel())) - float((box * box).sum())
+    flat = corr.ravel()
+    s1 = float(flat.sum(dtype=np.float64)) - float(box.sum(dtype=np.float64))
+    s2 = float(np.dot(flat, flat)) - float((box * box).sum())
     mean = s1 / n
     std = math.sqrt(max(s2 / n - mean * mean, 0.0))
     dx = px + sx - (w if px >= w / 2 else 0)
@@ -102,14 +119,14 @@ def _peak_shift(corr: np.ndarray, allowed: np.ndarray | None) -> tuple[float, fl
     return dx, dy, float((corr[py, px] - mean) / (std + 1e-12) / 25.0)
 
 
-def _phase_correlation(fa: np.ndarray, fb: np.ndarray, allowed: np.ndarray | None = None) -> tuple[float, float, float]:
-    """Shift (dx, dy) that moves the image of spectrum ``fa`` onto that of ``fb``, and the confidence."""
-    cross = cv2.mulSpectrums(fb, fa, 0, conjB=True)
-    mag = cv2.magnitude(cross[..., 0], cross[..., 1])
+def _phase_correlation(cross: np.ndarray, shape: tuple[int, int],
+                       allowed: np.ndarray | None = None) -> tuple[float, float, float]:
+    """Shift (dx, dy) and confidence from the half cross-power spectrum ``cross`` = FB · conj(FA)
+    of two real frames of ``shape`` (normalised here, in place): the shift that moves A onto B."""
+    mag = np.abs(cross)
     mag += 1e-12
-    cv2.divide(cross, cv2.merge([mag, mag]), dst=cross)
-    corr = cv2.idft(cross, flags=cv2.DFT_REAL_OUTPUT | cv2.DFT_SCALE)
-    return _peak_shift(corr, allowed)
+    cross /= mag
+    return _peak_shift(sfft.irfft2(cross, s=shape, workers=1), allowed)
 
 
 def _square(img: np.ndarray) -> np.ndarray:
@@ -123,18 +140,47 @@ def _square(img: np.ndarray) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=8)
+def _log_polar_maps(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where each cell of the half-plane log-polar grid (N_ANGLE/2 x N_RADIUS) reads the half
+    spectrum (`_half_magnitude`'s layout).  The points are OpenCV's own: ``cv2.warpPolar``
+    (semi-log, centre n/2, radius n/2) run on images of the x and y coordinates of the centred
+    full spectrum gives them exactly; a point with kx < 0 is read at its mirror (-kx, -ky)."""
+    yy, xx = np.mgrid[0:n, 0:n].astype(np.float32)
+    flags = cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR
+
+    def polar(img):
+        return cv2.warpPolar(img, (N_RADIUS, N_ANGLE), (n / 2.0, n / 2.0), n / 2.0, flags)[:N_ANGLE // 2]
+
+    kx, ky = polar(xx) - n / 2.0, polar(yy) - n / 2.0
+    mirror = kx < 0
+    kx[mirror], ky[mirror] = -kx[mirror], -ky[mirror]
+    return np.ascontiguousarray(kx, np.float32), np.ascontiguousarray(ky + n // 2, np.float32)
+
+
+def _half_magnitude(f: np.ndarray) -> np.ndarray:
+    """|F| of a real n x n frame's half spectrum (n x n/2+1), rows centred: ky = -n/2 .. n/2 (the
+    last row is ky = +n/2, the same as -n/2), columns kx = 0 .. n/2."""
+    n = f.shape[0]
+    mag = np.abs(f)
+    out = np.empty((n + 1, mag.shape[1]), np.float32)
+    out[:n // 2] = mag[n - n // 2:]
+    out[n // 2:n] = mag[:n - n // 2]
+    out[n] = out[0]
+    return out
+
+
 def _log_polar_spectrum(windowed: np.ndarray) -> tuple[np.ndarray, float]:
     """The half-plane log-polar magnitude spectrum of a windowed frame (padded square, so that
-    every direction is sampled alike), as a DFT ready for phase correlation, and its radius."""
+    every direction is sampled alike), as a half spectrum ready for phase correlation, and its radius."""
     sq = _square(windowed)
     n = sq.shape[0]
-    f = _dft(sq)
-    mag = np.fft.fftshift(cv2.magnitude(f[..., 0], f[..., 1]))
-    mag = np.log1p(mag * _high_pass(n))
-    max_r = n / 2.0
-    lp = cv2.warpPolar(mag, (N_RADIUS, N_ANGLE), (n / 2.0, n / 2.0), max_r,
-                       cv2.WARP_POLAR_LOG + cv2.INTER_LINEAR + cv2.WARP_FILL_OUTLIERS)
-    return _dft(np.ascontiguousarray(lp[:N_ANGLE // 2])), max_r
+    mag = _half_magnitude(_rfft(sq))
+    mag *= _high_pass(n)
+    np.log1p(mag, out=mag)
+    map_x, map_y = _log_polar_maps(n)
+    lp = cv2.remap(mag, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+    return _rfft(lp), n / 2.0
 
 
 def _rotation_scale_window(log_base: float, rotation_prior_deg: float | None, rotation_tol_deg: float,
@@ -169,7 +215,8 @@ def register(a: np.ndarray, b: np.ndarray, rotation_prior_deg: float | None = No
     lpb, _ = _log_polar_spectrum((gb - gb.mean()) * win)
     log_base = math.log(max_r) / N_RADIUS
     allowed = _rotation_scale_window(log_base, rotation_prior_deg, rotation_tol_deg, scale_prior, scale_tol)
-    dr, dtheta, _ = _phase_correlation(lpa, lpb, allowed)
+    lp_shape = (N_ANGLE // 2, N_RADIUS)
+    dr, dtheta, _ = _phase_correlation(lpb * np.conj(lpa), lp_shape, allowed)
     # A rotation of the content by +theta (CCW on screen) rotates the spectrum the same way; warpPolar's
     # angle axis runs clockwise on screen, so the shift along it is minus the rotation.
     rotation = -dtheta * 360.0 / N_ANGLE
@@ -181,7 +228,7 @@ def register(a: np.ndarray, b: np.ndarray, rotation_prior_deg: float | None = No
         inv = cv2.invertAffineTransform(cv2.getRotationMatrix2D(centre, rotation, scale))
         back = cv2.warpAffine(gb, inv, (w, h), flags=cv2.INTER_LINEAR)
         lpr, _ = _log_polar_spectrum((back - back.mean()) * win)
-        ddr, ddt, _ = _phase_correlation(lpa, lpr)
+        ddr, ddt, _ = _phase_correlation(lpr * np.conj(lpa), lp_shape)
         if abs(ddt) * 360.0 / N_ANGLE > 5.0 or abs(ddr * log_base) > 0.05:
             break   # not a small residual: keep the first estimate (the candidates below still compete)
         rotation += -ddt * 360.0 / N_ANGLE
@@ -193,14 +240,16 @@ def register(a: np.ndarray, b: np.ndarray, rotation_prior_deg: float | None = No
     b_back = cv2.warpAffine(gb, inv, (w, h), flags=cv2.INTER_LINEAR)
     mask = cv2.warpAffine(np.ones_like(gb), inv, (w, h), flags=cv2.INTER_NEAREST)
     wwin = win * mask * cv2.flip(mask, -1)
-    fa = _dft((ga - ga.mean()) * wwin)
-    b_back = (b_back - b_back.mean()) * wwin
+    fa = _rfft((ga - ga.mean()) * wwin)
+    fb = _rfft((b_back - b_back.mean()) * wwin)
     best: Similarity | None = None
     for flip in (False, True):
         rot = (rotation + (180.0 if flip else 0.0) + 180.0) % 360.0 - 180.0
         if rotation_prior_deg is not None and abs((rot - rotation_prior_deg + 180.0) % 360.0 - 180.0) > rotation_tol_deg:
             continue
-        tx, ty, peak = _phase_correlation(fa, _dft(cv2.flip(b_back, -1) if flip else b_back))
+        # B turned by 180° has the spectrum ramp · conj(FB) (`_flip_ramp`): no FFT of its own.
+        cross = _flip_ramp(h, w) * np.conj(fb * fa) if flip else fb * np.conj(fa)
+        tx, ty, peak = _phase_correlation(cross, (h, w))
         # b_back = A shifted by (tx, ty) in A's frame; in B's frame that shift is scaled and rotated.
         shift_b = cv2.getRotationMatrix2D(centre, rot, scale)[:, :2] @ np.array([tx, ty])
         cand = Similarity(float(rot), float(scale), float(shift_b[0]), float(shift_b[1]), peak)
