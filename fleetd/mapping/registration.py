@@ -21,7 +21,8 @@ complex one, which a real image's spectrum is symmetric about); windows, filters
 log-polar sampling maps are built once per frame size.  The log-polar resampling reads the
 half spectrum directly (a point on the other half is read at its mirror image, where the
 magnitude is the same), and the second candidate's spectrum (B turned by 180°) is the first's
-conjugate times a phase ramp, so a registration takes four forward and three inverse FFTs.
+conjugate times a phase ramp, so a registration takes six forward FFTs (two of them of the
+smaller log-polar grid) and three inverse ones, all real-input.
 """
 from __future__ import annotations
 
