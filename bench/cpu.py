@@ -65,12 +65,12 @@ def agent_cpu(seconds: float = 20.0) -> list[dict]:
     agents = [cpu[r.id] for r in stack.scenario.robots]
     mean = sum(agents) / len(agents)
     return [{
-        "figure": "agent CPU per robot at 25 Hz, real time, mission under way (% of one core)",
+        "key": "agent", "figure": "agent CPU per robot at 25 Hz, real time, mission under way (% of one core)",
         "value": round(mean, 2), "unit": "% core", "target": "<= 2",
         "reference": "transport floor: same subscriptions and publish rate, no logic",
         "reference_value": round(cpu["floor"], 2), "ratio": round(mean / cpu["floor"], 2) if cpu["floor"] else None,
     }, {
-        "figure": "simulator process CPU, 4 robots, real time",
+        "key": "simulator", "figure": "simulator process CPU, 4 robots, real time",
         "value": round(cpu["sim"], 2), "unit": "% core", "target": "",
         "reference": "agent mean", "reference_value": round(mean, 2), "ratio": round(cpu["sim"] / mean, 2),
     }]
@@ -151,11 +151,11 @@ def fleetd_cpu(seconds: float = 10.0) -> list[dict]:
     c4 = _fleetd_cpu(4, seconds)
     c50 = _fleetd_cpu(50, seconds)
     return [{
-        "figure": "fleetd CPU, 4 robots reporting at 25 Hz, re-forming (% of one core)",
+        "key": "robots_4", "figure": "fleetd CPU, 4 robots reporting at 25 Hz, re-forming (% of one core)",
         "value": round(c4, 2), "unit": "% core", "target": "",
         "reference": "-", "reference_value": None, "ratio": None,
     }, {
-        "figure": "fleetd CPU, 50 robots reporting at 25 Hz, re-forming (% of one core)",
+        "key": "robots_50", "figure": "fleetd CPU, 50 robots reporting at 25 Hz, re-forming (% of one core)",
         "value": round(c50, 2), "unit": "% core", "target": "",
         "reference": "fleetd with 4 robots, same run", "reference_value": round(c4, 2),
         "ratio": round(c50 / c4, 2) if c4 else None,

@@ -132,19 +132,19 @@ def run() -> list[dict]:
     med, p95 = statistics.median(apply_ms), sorted(apply_ms)[int(0.95 * (len(apply_ms) - 1))]
     received_hz = frames_in / MEASURE_S
 
-    def row(figure, value, unit, target, reference, ref_value):
+    def row(key, figure, value, unit, target, reference, ref_value):
         ratio = None if ref_value in (None, 0) else round(value / ref_value, 3)
-        return {"group": "dashboard", "figure": figure, "value": round(value, 3), "unit": unit, "target": target,
+        return {"group": "dashboard", "key": key, "figure": figure, "value": round(value, 3), "unit": unit, "target": target,
                 "reference": reference, "reference_value": None if ref_value is None else round(ref_value, 3),
                 "ratio": ratio}
 
     rows += [
-        row(f"stream frame size, {ROBOTS} robots", statistics.median(sizes) / 1024, "KiB", "", "", None),
-        row("stream rate (WebSocket client)", stream_hz, "Hz", "= api.stream_hz", "api.stream_hz", cfg.api.stream_hz),
-        row("page: time to apply one update, median", med, "ms", "well below the stream period",
+        row("frame_size", f"stream frame size, {ROBOTS} robots", statistics.median(sizes) / 1024, "KiB", "", "", None),
+        row("stream_rate", "stream rate (WebSocket client)", stream_hz, "Hz", "= api.stream_hz", "api.stream_hz", cfg.api.stream_hz),
+        row("apply_median", "page: time to apply one update, median", med, "ms", "well below the stream period",
             "stream period", period_ms),
-        row("page: time to apply one update, p95", p95, "ms", "below the stream period", "stream period", period_ms),
-        row("page: stream frames received", received_hz, "Hz", "no frame dropped", "stream rate", stream_hz),
-        row("page: map frames per second while panning", fps, "fps", ">= the stream's rate", "stream rate", stream_hz),
+        row("apply_p95", "page: time to apply one update, p95", p95, "ms", "below the stream period", "stream period", period_ms),
+        row("frames_received", "page: stream frames received", received_hz, "Hz", "no frame dropped", "stream rate", stream_hz),
+        row("panning_fps", "page: map frames per second while panning", fps, "fps", ">= the stream's rate", "stream rate", stream_hz),
     ]
     return rows

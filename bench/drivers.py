@@ -31,10 +31,10 @@ def driver_cpu(seconds: float = 20.0) -> list[dict]:
             stack.stop()
     ref = cpu["r4"]
     rows = []
-    for rid, what in (("r2", "mavlink (ArduPilot Rover over MAVLink 2, 25 Hz odometry)"),
-                      ("r3", "parts (RoboClaw 25 Hz, RPLIDAR 5 Hz x 360, gpsd 5 Hz)"),
-                      ("r1", "sim, leader forwarding 10 Hz scans")):
-        rows.append({"figure": f"agent CPU at 25 Hz with the {what} driver (% of one core)",
+    for rid, key, what in (("r2", "mavlink", "mavlink (ArduPilot Rover over MAVLink 2, 25 Hz odometry)"),
+                           ("r3", "parts", "parts (RoboClaw 25 Hz, RPLIDAR 5 Hz x 360, gpsd 5 Hz)"),
+                           ("r1", "sim_leader", "sim, leader forwarding 10 Hz scans")):
+        rows.append({"key": key, "figure": f"agent CPU at 25 Hz with the {what} driver (% of one core)",
                      "value": round(cpu[rid], 2), "unit": "% core", "target": "<= 2 (issue 19)",
                      "reference": "the same agent on the sim driver (r4, follower)", "reference_value": round(ref, 2),
                      "ratio": round(cpu[rid] / ref, 2) if ref else None})

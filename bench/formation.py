@@ -42,7 +42,7 @@ def _auction_rows(passes: int = 3) -> list[dict]:
                 worst = max(worst, (float(cost[np.arange(n), slots].sum()) - best) / best)
         med, p95 = 1000.0 * float(np.median(ours)), 1000.0 * float(np.percentile(ours, 95))
         rmed = 1000.0 * float(np.median(ref))
-        row = {"figure": f"auction, {n} robots to {n} slots (squared distances), median (p95 {p95:.3f} ms); "
+        row = {"key": f"auction_{n}", "figure": f"auction, {n} robots to {n} slots (squared distances), median (p95 {p95:.3f} ms); "
                          f"{count} matrices x {passes} passes, interleaved; total at most {worst:.1e} above the optimum",
                "value": round(med, 3), "unit": "ms", "target": "", "reference": "scipy linear_sum_assignment, median",
                "reference_value": round(rmed, 3), "ratio": round(med / rmed, 2)}
@@ -101,11 +101,11 @@ def _per_tick_ms(n: int, frame: str) -> float:
 def _station_rows() -> list[dict]:
     per_tick = {n: _per_tick_ms(n, "leader") for n in (4, 12, 50)}
     trail = {n: _per_tick_ms(n, "trail") for n in (12, 50)}
-    rows = [{"figure": f"station step (coordinator + formation slots) per tick, {n} robots keeping formation",
+    rows = [{"key": f"step_{n}", "figure": f"station step (coordinator + formation slots) per tick, {n} robots keeping formation",
              "value": round(per_tick[n], 4), "unit": "ms", "target": "", "reference": "the same with 4 robots",
              "reference_value": round(per_tick[4], 4), "ratio": round(per_tick[n] / per_tick[4], 2)}
             for n in (4, 12, 50)]
-    rows += [{"figure": f"the same, {n} robots, slots along the leader's trail (formation_frame = trail)",
+    rows += [{"key": f"trail_{n}", "figure": f"the same, {n} robots, slots along the leader's trail (formation_frame = trail)",
               "value": round(trail[n], 4), "unit": "ms", "target": "", "reference": f"rigid leader frame, {n} robots",
               "reference_value": round(per_tick[n], 4), "ratio": round(trail[n] / per_tick[n], 2)}
              for n in (12, 50)]

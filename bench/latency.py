@@ -81,12 +81,12 @@ def run(n: int = 2000, rate_hz: float = 200.0) -> list[dict]:
     for q in (50, 99):
         o, r = float(np.percentile(ours, q)), float(np.percentile(raw, q))
         rows.append({
-            "figure": f"station->agent SlotCommand latency p{q}, Zenoh loopback (encode+put+decode)",
+            "key": f"p{q}", "figure": f"station->agent SlotCommand latency p{q}, Zenoh loopback (encode+put+decode)",
             "value": round(o, 3), "unit": "ms", "target": "p99 <= 5" if q == 99 else "",
             "reference": "raw Zenoh put of the same bytes, no codec", "reference_value": round(r, 3),
             "ratio": round(o / r, 2) if r > 0 else None,
         })
-    rows.append({"figure": "commands delivered", "value": len(ours), "unit": f"of {n - 1}", "target": "all",
+    rows.append({"key": "delivered", "figure": "commands delivered", "value": len(ours), "unit": f"of {n - 1}", "target": "all",
                  "reference": "raw", "reference_value": len(raw), "ratio": None})
     return rows
 
@@ -130,6 +130,6 @@ def stream_rate(seconds: float = 5.0) -> list[dict]:
         finally:
             proc.terminate()
             proc.wait(10)
-    return [{"figure": "WebSocket /api/v1/stream frame rate", "value": round(rate, 2), "unit": "Hz",
+    return [{"key": "rate", "figure": "WebSocket /api/v1/stream frame rate", "value": round(rate, 2), "unit": "Hz",
              "target": ">= 10", "reference": "configured api.stream_hz", "reference_value": 10.0,
              "ratio": round(rate / 10.0, 3)}]

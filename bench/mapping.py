@@ -57,14 +57,14 @@ def run() -> list[dict]:
     finally:
         cv2.setNumThreads(threads)
     return [
-        {"figure": f"map builder, 1280x960 survey frames ({len(frames)}, 30 m, 0.1 m/px) incl. layers every 10",
+        {"key": "robust", "figure": f"map builder, 1280x960 survey frames ({len(frames)}, 30 m, 0.1 m/px) incl. layers every 10",
          "value": round(fps, 1), "unit": "frames/s", "target": ">= 5",
          "reference": "registration alone per frame (ms)", "reference_value": round(reg_s * 1000, 1),
          "ratio": round(reg_s * fps, 3)},
-        {"figure": "the same, registration by Fourier-Mellin alone (mapping.registration = fourier_mellin)",
+        {"key": "fourier_mellin", "figure": "the same, registration by Fourier-Mellin alone (mapping.registration = fourier_mellin)",
          "value": round(fps_fm, 1), "unit": "frames/s", "target": "", "reference": "with the feature cross-check (frames/s)",
          "reference_value": round(fps, 1), "ratio": round(fps_fm / fps, 2)},
-        {"figure": "obstacles + occupancy update over the whole mosaic", "value": round(1000 * float(np.mean(layers_s)), 1),
+        {"key": "layers", "figure": "obstacles + occupancy update over the whole mosaic", "value": round(1000 * float(np.mean(layers_s)), 1),
          "unit": "ms", "target": "", "reference": "one frame of the map builder (ms)",
          "reference_value": round(1000 / fps, 1), "ratio": round(float(np.mean(layers_s)) * fps, 2)},
     ]

@@ -111,20 +111,20 @@ def run(per_map: int = 200) -> list[dict]:
         pt0, pe0 = _time(lambda p: plain_jps.search(grid, p.start, p.goal).expansions, problems)
         at, ae = _time(lambda p: astar.search(grid, p.start, p.goal).expansions, problems)
         rows += [
-            {"figure": f"{name}: jump_point ({LANDMARKS} landmarks) query time, median / p95",
+            {"key": f"{name}/jump_point_time", "figure": f"{name}: jump_point ({LANDMARKS} landmarks) query time, median / p95",
              "value": f"{np.median(jt):.3f} / {np.percentile(jt, 95):.3f}", "unit": "ms",
              "target": "<= 10 (random512)",
              "reference": "our astar, median", "reference_value": round(float(np.median(at)), 3),
              "ratio": round(float(np.median(jt) / np.median(at)), 3)},
-            {"figure": f"{name}: jump_point ({LANDMARKS} landmarks) expansions, median / p95",
+            {"key": f"{name}/jump_point_expansions", "figure": f"{name}: jump_point ({LANDMARKS} landmarks) expansions, median / p95",
              "value": f"{np.median(je):.0f} / {np.percentile(je, 95):.0f}", "unit": "nodes",
              "target": ">= 10x fewer than astar", "reference": "our astar, median",
              "reference_value": float(np.median(ae)), "ratio": round(float(np.median(je) / np.median(ae)), 4)},
-            {"figure": f"{name}: jump_point without landmarks (octile only), median query time / expansions",
+            {"key": f"{name}/octile_only", "figure": f"{name}: jump_point without landmarks (octile only), median query time / expansions",
              "value": f"{np.median(pt0):.3f} ms / {np.median(pe0):.0f}", "unit": "", "target": "",
              "reference": "our astar, median time", "reference_value": round(float(np.median(at)), 3),
              "ratio": round(float(np.median(pt0) / np.median(at)), 3)},
-            {"figure": f"{name}: the {LANDMARKS}-landmark table, once per map", "value": round(table_ms, 1),
+            {"key": f"{name}/landmark_table", "figure": f"{name}: the {LANDMARKS}-landmark table, once per map", "value": round(table_ms, 1),
              "unit": "ms", "target": "", "reference": "one jump_point query, median",
              "reference_value": round(float(np.median(jt)), 3), "ratio": round(table_ms / float(np.median(jt)), 1)},
         ]
@@ -132,7 +132,7 @@ def run(per_map: int = 200) -> list[dict]:
             weights = np.where(blocked > 0, np.inf, 1.0).astype(np.float32)
             pt, _ = _time(lambda p: (pyastar2d.astar_path(weights, p.start, p.goal, allow_diagonal=True), 0)[1],
                           problems)
-            rows.append({"figure": f"{name}: jump_point median query time against pyastar2d (C++ A*, cuts corners)",
+            rows.append({"key": f"{name}/pyastar2d", "figure": f"{name}: jump_point median query time against pyastar2d (C++ A*, cuts corners)",
                          "value": round(float(np.median(jt)), 3), "unit": "ms", "target": "",
                          "reference": "pyastar2d.astar_path, median", "reference_value": round(float(np.median(pt)), 3),
                          "ratio": round(float(np.median(jt) / np.median(pt)), 3)})
@@ -144,17 +144,17 @@ def run(per_map: int = 200) -> list[dict]:
     rp = replan_1000(np.random.default_rng(5))
     for where in ("on", "off"):
         what = "lands on the route" if where == "on" else "lands off the route"
-        rows.append({"figure": f"1000x1000 grid (10 % blocked): re-plan after an obstacle {what}, dstar_lite "
+        rows.append({"key": f"replan_{where}/dstar_lite", "figure": f"1000x1000 grid (10 % blocked): re-plan after an obstacle {what}, dstar_lite "
                                f"repairing ({rp['found']:.0%} found a way)", "value": round(rp[f"dsl_{where}"], 1),
                      "unit": "ms", "target": "<= 50, incremental", "reference": "jump_point searching afresh",
                      "reference_value": round(rp[f"jps_{where}"], 1),
                      "ratio": round(rp[f"dsl_{where}"] / rp[f"jps_{where}"], 3)})
-        rows.append({"figure": f"1000x1000 grid: re-plan after an obstacle {what}, jump_point guided by the map's "
+        rows.append({"key": f"replan_{where}/jump_point_landmarks", "figure": f"1000x1000 grid: re-plan after an obstacle {what}, jump_point guided by the map's "
                                f"{LANDMARKS} landmarks", "value": round(rp[f"jpl_{where}"], 1), "unit": "ms",
                      "target": "<= 50", "reference": "jump_point, octile only",
                      "reference_value": round(rp[f"jps_{where}"], 1),
                      "ratio": round(rp[f"jpl_{where}"] / rp[f"jps_{where}"], 3)})
-    rows.append({"figure": "1000x1000 grid: first plan, dstar_lite", "value": round(rp["dsl_first"], 1), "unit": "ms",
+    rows.append({"key": "first_plan/dstar_lite", "figure": "1000x1000 grid: first plan, dstar_lite", "value": round(rp["dsl_first"], 1), "unit": "ms",
                  "target": "", "reference": "jump_point", "reference_value": round(rp["jps_first"], 1),
                  "ratio": round(rp["dsl_first"] / rp["jps_first"], 3)})
     return rows

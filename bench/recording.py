@@ -23,6 +23,10 @@ from fleetd.recording.reading import read
 from sim_backends.runtime.launch import Stack
 
 
+GROUP_KEYS = {"station inputs (the replay tape)": "inputs", "images (camera, mosaic)": "images",
+              "Foxglove view": "foxglove", "bus messages": "bus", "events, decisions, audit, drone": "events"}
+
+
 def _group(topic: str, kind: str | None) -> str:
     if kind == "input":
         return "station inputs (the replay tape)"
@@ -92,24 +96,24 @@ def run(seconds: float = 30.0) -> list[dict]:
     own = sum(r["own"] for r in runs) / len(runs)
     rate = sum(r["messages_per_s"] for r in runs) / len(runs)
     rows = [{
-        "figure": f"the recorder's own CPU (writer thread + hand-over calls, {rate:.0f} messages/s), as a share "
+        "key": "own_share", "figure": f"the recorder's own CPU (writer thread + hand-over calls, {rate:.0f} messages/s), as a share "
                   f"of fleetd's with it (%)",
         "value": round(100.0 * own / b, 2), "unit": "%", "target": "<= 5 (issue 18)",
         "reference": "fleetd's CPU recording (% of one core)", "reference_value": round(b, 2),
         "ratio": round(own / b, 4) if b else None,
     }, {
-        "figure": "fleetd CPU with the recorder on, default scenario with the drone, real time (% of one core)",
+        "key": "on_vs_off", "figure": "fleetd CPU with the recorder on, default scenario with the drone, real time (% of one core)",
         "value": round(b, 2), "unit": "% core", "target": "<= 1.05 x off (issue 18)",
         "reference": "the same with recording off, side by side over the same seconds", "reference_value": round(a, 2),
         "ratio": round(b / a, 3) if a else None,
     }, {
-        "figure": "recording size, 4 robots and the drone, mission under way (MB a minute, zstd chunks)",
+        "key": "size", "figure": "recording size, 4 robots and the drone, mission under way (MB a minute, zstd chunks)",
         "value": info["mb_per_min"], "unit": "MB/min", "target": "",
         "reference": "uncompressed (MB a minute)", "reference_value": info["raw_mb_per_min"],
         "ratio": round(info["mb_per_min"] / info["raw_mb_per_min"], 3) if info["raw_mb_per_min"] else None,
     }]
     for group, mb in sorted(info["raw_by_group"].items(), key=lambda kv: -kv[1]):
-        rows.append({"figure": f"recording, uncompressed: {group} (MB a minute)", "value": mb, "unit": "MB/min",
+        rows.append({"key": "size/" + GROUP_KEYS[group], "figure": f"recording, uncompressed: {group} (MB a minute)", "value": mb, "unit": "MB/min",
                      "target": "", "reference": "all channels, uncompressed", "reference_value": info["raw_mb_per_min"],
                      "ratio": round(mb / info["raw_mb_per_min"], 3) if info["raw_mb_per_min"] else None})
     return rows

@@ -152,7 +152,7 @@ def run(n_pairs: int = 30, passes: int = 3) -> list[dict]:
     rows = []
     for method, what in (("ours", "no prior"), ("prior", "with rotation and scale priors (one candidate)")):
         rate, rate95 = _summary(times[method])
-        row = {"figure": f"Fourier-Mellin registration, 512x512 pairs ({name}), {what}: pairs/s at the median "
+        row = {"key": method, "figure": f"Fourier-Mellin registration, 512x512 pairs ({name}), {what}: pairs/s at the median "
                          f"(p95: {rate95:.1f}); {n_pairs} pairs x {passes} passes, interleaved; "
                          f"{refused[method]} refused, {wrong[method]} wrong",
                "value": round(rate, 1), "unit": "pairs/s", "target": ">= 60 (issue 19)",
@@ -161,12 +161,12 @@ def run(n_pairs: int = 30, passes: int = 3) -> list[dict]:
         if wrong[method]:
             row["failed"] = f"{wrong[method]} of {n_pairs} answers off the truth by more than 1°, 1 % or 3 px"
         rows.append(row)
-    rows.append({"figure": "Fourier-Mellin registration, 512x512, no prior: share of its time in its FFTs "
+    rows.append({"key": "fft_share", "figure": "Fourier-Mellin registration, 512x512, no prior: share of its time in its FFTs "
                            "(scipy.fft's real-input rfft2 / irfft2, float32)", "value": round(100.0 * share, 1),
                  "unit": "%", "target": "", "reference": "the registration's whole time (100 %)",
                  "reference_value": 100.0, "ratio": round(share, 3)})
     ird = _summary(times["ird"])[0] if times["ird"] else None
-    rows.append({"figure": "Fourier-Mellin registration, 512x512, no prior, against imreg_dft (10 pairs, its "
+    rows.append({"key": "imreg_dft", "figure": "Fourier-Mellin registration, 512x512, no prior, against imreg_dft (10 pairs, its "
                            "answers not checked: another convention)",
                  "value": round(_summary(times["ours"])[0], 1), "unit": "pairs/s", "target": "",
                  "reference": "imreg_dft.similarity (full similarity)" + ("" if ird else ": not installed"),

@@ -66,9 +66,11 @@ def machine() -> dict:
 
 
 def stamped(row: dict, group: str, cpu_model: str) -> dict:
-    """``row`` with its group, the processor, the load average (1 min) and the date it was taken."""
-    return {"group": group, **row, "cpu": cpu_model, "load_1min": round(os.getloadavg()[0], 2),
-            "date": time.strftime("%Y-%m-%d %H:%M:%S")}
+    """``row`` with its group, its key as "<group>/<key>" (what docs cite, `bench.docs_check`), the
+    processor, the load average (1 min) and the date it was taken."""
+    key = row.get("key")
+    return {"group": group, **row, "key": None if key is None else f"{group}/{key}", "cpu": cpu_model,
+            "load_1min": round(os.getloadavg()[0], 2), "date": time.strftime("%Y-%m-%d %H:%M:%S")}
 
 
 def failed(group: str, exc: BaseException) -> dict:

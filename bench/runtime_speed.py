@@ -26,7 +26,7 @@ def run(repeats: int = 3) -> list[dict]:
     world_factor = steps / sc.clock.physics_hz / (time.perf_counter() - t0)
     f = float(np.median(factors))
     return [{
-        "figure": "in-process runtime speed factor, default scenario (x real time)",
+        "key": "speed_factor", "figure": "in-process runtime speed factor, default scenario (x real time)",
         "value": round(f, 1), "unit": "x", "target": ">= 20",
         "reference": "simulator alone, same simulated time", "reference_value": round(world_factor, 1),
         "ratio": round(f / world_factor, 3),

@@ -47,10 +47,10 @@ def _p95(xs: list[float]) -> float:
 
 def run(load_s: float = 10.0) -> list[dict]:
     """Droppers back a second later, then as fast as they can (a reconnect storm)."""
-    return _run(load_s, DROP_EVERY_S, "") + _run(load_s, 0.0, ", droppers reconnecting at once")
+    return _run(load_s, DROP_EVERY_S, "", "") + _run(load_s, 0.0, ", droppers reconnecting at once", "reconnecting/")
 
 
-def _run(load_s: float, drop_every_s: float, label: str) -> list[dict]:
+def _run(load_s: float, drop_every_s: float, label: str, key: str) -> list[dict]:
     import websockets.sync.client
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -114,20 +114,20 @@ def _run(load_s: float, drop_every_s: float, label: str) -> list[dict]:
             and e["data"]["reason"] == "station_lost"]
     m_idle, m_load = statistics.median(idle), statistics.median(loaded)
     return [{
-        "figure": f"GET /fleet median latency with {READERS} stream readers, {SILENT} silent, {DROPPERS} dropping{label}",
+        "key": key + "fleet_median", "figure": f"GET /fleet median latency with {READERS} stream readers, {SILENT} silent, {DROPPERS} dropping{label}",
         "value": round(m_load, 2), "unit": "ms", "target": "within a few times idle",
         "reference": "the same, no stream clients", "reference_value": round(m_idle, 2),
         "ratio": round(m_load / m_idle, 2),
     }, {
-        "figure": f"GET /fleet p95 latency under the same load{label}",
+        "key": key + "fleet_p95", "figure": f"GET /fleet p95 latency under the same load{label}",
         "value": round(_p95(loaded), 2), "unit": "ms", "target": "",
         "reference": "p95 idle", "reference_value": round(_p95(idle), 2), "ratio": round(_p95(loaded) / _p95(idle), 2),
     }, {
-        "figure": f"stream frames per reader per second under the load{label}",
+        "key": key + "frames_per_reader", "figure": f"stream frames per reader per second under the load{label}",
         "value": round(rate, 2), "unit": "Hz", "target": ">= 10 (api.stream_hz)",
         "reference": "api.stream_hz", "reference_value": 10.0, "ratio": round(rate / 10.0, 2),
     }, {
-        "figure": f"robot halts for station_lost during the load{label}",
+        "key": key + "station_lost_halts", "figure": f"robot halts for station_lost during the load{label}",
         "value": len(lost), "unit": "halts", "target": "0",
         "reference": "", "reference_value": None, "ratio": None,
     }]
