@@ -22,6 +22,7 @@ from fleetd.datasets.movingai import load
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/movingai"
 MAPS = ("den312d", "Boston_0_256", "random512-40-5")
 LANDMARKS = 16
+REPLAN_TRIALS = 20
 
 
 def _time(fn, problems) -> tuple[np.ndarray, np.ndarray]:
@@ -34,18 +35,19 @@ def _time(fn, problems) -> tuple[np.ndarray, np.ndarray]:
     return np.array(times) * 1000.0, np.array(exps)
 
 
-def replan_1000(rng: np.random.Generator, trials: int = 10) -> dict[str, float]:
+def replan_1000(rng: np.random.Generator, trials: int = 20) -> dict[str, float]:
     """Re-plans on a 1000x1000 grid (10 % random blocks), the robot a quarter of the way along:
-    after a 30-cell obstacle lands on the route, and after one lands off it.  Median ms of
-    ``jump_point`` searching afresh (octile only, and guided by the landmark table of the map as it
-    was before the obstacle) and of ``dstar_lite`` repairing its search (the grid's buffers and
-    the diff of the cells are inside the timings), and of each first plan."""
+    after a 30-cell obstacle lands on the route, and after one lands off it.  Median and p95 ms
+    (``<key>_p95``) of ``jump_point`` searching afresh (octile only, and guided by the landmark
+    table of the map as it was before the obstacle) and of ``dstar_lite`` repairing its search
+    (the grid's buffers and the diff of the cells are inside the timings), and of each first
+    plan; ``wrong``: re-plans whose length differs from the fresh octile search's (all optimal)."""
     from fleetd.planning.dstar_lite import IncrementalSearch
     from fleetd.planning.grid_search import NoPath
 
     t: dict[str, list[float]] = {k: [] for k in ("jps_first", "jps_on", "jps_off", "dsl_first", "dsl_on", "dsl_off",
                                                  "jpl_on", "jpl_off")}
-    found = 0
+    found = wrong = 0
     goal = (997, 997)
 
     def timed(key, fn):
@@ -73,17 +75,22 @@ def replan_1000(rng: np.random.Generator, trials: int = 10) -> dict[str, float]:
         base = PlanningGrid.from_blocked(blocked)
         base.landmarks(LANDMARKS)       # the map's table, built when the map is (outside the timings)
         guided = JumpPoint(landmarks=LANDMARKS)
-        timed("jpl_off", lambda: guided.search(PlanningGrid.from_blocked(off), here, goal, heuristic_grid=base))
-        timed("jpl_on", lambda: guided.search(PlanningGrid.from_blocked(on | off), here, goal, heuristic_grid=base))
-        timed("jps_off", lambda: JumpPoint().search(PlanningGrid.from_blocked(off), here, goal))
-        timed("dsl_off", lambda: inc.search(PlanningGrid.from_blocked(off), here, goal))
+        g_off = timed("jpl_off", lambda: guided.search(PlanningGrid.from_blocked(off), here, goal, heuristic_grid=base))
+        g_on = timed("jpl_on", lambda: guided.search(PlanningGrid.from_blocked(on | off), here, goal,
+                                                      heuristic_grid=base))
+        f_off = timed("jps_off", lambda: JumpPoint().search(PlanningGrid.from_blocked(off), here, goal))
+        d_off = timed("dsl_off", lambda: inc.search(PlanningGrid.from_blocked(off), here, goal))
         a = timed("jps_on", lambda: JumpPoint().search(PlanningGrid.from_blocked(on | off), here, goal))
         b = timed("dsl_on", lambda: inc.search(PlanningGrid.from_blocked(on | off), here, goal))
-        if a is not None:
-            found += 1
-            assert b is not None and abs(a.length - b.length) < 1e-6, "D* Lite and JPS disagree"
+        for fresh, others in ((f_off, (g_off, d_off)), (a, (g_on, b))):
+            for other in others:
+                if (fresh is None) != (other is None) or (fresh is not None and abs(fresh.length - other.length) > 1e-6):
+                    wrong += 1
+        found += a is not None
     out = {k: 1000 * float(np.median(v)) for k, v in t.items()}
+    out.update({f"{k}_p95": 1000 * float(np.percentile(v, 95)) for k, v in t.items()})
     out["found"] = found / trials
+    out["wrong"] = wrong
     return out
 
 
@@ -141,20 +148,25 @@ def run(per_map: int = 200) -> list[dict]:
 
     for search in (JumpPoint(), IncrementalSearch()):
         GridRoutePlanner(search).warm_up()     # compile outside the timings
-    rp = replan_1000(np.random.default_rng(5))
+    n = REPLAN_TRIALS
+    rp = replan_1000(np.random.default_rng(5), n)
     for where in ("on", "off"):
         what = "lands on the route" if where == "on" else "lands off the route"
-        rows.append({"key": f"replan_{where}/dstar_lite", "figure": f"1000x1000 grid (10 % blocked): re-plan after an obstacle {what}, dstar_lite "
-                               f"repairing ({rp['found']:.0%} found a way)", "value": round(rp[f"dsl_{where}"], 1),
-                     "unit": "ms", "target": "<= 50, incremental", "reference": "jump_point searching afresh",
-                     "reference_value": round(rp[f"jps_{where}"], 1),
-                     "ratio": round(rp[f"dsl_{where}"] / rp[f"jps_{where}"], 3)})
-        rows.append({"key": f"replan_{where}/jump_point_landmarks", "figure": f"1000x1000 grid: re-plan after an obstacle {what}, jump_point guided by the map's "
-                               f"{LANDMARKS} landmarks", "value": round(rp[f"jpl_{where}"], 1), "unit": "ms",
-                     "target": "<= 50", "reference": "jump_point, octile only",
-                     "reference_value": round(rp[f"jps_{where}"], 1),
-                     "ratio": round(rp[f"jpl_{where}"] / rp[f"jps_{where}"], 3)})
-    rows.append({"key": "first_plan/dstar_lite", "figure": "1000x1000 grid: first plan, dstar_lite", "value": round(rp["dsl_first"], 1), "unit": "ms",
-                 "target": "", "reference": "jump_point", "reference_value": round(rp["jps_first"], 1),
+        for key, name, who in ((f"replan_{where}/dstar_lite", "dsl", "dstar_lite repairing"),
+                               (f"replan_{where}/jump_point_landmarks", "jpl",
+                                f"jump_point guided by the map's {LANDMARKS} landmarks")):
+            rows.append({"key": key, "figure": f"1000x1000 grid (10 % blocked): re-plan after an obstacle {what}, {who}: "
+                                               f"p95 of {n} (median {rp[f'{name}_{where}']:.1f} ms; {rp['found']:.0%} "
+                                               f"found a way)",
+                         "value": round(rp[f"{name}_{where}_p95"], 1), "unit": "ms", "target": "p95 <= 50 (issue 19)",
+                         "reference": "jump_point searching afresh (octile only), p95",
+                         "reference_value": round(rp[f"jps_{where}_p95"], 1),
+                         "ratio": round(rp[f"{name}_{where}_p95"] / rp[f"jps_{where}_p95"], 3)})
+    rows.append({"key": "first_plan/dstar_lite", "figure": "1000x1000 grid: first plan, dstar_lite, median",
+                 "value": round(rp["dsl_first"], 1), "unit": "ms",
+                 "target": "", "reference": "jump_point, median", "reference_value": round(rp["jps_first"], 1),
                  "ratio": round(rp["dsl_first"] / rp["jps_first"], 3)})
+    if rp["wrong"]:
+        for row in rows[-5:]:
+            row["failed"] = f"{rp['wrong']} re-plans whose length differs from the fresh search's"
     return rows
