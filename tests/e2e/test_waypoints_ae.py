@@ -11,6 +11,13 @@ from tests.e2e.conftest import E2E_SPEED, Observer, start_stack
 pytestmark = pytest.mark.e2e
 
 
+# The scenario's limit is in simulated time; on a busy machine the simulator runs slower than
+# E2E_SPEED, so the wall clock only bounds a hang (four times the limit at speed, and more).
+TIME_LIMIT_S = 420.0
+WALL_LIMIT_S = 4 * TIME_LIMIT_S / E2E_SPEED + 120
+
+
+@pytest.mark.timeout(int(WALL_LIMIT_S) + 120)
 def test_waypoints_a_to_e_with_a_re_plan(tmp_path):
     stack = start_stack("waypoints_ae", tmp_path)
     obs = Observer(stack)
@@ -18,12 +25,17 @@ def test_waypoints_a_to_e_with_a_re_plan(tmp_path):
         stack.wait_online(timeout_s=60)
         body = stack.start_mission()
         assert len(body["goals"]) == 5
-        limit = stack.scenario.scenario.time_limit_s / E2E_SPEED + 60
+        time_limit_s = stack.scenario.scenario.time_limit_s
+        assert time_limit_s <= TIME_LIMIT_S
 
         def done():
             _, fleet = stack.request("GET", "/fleet")
-            return fleet["mission"]["goals_reached"] == 5 and fleet["coordinator_state"] == "initial" and fleet
-        fleet = wait_for(done, limit, "goals A..E reached", poll_s=1.0)
+            if fleet["mission"]["goals_reached"] == 5 and fleet["coordinator_state"] == "initial":
+                return fleet
+            assert fleet["clock_s"] <= time_limit_s, \
+                f"{fleet['mission']['goals_reached']} of 5 goals at {fleet['clock_s']:.0f} s simulated (limit {time_limit_s} s)"
+            return None
+        fleet = wait_for(done, WALL_LIMIT_S, "goals A..E reached", poll_s=1.0)
         _, plan = stack.request("GET", "/plan")
         assert plan["planner"] == "jump_point" and plan["replans"] >= 1, plan
         assert plan["replan_ms_max"] is not None and plan["error"] is None
