@@ -42,7 +42,9 @@ def test_waypoints_a_to_e_with_a_re_plan(tmp_path):
         _, mission = stack.request("GET", "/mission")
         assert len(mission["replan_ms"]) == plan["replans"] and max(mission["replan_ms"]) == \
             pytest.approx(plan["replan_ms_max"], abs=1e-3)
-        assert fleet["collisions"] == 0
+        with obs.lock:
+            collisions = list(obs.collisions)
+        assert fleet["collisions"] == 0, f"collisions: {collisions}"
         truth = obs.latest_truth()
         assert truth is not None and truth.collisions == 0
     finally:
