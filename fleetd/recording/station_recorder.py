@@ -248,30 +248,18 @@ class StationRecorder:
 
     def bus_tap(self, clock: Callable[[], float]) -> Callable[[str, bytes, WireModel | None], None]:
         """`bus_bytes` as the bus's tap (`agents.transport.bus.Bus.tap`), for every message the
-        station's session puts or decodes: each key's channel is looked up once; a taped kind's
-        bytes are kept for the tape (this thread hands the station that message next), the
-        rest handed over at ``clock()`` (fleet s)."""
-        routes: dict[str, tuple | None] = {}       # key -> (channel, taped), None: not recorded
-        wire, put, declared = self._wire, self.sink.put, self._declared
-        thread_time = time.thread_time
+        station's session puts or decodes: a taped kind's bytes are kept for the tape (this
+        thread hands the station that message next), the rest handed over at ``clock()`` (fleet s)."""
+        wire, thread_time = self._wire, time.thread_time
 
         def tap(key: str, payload: bytes, msg: WireModel | None) -> None:
             t0 = thread_time()
-            route = routes.get(key, False)
-            if route is False:
-                got = self._topic(key)
-                route = None if got is None else (got[1], got[0].pattern in TAPED_PATTERNS)
-                if len(routes) < 4096:
-                    routes[key] = route
-            if route is not None:
-                if route[1]:
-                    if msg is not None:
-                        wire.msg, wire.payload = msg, payload
-                else:
-                    if key not in declared:
-                        self.sink.channel(route[0])
-                        declared.add(key)
-                    put(key, ns(clock()), payload)
+            got = self._topic(key)
+            if got is not None:
+                if got[0].pattern not in TAPED_PATTERNS:
+                    self._put(got[1], clock(), payload)
+                elif msg is not None:
+                    wire.msg, wire.payload = msg, payload
             self.handover_cpu_s += thread_time() - t0
 
         return tap
