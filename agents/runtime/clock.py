@@ -95,8 +95,12 @@ class BusClock:
                 now = self._now_locked()
                 if (self._t is not None and now >= t) or self.resets != resets:
                     return True
-                wall = (t - now) / self._speed if self._t is not None else 0.05
-                self._cond.wait(min(max(wall, 0.0005), 0.05))
+                if self._t is None or t > self._t + self._period:
+                    # beyond what the clock extrapolates: only the next message moves it there
+                    wall = 0.05
+                else:
+                    wall = max((t - now) / self._speed, 0.0005)
+                self._cond.wait(min(wall, 0.05))
         return False
 
 

@@ -111,6 +111,12 @@ class MissionConfig(FrozenConfig):
     # What the leader is sent: the next route waypoint (its slot law drives there), or a moving
     # reference along a time-parameterised trajectory of the route (for a tracking law, S8).
     leader_reference: Literal["waypoints", "trajectory"] = "waypoints"
+    # The trajectory's clock slows when the leader is farther than the first behind its moving
+    # reference, and stops beyond the second: a station that stalled (the robots halted without
+    # its heartbeat) does not leave the reference running on ahead, for the leader to cut the
+    # route's corners catching up (docs/tracking.md).
+    reference_slowdown_m: float = Field(default=0.5, gt=0)
+    reference_stop_m: float = Field(default=1.0, gt=0)
     leader_turn_rate_radps: float = Field(default=0.8, gt=0)
     leader_accel_mps2: float = Field(default=0.4, gt=0)
 

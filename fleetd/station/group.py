@@ -26,6 +26,7 @@ from fleetd.station.events import EventLog, FormationChosen, RobotsAssigned
 from fleetd.station.fleet import RobotRecord
 from fleetd.station.group_formation import GroupFormation
 from fleetd.station.reform_motion import LEADER, PARKED, ReformMotion
+from fleetd.station.speed_governor import lag_factor
 
 Point = tuple[float, float]
 CHOOSE_PERIOD_S = 0.5      # how often the automatic formation choice looks at the room ahead
@@ -204,11 +205,7 @@ class Group:
     def leader_speed_factor(self) -> float:
         """How fast the leader may go (share of its speed): 1 while every follower is within
         ``lag_slowdown_m`` of its slot, falling to 0 at ``lag_stop_m``."""
-        m = self.cfg
-        lag = max(self.slot_errors.values(), default=0.0)
-        if m.lag_stop_m > m.lag_slowdown_m:
-            return min(1.0, max(0.0, (m.lag_stop_m - lag) / (m.lag_stop_m - m.lag_slowdown_m)))
-        return float(lag < m.lag_stop_m)
+        return lag_factor(max(self.slot_errors.values(), default=0.0), self.cfg.lag_slowdown_m, self.cfg.lag_stop_m)
 
     def _record_errors(self, followers: list[RobotRecord], slots: dict[str, Slot]) -> None:
         self.slot_errors = {rec.robot_id: pose_of(rec).distance_to(slots[rec.robot_id].pose.x, slots[rec.robot_id].pose.y)

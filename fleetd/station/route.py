@@ -31,6 +31,7 @@ from fleetd.planning.planner import PlanInfo
 from fleetd.planning.smoothing import in_sight
 from fleetd.planning.trajectory import Trajectory, TrajectoryLimits, plan_trajectory
 from fleetd.station.events import EventLog, PlanFailed, RoutePlanned
+from fleetd.station.speed_governor import lag_factor
 
 Point = tuple[float, float]
 PLAN_RETRY_S = 1.0
@@ -218,10 +219,15 @@ class LeaderRoute:
             self.trajectory = None
         self._traj_tau, self._traj_at = 0.0, None
 
-    def reference(self, factor: float, now: float) -> tuple[Pose, float, float]:
+    def reference(self, factor: float, now: float, leader: Pose) -> tuple[Pose, float, float]:
         """The leader's moving reference on the trajectory (pose, v m/s, omega rad/s); its clock runs at
-        ``factor`` of real time (followers lagging slow it down)."""
+        ``factor`` of real time (followers lagging slow it down), and slower still while ``leader`` is
+        more than ``mission.reference_slowdown_m`` from where the reference is (held beyond
+        ``mission.reference_stop_m``): the reference waits for a leader that was held up."""
+        m = self.cfg.mission
         if self._traj_at is not None:
+            x, y = self.trajectory.at(self._traj_tau)[:2]
+            factor *= lag_factor(leader.distance_to(x, y), m.reference_slowdown_m, m.reference_stop_m)
             self._traj_tau += max(0.0, now - self._traj_at) * factor
         self._traj_at = now
         x, y, yaw, v, w = self.trajectory.at(self._traj_tau)

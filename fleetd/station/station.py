@@ -482,7 +482,7 @@ class Station:
         if at_goal:   # arrived: hold here, facing as now (the bearing to a point this close is noise)
             slots[leader.robot_id] = hold(leader)
         elif self.route.trajectory is not None:
-            pose, v, w = self.route.reference(factor, now)
+            pose, v, w = self.route.reference(factor, now, lp)
             slots[leader.robot_id] = Slot(pose, v, w, m.leader_speed_mps)
         else:
             yaw = math.atan2(waypoint[1] - lp.y, waypoint[0] - lp.x)

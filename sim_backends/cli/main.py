@@ -36,6 +36,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.station_set and not args.headless:
         print("fleet-sim run: --station-set is for --headless runs", file=sys.stderr)
         return 2
+    stalls = None
+    if args.station_stalls is not None:
+        if not args.headless:
+            print("fleet-sim run: --station-stalls is for --headless runs", file=sys.stderr)
+            return 2
+        try:
+            every_s, stall_s = (float(v) for v in args.station_stalls.split(","))
+            if not 0 < stall_s < every_s:
+                raise ValueError
+        except ValueError:
+            print(f"fleet-sim run: --station-stalls {args.station_stalls!r}: give EVERY_S,STALL_S, two numbers "
+                  "with 0 < STALL_S < EVERY_S (e.g. 2,0.4)", file=sys.stderr)
+            return 2
+        stalls = (every_s, stall_s)
     if args.record and not args.headless:
         print("fleet-sim run: --record is for --headless runs (fleetd records the distributed run's missions "
               "in its data directory: docs/recording.md)", file=sys.stderr)
@@ -47,7 +61,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         try:
             overrides = parse_assignments(args.station_set, "--station-set")
-            runtime = InProcessRuntime(scenario, seed=args.seed, station_overrides=overrides, record=args.record)
+            runtime = InProcessRuntime(scenario, seed=args.seed, station_overrides=overrides, record=args.record,
+                                       station_stalls=stalls)
         except ConfigError as exc:
             print(f"fleet-sim run: {exc}", file=sys.stderr)
             return 2
@@ -204,6 +219,9 @@ def main(argv: list[str] | None = None) -> int:
                           "(e.g. mapping.tie.enabled=false); repeatable")
     run.add_argument("--record", metavar="FILE", help="record the --headless run in this MCAP file "
                                                       "(`fleetd replay FILE` replays it: docs/recording.md)")
+    run.add_argument("--station-stalls", metavar="EVERY_S,STALL_S",
+                     help="the station misses its ticks for the first STALL_S of every EVERY_S simulated "
+                          "seconds, as an overloaded one does (--headless)")
     run.add_argument("--time-limit", type=float, help="override the scenario's time limit (simulated s)")
     run.add_argument("--speed", type=float, help="speed factor of the distributed run (default: the scenario's)")
     run.add_argument("--port", type=int, default=8080, help="fleetd API port of the distributed run")

@@ -76,11 +76,15 @@ class MissionMetrics:
 class InProcessRuntime:
     def __init__(self, scenario: Scenario, seed: int | None = None, agent_hz: float = 25.0, station_hz: float = 20.0,
                  with_drone: bool = True, estimator: str | None = None, camera_fixes: bool = True,
-                 station_overrides: dict[str, object] | None = None, record: str | Path | None = None):
+                 station_overrides: dict[str, object] | None = None, record: str | Path | None = None,
+                 station_stalls: tuple[float, float] | None = None):
         """``estimator`` overrides every agent's (``fusion.estimator``); ``camera_fixes`` False keeps
         the drone's sightings from the agents (the map is still built); ``station_overrides`` set
         dotted keys of the station's config (`station_config_for`); ``record``: an MCAP file to
-        record the run in, as fleetd records its missions (`fleetd.recording`, on the simulated clock)."""
+        record the run in, as fleetd records its missions (`fleetd.recording`, on the simulated clock);
+        ``station_stalls`` = (every_s, stall_s): the station misses its ticks (no commands, no
+        heartbeat) for the first ``stall_s`` of every ``every_s`` of simulated time, as an overloaded
+        station does; the world and the agents run on."""
         self.scenario = scenario
         self.seed = scenario.scenario.seed if seed is None else seed
         self.world = SimWorld(scenario, np.random.default_rng(self.seed))
@@ -118,6 +122,7 @@ class InProcessRuntime:
         self._agent_every = max(1, round(hz / agent_hz))
         self._station_every = max(1, round(hz / station_hz))
         self._tick = 0
+        self.station_stalls = station_stalls
         self.formation = FormationErrorStats(frame=self.station.cfg.mission.formation_frame)
         self._formed_at = None   # the station's last (anchor, length) the metric has restarted its trail at
         self._leader = scenario.leader.id
@@ -164,7 +169,7 @@ class InProcessRuntime:
                 if agent.listens_to_peers:
                     for state in states:
                         agent.on_peer_state(state, now)
-        if self._tick % self._station_every == 0:
+        if self._tick % self._station_every == 0 and not self._station_stalled(now):
             st = self.station.step(now)
             if rec is not None:
                 self._record_step(st, now)
@@ -187,6 +192,12 @@ class InProcessRuntime:
                     anchor, length = self._formed_at
                     self.formation.formed(truth, self._leader, anchor.yaw, length)
                 self.formation.add(truth, self._leader, self.station.follower_offsets())
+
+    def _station_stalled(self, now: float) -> bool:
+        if self.station_stalls is None:
+            return False
+        every_s, stall_s = self.station_stalls
+        return now % every_s < stall_s
 
     def _record_step(self, st, now: float) -> None:
         """What the station sent, as on the bus, and its decisions and picture (`StationRecorder`)."""

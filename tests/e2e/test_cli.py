@@ -33,6 +33,13 @@ def test_failed_mission_exits_nonzero():
     assert json.loads(out.stdout.strip().splitlines()[-1])["success"] is False
 
 
+@pytest.mark.parametrize("value", ["2", "2,x", "2,3", "2,0"])
+def test_bad_station_stalls_are_named(value):
+    out = subprocess.run([PY, "-m", "sim_backends.cli.main", "run", "--headless", "--station-stalls", value],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and f"--station-stalls {value!r}" in out.stderr and "0 < STALL_S < EVERY_S" in out.stderr
+
+
 @pytest.mark.parametrize("argv,needle", [
     (["fleetd.cli.main", "--config", "{bad}"], "key 'mission.speed' is not known"),
     (["agents.cli.main", "--robot-id", "r1", "--config", "{bad}"], "key 'mission' is not known"),

@@ -87,6 +87,19 @@ def test_waypoints_ae_needs_the_re_plan():
     assert s.collisions > 0 and s.replans == 0, s.as_dict()
 
 
+@pytest.mark.timeout(MISSIONS_TIMEOUT_S)
+def test_waypoints_ae_keeps_its_clearance_with_a_station_that_stalls():
+    """An overloaded station misses its ticks (here 0.4 s of every 2 s): the robots halt without its
+    heartbeat and go on when it is back.  The trajectory's clock waits for the leader meanwhile,
+    so the group keeps to the planned route and its clearance.  With the clock running on (the
+    reference up to 3.7 m ahead) the leader cut the corners catching up: 0.34 m from a rock here,
+    and over real processes beside CPU burners a wing of the wedge hit the boulder."""
+    m = InProcessRuntime(load_scenario("waypoints_ae"), station_stalls=(2.0, 0.4)).run()
+    d = m.as_dict()
+    assert m.success and m.collisions == 0 and m.goals_reached == 5, d
+    assert m.min_obstacle_clearance_m is not None and m.min_obstacle_clearance_m > 0.7, d
+
+
 def _with(sc, planner: str, prior: str):
     return sc.model_copy(update={"mission": sc.mission.model_copy(update={"planner": planner}),
                                  "world": sc.world.model_copy(update={"prior": prior})})

@@ -67,3 +67,30 @@ def test_every_re_plan_is_counted_and_timed_found_or_not():
     assert route.ensure(HERE, 0.0, (10.0, 0.0), 0.5 + PLAN_RETRY_S + 0.1)
     assert route.replans == len(route.replan_ms) == 1
     assert not [e for e in log.of(RoutePlanned) if e.event.replan]   # the found route was a retry, not a re-plan
+
+
+def test_the_trajectory_waits_for_a_leader_held_up_and_runs_on_once_it_catches_up():
+    """A stalled station leaves the robots halted (no heartbeat) while its clock jumps on; the
+    moving reference must not run ahead of the leader, or the leader cuts the route's corners
+    catching up (the e2e waypoints_ae run under load put a wing into the boulder that way)."""
+    cfg = CFG.model_copy(update={"mission": CFG.mission.model_copy(update={"leader_reference": "trajectory"})})
+    route = LeaderRoute(cfg, cfg.map.world_map(), EventLog(), stopwatch=lambda: 0.0)
+    assert route.ensure(HERE, 0.0, (10.0, 0.0), 0.0) and route.trajectory is not None
+    m = cfg.mission
+    pose, _, _ = route.reference(1.0, 0.0, HERE)
+    # the leader keeps up: the reference runs at the trajectory's own pace
+    for t in np.arange(0.1, 3.01, 0.1):
+        pose, v, _ = route.reference(1.0, t, Pose(pose.x, pose.y, 0.0))
+    assert pose.x > 0.5 and v > 0
+    # the leader halted where it is: the reference runs on until it is reference_stop_m ahead, and waits
+    held = Pose(pose.x, 0.0, 0.0)
+    for t in np.arange(3.1, 30.0, 0.1):
+        pose, v, _ = route.reference(1.0, t, held)
+    assert held.distance_to(pose.x, pose.y) <= m.reference_stop_m + 1e-9 and v < 1e-6
+    # a jump of the station's clock does not move it on either
+    pose, v, _ = route.reference(1.0, 60.0, held)
+    assert held.distance_to(pose.x, pose.y) <= m.reference_stop_m + 1e-9
+    # the leader at the reference again: it runs on at full pace
+    pose, v, _ = route.reference(1.0, 60.1, Pose(pose.x, pose.y, 0.0))
+    pose2, v2, _ = route.reference(1.0, 60.2, Pose(pose.x, pose.y, 0.0))
+    assert v2 > 0 and pose2.x > pose.x
