@@ -26,9 +26,9 @@ def main() -> None:
     cfg = load_config(bus_file, SimBusFile).bus
     bus = Bus(cfg)
     keys = FleetKeys(cfg.fleet)
-    inboxes = [bus.session.declare_subscriber(key, zenoh.handlers.RingChannel(64)) for key in (keys.sim_sensor(rid, "odom"), keys.sim_sensor(rid, "gps"),
-                                                keys.sim_sensor(rid, "scan"), keys.robot_cmd(rid),
-                                                keys.station_heartbeat)]
+    inboxes = [bus.session.declare_subscriber(key, zenoh.handlers.RingChannel(64))
+               for key in (keys.sim_sensor(rid, "sensors"), keys.sim_sensor(rid, "scan"), keys.robot_cmd(rid),
+                           keys.station_heartbeat)]
     for key in (keys.sim_clock, keys.group_cmd):
         bus.subscribe_raw(key, lambda _k, _p: None)
     stop = threading.Event()

@@ -1,7 +1,8 @@
 """The ``sim`` driver: a simulated robot reached over the bus (``fleet/<f>/sim/robot/<id>/...``).
 
-It sees the simulator exactly as a hardware driver sees its boards: sensor messages in,
-velocity commands with a deadline out.  The simulator silent for ``silent_s`` (wall time,
+It sees the simulator as a hardware driver sees its boards: sensor messages in (each clock
+period's odometry and GPS in one `SensorBatch`, and the scans), velocity commands with a
+deadline out.  The simulator silent for ``silent_s`` (wall time,
 ``SILENT_S`` by default: longer than a simulator's restart, which the agent handles by its
 clock's epoch) is the device gone: a fault, latched until the operator's rejoin like any
 device's.
@@ -15,7 +16,7 @@ from agents.drivers.device_loop import FaultLatch
 from agents.drivers.driver import DriverContext, register_driver
 from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
-from agents.wire.messages import GpsFix, LidarScan, Odometry, VelocityCommand
+from agents.wire.messages import LidarScan, SensorBatch, VelocityCommand
 
 SILENT_S = 10.0
 
@@ -29,13 +30,18 @@ class SimBusDriver:
         self.silent_s = silent_s
         self.fault = FaultLatch("simulator")
         self._heard_at: float | None = None
-        self._odom = bus.inbox(self._keys.sim_sensor(robot_id, "odom"), Odometry)
-        self._gps = bus.inbox(self._keys.sim_sensor(robot_id, "gps"), GpsFix)
+        self._sensors = bus.inbox(self._keys.sim_sensor(robot_id, "sensors"), SensorBatch, capacity=32)
         self._scan = bus.inbox(self._keys.sim_sensor(robot_id, "scan"), LidarScan, capacity=2)
 
     def read(self) -> SensorReadings:
         scans = self._scan.drain()
-        odometry = sorted((m for _, m in self._odom.drain()), key=lambda m: m.stamp_s)
+        batches = []
+        for key, batch in self._sensors.drain():
+            if batch.robot_id != self._robot_id:
+                self._bus.drops.count(key, "wrong_robot", f"robot_id {batch.robot_id!r} does not match its key")
+            else:
+                batches.append(batch)
+        odometry = sorted((o for b in batches for o in b.odometry), key=lambda m: m.stamp_s)
         now = self._wall()
         if odometry:
             self._heard_at = now
@@ -44,7 +50,7 @@ class SimBusDriver:
             self.fault.set(f"silent for {now - self._heard_at:.1f} s (the simulator is gone)")
         return SensorReadings(
             odometry=odometry,
-            gps=sorted((m for _, m in self._gps.drain()), key=lambda m: m.stamp_s),
+            gps=sorted((g for b in batches for g in b.gps), key=lambda m: m.stamp_s),
             scan=scans[-1][1] if scans else None,
             fault=self.fault.text,
         )

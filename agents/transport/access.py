@@ -11,7 +11,7 @@ identity       may publish (``fleet/<f>/...``)
 =============  ==============================================================================
 ``station``    ``robot/*/cmd``, ``robot/*/rejoin``, ``robot/*/camera_fix``, ``robot/*/slam_fix``, ``group/cmd``,
                ``station/heartbeat``; presence ``alive/station``
-``sim``        ``sim/clock``, ``sim/truth``, ``sim/collision``, ``sim/robot/*/{odom,gps,scan}``,
+``sim``        ``sim/clock``, ``sim/truth``, ``sim/collision``, ``sim/robot/*/{sensors,scan}``,
                ``drone/*/frame`` (its drone's camera); presence ``alive/sim``
 ``drone``      ``drone/*/frame`` (a drone companion computer)
 robot ``<id>`` ``robot/<id>/state``, ``robot/<id>/scan``, ``robot/<id>/info``, ``sim/robot/<id>/cmd_vel``; presence
@@ -39,7 +39,7 @@ def publishes(root: str, identity: str) -> tuple[list[str], list[str]]:
                  f"{root}/group/cmd", f"{root}/station/heartbeat"], [f"{root}/alive/station"])
     if identity == SIM:
         return ([f"{root}/sim/clock", f"{root}/sim/truth", f"{root}/sim/collision",
-                 *(f"{root}/sim/robot/*/{s}" for s in ("odom", "gps", "scan")), f"{root}/drone/*/frame"],
+                 *(f"{root}/sim/robot/*/{s}" for s in ("sensors", "scan")), f"{root}/drone/*/frame"],
                 [f"{root}/alive/sim"])
     if identity == DRONE:
         return [f"{root}/drone/*/frame"], []

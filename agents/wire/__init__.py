@@ -19,6 +19,7 @@ from agents.wire.messages import (
     Odometry,
     RejoinRequest,
     RobotState,
+    SensorBatch,
     SimClock,
     SimTruth,
     SlotCommand,
@@ -30,6 +31,6 @@ LAYER = "contract"
 
 __all__ = [
     "SCHEMA_VERSION", "AgentInfo", "AutomatonInput", "CameraFix", "CollisionEvent", "GpsFix", "GroupCommand",
-    "LidarScan", "Odometry", "RejoinRequest", "RobotState", "SimClock", "SimTruth", "SlotCommand",
+    "LidarScan", "Odometry", "RejoinRequest", "RobotState", "SensorBatch", "SimClock", "SimTruth", "SlotCommand",
     "StationHeartbeat", "VelocityCommand", "WireError", "decode", "encode",
 ]

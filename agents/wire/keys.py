@@ -15,8 +15,7 @@ fleet/<f>/drone/<id>/frame                 CameraFrame (bin.)  drone companion -
 fleet/<f>/sim/clock                        SimClock            simulator -> all
 fleet/<f>/sim/truth                        SimTruth            simulator -> tests, tools
 fleet/<f>/sim/collision                    CollisionEvent      simulator -> station, tests
-fleet/<f>/sim/robot/<id>/odom              Odometry            simulated robot -> its driver
-fleet/<f>/sim/robot/<id>/gps               GpsFix              simulated robot -> its driver
+fleet/<f>/sim/robot/<id>/sensors           SensorBatch         simulated robot -> its driver
 fleet/<f>/sim/robot/<id>/scan              LidarScan (binary)  simulated robot -> its driver
 fleet/<f>/sim/robot/<id>/cmd_vel           VelocityCommand     driver -> simulated robot
 =========================================  ==================  ==========================
@@ -93,8 +92,9 @@ class FleetKeys:
         return f"{self.root}/sim/collision"
 
     def sim_sensor(self, robot_id: str, sensor: str) -> str:
-        if sensor not in ("odom", "gps", "scan"):
-            raise ValueError(f"unknown sensor {sensor!r}: one of odom, gps, scan")
+        """``sensors``: the robot's odometry and GPS of each clock period (`SensorBatch`); ``scan``: its lidar."""
+        if sensor not in ("sensors", "scan"):
+            raise ValueError(f"unknown sensor {sensor!r}: one of sensors, scan")
         return f"{self.root}/sim/robot/{robot_id}/{sensor}"
 
     def sim_cmd_vel(self, robot_id: str) -> str:

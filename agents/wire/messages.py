@@ -234,6 +234,18 @@ class GpsFix(WireModel):
     std_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
 
+class SensorBatch(WireModel):
+    """A simulated robot's odometry and GPS messages of one clock period, oldest first, in one
+    message: the simulator sends one a period (with its clock) instead of one per reading, so
+    an agent wakes and decodes once a tick (issue 19)."""
+
+    kind: Literal["sensor_batch"] = "sensor_batch"
+    stamp_s: Finite
+    robot_id: RobotId
+    odometry: tuple[Odometry, ...] = ()
+    gps: tuple[GpsFix, ...] = ()
+
+
 class GnssPosition(BaseModel):
     """A GPS fix as the robot got it: local ENU world frame (m), its 1-sigma, and its time (s)."""
 

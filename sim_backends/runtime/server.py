@@ -1,8 +1,9 @@
 """The simulator process of the distributed runtime (``fleet-sim serve``).
 
 It steps a `SimWorld` in real time times the scenario's speed factor and exposes each
-robot on the bus exactly as a driver sees hardware: sensor messages out
-(``sim/robot/<id>/{odom,gps,scan}``), velocity commands in (``sim/robot/<id>/cmd_vel``).
+robot on the bus as a driver sees hardware: sensor messages out (``sim/robot/<id>/sensors``:
+each clock period's odometry and GPS readings in one `SensorBatch`, sent just before the clock;
+``sim/robot/<id>/scan``: each scan), velocity commands in (``sim/robot/<id>/cmd_vel``).
 A robot of the scenario with ``hardware`` is presented instead as that hardware
 (`sim_backends.runtime.hardware`): an ArduPilot Rover on a MAVLink URL, or a board's devices
 on ptys; robots named in ``without`` are left out of the world (real robots elsewhere).
@@ -22,7 +23,7 @@ from agents.config.bus import BusConfig
 
 from agents.transport.bus import Bus
 from agents.wire.keys import FleetKeys
-from agents.wire.messages import SimClock, VelocityCommand
+from agents.wire.messages import SensorBatch, SimClock, VelocityCommand
 from sim_backends.config.scenario import Scenario
 from sim_backends.world import SimWorld
 
@@ -92,6 +93,7 @@ class SimServer:
         clock_period = clock_every * dt
         wall0 = time.perf_counter()
         tick = 0
+        pending = {rid: {"odom": [], "gps": []} for rid in self.world.robots if rid not in self.hardware}
         log.info("simulating '%s' at %.1fx real time", self.scenario.scenario.name, self.speed)
         while not self._stop.is_set():
             tick += 1
@@ -104,12 +106,22 @@ class SimServer:
                 binding = self.hardware.get(rid)
                 if binding is not None:
                     binding.on_sensor(sensor, msg)
+                elif sensor == "scan":
+                    self.bus.publish(self.keys.sim_sensor(rid, "scan"), msg, reliable=False)
                 else:
-                    self.bus.publish(self.keys.sim_sensor(rid, sensor), msg, reliable=sensor != "scan")
+                    pending[rid][sensor].append(msg)
             for ev in out.collisions:
                 log.warning("collision at t=%.2f s: %s with %s (%s)", ev.stamp_s, ev.a, ev.b, ev.what)
                 self.bus.publish(self.keys.sim_collision, ev)
             if tick % clock_every == 0:
+                # each robot's readings of the period in one message, ahead of the clock that ends it
+                for rid, readings in pending.items():
+                    if readings["odom"] or readings["gps"]:
+                        self.bus.publish(self.keys.sim_sensor(rid, "sensors"),
+                                         SensorBatch(stamp_s=t, robot_id=rid, odometry=tuple(readings["odom"]),
+                                                     gps=tuple(readings["gps"])))
+                        readings["odom"].clear()
+                        readings["gps"].clear()
                 self.bus.publish(self.keys.sim_clock, SimClock(stamp_s=t, speed_factor=self.speed, period_s=clock_period,
                                                                epoch=self.epoch))
             if self.drone is not None:
