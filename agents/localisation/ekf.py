@@ -93,16 +93,27 @@ class PoseEkf(LateFixes):
 
     # -- the filter -----------------------------------------------------------------------
     def _predict(self, x: np.ndarray, P: np.ndarray, ds: float, dth: float) -> tuple[np.ndarray, np.ndarray]:
+        """The state moved by (ds, dθ), and P' = F P Fᵀ + G diag(σ²_ds, σ²_dθ) Gᵀ with the model's
+        Jacobians F (by the state) and G (by ds, dθ), written out element by element: the agent
+        runs this at its odometry's rate, and numpy's 3 x 3 products cost ten times more."""
         cfg = self.cfg
-        h = x[2] + 0.5 * dth
+        h = float(x[2]) + 0.5 * dth
         c, s = math.cos(h), math.sin(h)
-        nx = np.array([x[0] + ds * c, x[1] + ds * s, wrap_angle(x[2] + dth)])
-        F = np.array([[1.0, 0.0, -ds * s], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
-        G = np.array([[c, -0.5 * ds * s], [s, 0.5 * ds * c], [0.0, 1.0]])
+        a, b = -ds * s, ds * c                    # F = [[1, 0, a], [0, 1, b], [0, 0, 1]]
+        u, w = 0.5 * a, 0.5 * b                   # G = [[c, u], [s, w], [0, 1]]
         var_ds = cfg.odom_dist_std_sqrt_m ** 2 * abs(ds)
         var_dth = cfg.odom_yaw_std_sqrt_rad ** 2 * abs(dth) + cfg.odom_yaw_std_sqrt_m ** 2 * abs(ds)
-        Q = G @ np.diag([var_ds, var_dth]) @ G.T
-        return nx, F @ P @ F.T + Q
+        (p00, p01, p02), (_, p11, p12), (_, _, p22) = P.tolist()
+        r00, r01, r02 = p00 + a * p02, p01 + a * p12, p02 + a * p22      # rows of F P
+        r11, r12 = p11 + b * p12, p12 + b * p22
+        n00 = r00 + a * r02 + var_ds * c * c + var_dth * u * u
+        n01 = r01 + b * r02 + var_ds * c * s + var_dth * u * w
+        n02 = r02 + var_dth * u
+        n11 = r11 + b * r12 + var_ds * s * s + var_dth * w * w
+        n12 = r12 + var_dth * w
+        n22 = p22 + var_dth
+        nx = np.array([float(x[0]) + ds * c, float(x[1]) + ds * s, wrap_angle(float(x[2]) + dth)])
+        return nx, np.array([[n00, n01, n02], [n01, n11, n12], [n02, n12, n22]])
 
     def _update(self, x, P, xy: np.ndarray, std_m: float, yaw: float | None, yaw_std: float | None):
         """One measurement of (x, y) and, with ``yaw``, the heading; (accepted, x, P)."""
@@ -175,6 +186,6 @@ class PoseEkf(LateFixes):
             return
         self._now = stamp_s
         h = self._history
-        h.append(_Entry(stamp_s, kind, data, self.x.copy(), self.P.copy()))
+        h.append(_Entry(stamp_s, kind, data, self.x, self.P))    # the filter never changes an array in place
         while h and h[0].stamp_s < stamp_s - self.cfg.camera_history_s:
             h.popleft()

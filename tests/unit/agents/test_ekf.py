@@ -133,3 +133,25 @@ def test_the_agent_config_chooses_the_estimator():
     assert isinstance(agent.fusion, PoseEkf)
     with pytest.raises(ConfigError, match="estimator 'kalman' is not one of inverse_variance, ekf"):
         parse_config({**base, "fusion": {"estimator": "kalman"}}, AgentConfig, source="agent.toml")
+
+
+def test_the_prediction_written_out_is_the_jacobians_product():
+    """`_predict` writes F P Fᵀ + G Q Gᵀ out element by element; here against the matrix form."""
+    rng = np.random.default_rng(3)
+    ekf = PoseEkf(Pose(0.0, 0.0, 0.0), P)
+    cfg = ekf.cfg
+    for _ in range(200):
+        x = rng.normal(size=3) * [10, 10, 3]
+        A = rng.normal(size=(3, 3))
+        cov = A @ A.T + 1e-3 * np.eye(3)
+        ds, dth = rng.normal() * 0.1, rng.normal() * 0.05
+        h = x[2] + 0.5 * dth
+        c, s = math.cos(h), math.sin(h)
+        F = np.array([[1.0, 0.0, -ds * s], [0.0, 1.0, ds * c], [0.0, 0.0, 1.0]])
+        G = np.array([[c, -0.5 * ds * s], [s, 0.5 * ds * c], [0.0, 1.0]])
+        Q = np.diag([cfg.odom_dist_std_sqrt_m ** 2 * abs(ds),
+                     cfg.odom_yaw_std_sqrt_rad ** 2 * abs(dth) + cfg.odom_yaw_std_sqrt_m ** 2 * abs(ds)])
+        nx, nP = ekf._predict(x, cov, ds, dth)
+        np.testing.assert_allclose(nP, F @ cov @ F.T + G @ Q @ G.T, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(nx[:2], [x[0] + ds * c, x[1] + ds * s], rtol=1e-12, atol=1e-12)
+        assert nx[2] == pytest.approx(wrap_angle(x[2] + dth), abs=1e-12)
