@@ -13,6 +13,16 @@ from sim_backends.runtime.launch import Stack
 from tests.conftest import free_port, free_port_range
 
 E2E_SPEED = 4.0
+# pytest's limit for a test that waits for a whole mission: only a hang's bound (`mission_wait_s`)
+MISSION_TIMEOUT_S = 900
+
+
+def mission_wait_s(stack) -> float:
+    """How long (wall s) to wait for the stack's mission: three times its simulated time limit at
+    the stack's speed, and 90 s more.  The wall clock only bounds a hang: on a busy machine the
+    simulator runs slower than its speed, and the robots, halting whenever the station's heartbeat
+    is late, take longer in simulated time too (the trajectory's clock waits for them)."""
+    return 3 * stack.scenario.scenario.time_limit_s / stack.speed + 90
 
 
 class Observer:

@@ -17,7 +17,7 @@ import pytest
 from fleetd.security.api_users import UserStore
 from sim_backends.runtime.launch import Stack
 from tests.conftest import free_port, free_port_range, wait_for
-from tests.e2e.conftest import E2E_SPEED, Observer
+from tests.e2e.conftest import E2E_SPEED, MISSION_TIMEOUT_S, Observer, mission_wait_s
 
 pytestmark = [pytest.mark.e2e]
 
@@ -102,6 +102,7 @@ def speeds(observer: Observer) -> list[float]:
     return [abs(r.v_mps) for r in truth.robots] if truth else []
 
 
+@pytest.mark.timeout(MISSION_TIMEOUT_S)
 def test_an_operator_runs_the_mission_from_the_dashboard(stack, page):
     observer = Observer(stack)
     try:
@@ -159,7 +160,7 @@ def test_an_operator_runs_the_mission_from_the_dashboard(stack, page):
         page.click("[data-action=resume]")
         wait_for(lambda: max(speeds(observer)) > 0.2, 30, "the group to move again after the resume")
 
-        limit = stack.scenario.scenario.time_limit_s / E2E_SPEED + 60
+        limit = mission_wait_s(stack)
         wait_for(lambda: "mission complete" in mission_text(page), limit, "the page to report the mission's success")
         assert "2/2 goals" in mission_text(page)
         assert page.locator(".goal-item.goal-reached").count() == 2

@@ -9,10 +9,12 @@ import websockets.sync.client
 
 from fleetd.formation.wedge import wedge_offsets
 from tests.conftest import wait_for
+from tests.e2e.conftest import MISSION_TIMEOUT_S, mission_wait_s
 
 pytestmark = pytest.mark.e2e
 
 
+@pytest.mark.timeout(MISSION_TIMEOUT_S)
 def test_mission_through_the_api(stack, observer):
     sc = stack.scenario
     stack.wait_online(timeout_s=60)
@@ -33,7 +35,7 @@ def test_mission_through_the_api(stack, observer):
     def done():
         status, fleet = stack.request("GET", "/fleet")
         return fleet["mission"]["goals_reached"] == 2 and fleet["coordinator_state"] == "initial" and fleet
-    fleet = wait_for(done, sc.scenario.time_limit_s / stack.speed + 60, "the mission to complete", poll_s=0.5)
+    fleet = wait_for(done, mission_wait_s(stack), "the mission to complete", poll_s=0.5)
     stop.set()
     reader.join(10)
 

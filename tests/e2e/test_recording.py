@@ -18,7 +18,7 @@ from agents.wire.messages import RobotState, SlotCommand
 from fleetd.recording.mcap_sink import is_finished
 from fleetd.recording.reading import read
 from tests.conftest import free_port, wait_for
-from tests.e2e.conftest import start_stack
+from tests.e2e.conftest import MISSION_TIMEOUT_S, mission_wait_s, start_stack
 from tests.integration.recording.conftest import check_recording
 
 pytestmark = pytest.mark.e2e
@@ -52,7 +52,7 @@ def _mission_done(stack, goals):
     def done():
         _, fleet = stack.request("GET", "/fleet")
         return fleet["mission"]["goals_reached"] == goals and fleet["coordinator_state"] == "initial" and fleet
-    return wait_for(done, stack.scenario.scenario.time_limit_s / stack.speed + 90, "the mission to end", poll_s=0.5)
+    return wait_for(done, mission_wait_s(stack), "the mission to end", poll_s=0.5)
 
 
 def _get_bytes(stack, path):
@@ -89,6 +89,7 @@ def _live_view(port: int, robots: set[str]) -> None:
         assert {t.child_frame_id for t in msg.transforms} == robots
 
 
+@pytest.mark.timeout(MISSION_TIMEOUT_S)
 def test_a_mission_is_recorded_downloaded_replayed_and_survives_sigkill(tmp_path):
     live_port = free_port()
     stack = start_stack("default", tmp_path, station_overrides={"recording.foxglove_port": live_port})
@@ -185,6 +186,7 @@ def test_a_mission_is_recorded_downloaded_replayed_and_survives_sigkill(tmp_path
     assert report["kinds"]["coordinator_transition"] >= 3 and report["commands"]["identical"] > 100
 
 
+@pytest.mark.timeout(MISSION_TIMEOUT_S)
 def test_a_recorder_that_cannot_write_never_stops_the_mission(tmp_path):
     ro = tmp_path / "ro"
     ro.mkdir()

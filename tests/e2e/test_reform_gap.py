@@ -5,7 +5,7 @@ import threading
 import pytest
 
 from tests.conftest import wait_for
-from tests.e2e.conftest import Observer, start_stack
+from tests.e2e.conftest import MISSION_TIMEOUT_S, Observer, mission_wait_s, start_stack
 
 pytestmark = pytest.mark.e2e
 
@@ -16,6 +16,7 @@ pytestmark = pytest.mark.e2e
 SPEED = 2.0
 
 
+@pytest.mark.timeout(MISSION_TIMEOUT_S)
 def test_reform_gap_through_the_api(tmp_path):
     stack = start_stack("reform_gap", tmp_path, speed=SPEED)
     obs = Observer(stack)
@@ -39,7 +40,7 @@ def test_reform_gap_through_the_api(tmp_path):
         assert formations["auto"] is True and formations["current"] == "wedge"
         watcher.start()
         stack.start_mission()
-        limit = stack.scenario.scenario.time_limit_s / SPEED + 60
+        limit = mission_wait_s(stack)
 
         def done():
             _, fleet = stack.request("GET", "/fleet")

@@ -7,10 +7,12 @@ import pytest
 
 from fleetd.formation.wedge import wedge_offsets
 from tests.conftest import wait_for
+from tests.e2e.conftest import MISSION_TIMEOUT_S, mission_wait_s
 
 pytestmark = pytest.mark.e2e
 
 
+@pytest.mark.timeout(MISSION_TIMEOUT_S)
 def test_the_group_goes_on_without_a_lost_robot(stack, observer):
     stack.wait_online(timeout_s=60)
     stack.start_mission()
@@ -24,7 +26,7 @@ def test_the_group_goes_on_without_a_lost_robot(stack, observer):
     def finished():
         _, fleet = stack.request("GET", "/fleet")
         return fleet["coordinator_state"] == "initial" and fleet["mission"]["goals_reached"] == 2 and fleet
-    fleet = wait_for(finished, stack.scenario.scenario.time_limit_s / stack.speed + 60,
+    fleet = wait_for(finished, mission_wait_s(stack),
                      "the three remaining robots to finish", poll_s=0.5)
     assert [r["robot_id"] for r in fleet["robots"] if r["online"]] == ["r1", "r2", "r3"]
     truth = observer.latest_truth()

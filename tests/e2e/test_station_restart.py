@@ -10,10 +10,12 @@ import urllib.request
 import pytest
 
 from tests.conftest import wait_for
+from tests.e2e.conftest import MISSION_TIMEOUT_S, mission_wait_s
 
 pytestmark = pytest.mark.e2e
 
 
+@pytest.mark.timeout(MISSION_TIMEOUT_S)
 def test_a_restarted_fleetd_restores_the_mission_and_waits_for_the_operator(stack, observer):
     stack.wait_online(timeout_s=60)
     stack.start_mission()
@@ -44,7 +46,7 @@ def test_a_restarted_fleetd_restores_the_mission_and_waits_for_the_operator(stac
     def finished():
         _, fleet = stack.request("GET", "/fleet")
         return fleet["coordinator_state"] == "initial" and fleet["mission"]["goals_reached"] == len(before["goals"])
-    wait_for(finished, stack.scenario.scenario.time_limit_s / stack.speed + 60, "the mission to finish", poll_s=0.5)
+    wait_for(finished, mission_wait_s(stack), "the mission to finish", poll_s=0.5)
     assert not observer.collisions and all(observer.states.get(r) for r in ids)
 
 

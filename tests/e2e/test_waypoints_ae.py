@@ -11,10 +11,13 @@ from tests.e2e.conftest import E2E_SPEED, Observer, start_stack
 pytestmark = pytest.mark.e2e
 
 
-# The scenario's limit is in simulated time; on a busy machine the simulator runs slower than
-# E2E_SPEED, so the wall clock only bounds a hang (four times the limit at speed, and more).
+# The scenario's limit is in simulated time (the in-process run is held to it: tests/scenarios).
+# Here, on a busy machine, the robots halt whenever the station's heartbeat is late (at four times
+# real time, 42 ms of wall time), and the trajectory's clock waits for them: the mission takes
+# longer in simulated time too, so it is held to twice the limit; the wall clock only bounds a
+# hang.
 TIME_LIMIT_S = 420.0
-WALL_LIMIT_S = 4 * TIME_LIMIT_S / E2E_SPEED + 120
+WALL_LIMIT_S = 6 * TIME_LIMIT_S / E2E_SPEED + 120
 
 
 @pytest.mark.timeout(int(WALL_LIMIT_S) + 120)
@@ -25,8 +28,8 @@ def test_waypoints_a_to_e_with_a_re_plan(tmp_path):
         stack.wait_online(timeout_s=60)
         body = stack.start_mission()
         assert len(body["goals"]) == 5
-        time_limit_s = stack.scenario.scenario.time_limit_s
-        assert time_limit_s <= TIME_LIMIT_S
+        assert stack.scenario.scenario.time_limit_s <= TIME_LIMIT_S
+        time_limit_s = 2 * stack.scenario.scenario.time_limit_s
 
         def done():
             _, fleet = stack.request("GET", "/fleet")
