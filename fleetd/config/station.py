@@ -114,7 +114,7 @@ class MissionConfig(FrozenConfig):
     # The trajectory's clock slows when the leader is farther than the first behind its moving
     # reference, and stops beyond the second: a station that stalled (the robots halted without
     # its heartbeat) does not leave the reference running on ahead, for the leader to cut the
-    # route's corners catching up (docs/tracking.md).
+    # route's corners catching up (docs/planning.md, the leader on a trajectory).
     reference_slowdown_m: float = Field(default=0.5, gt=0)
     reference_stop_m: float = Field(default=1.0, gt=0)
     leader_turn_rate_radps: float = Field(default=0.8, gt=0)
