@@ -1,7 +1,8 @@
 """Grid planners on the Moving AI maps (S6): query time and node expansions, 200 problems per map.
 
-Ours: ``jump_point`` (the constrained A*, scanning or reading the JPS+ jump table, guided by
-a 16-landmark differential heuristic and without it) and ``astar`` (octile), all on compiled
+Ours: ``jump_point`` (the constrained A*, scanning cell by cell or 64 cells a word, or reading
+the JPS+ jump table; guided by a 16-landmark differential heuristic and without it) and
+``astar`` (octile), all on compiled
 kernels, same movement rules as the benchmark (8-connected, diagonal sqrt(2), no corner
 cutting), run problem by problem in turn over 3 passes, every length checked against the
 benchmark's optimum (a wrong one fails the map's rows).  The landmark and jump tables are
@@ -79,7 +80,7 @@ def _call_overhead(n: int = 20000) -> dict:
         full.append((time.perf_counter() - t0) / n * 1e6)
         t0 = time.perf_counter()
         for _ in range(n):
-            jps_route(padded, 32, 32, 32, 32, 0, buf, lm, table)
+            jps_route(padded, 32, 32, 32, 32, 0, buf, lm, table, None)
         kernel.append((time.perf_counter() - t0) / n * 1e6)
     f, k = float(np.median(full)), float(np.median(kernel))
     return {"key": "call_overhead", "figure": "one JumpPoint.search (JPS+ table) whose start is its goal: the cost of a "
@@ -175,13 +176,28 @@ def run(per_map: int = 200) -> list[dict]:
         t0 = time.perf_counter()
         grid.jump_table()
         jump_table_ms = (time.perf_counter() - t0) * 1000.0
-        methods = {"table": JumpPoint(landmarks=LANDMARKS, table=True), "jps": JumpPoint(landmarks=LANDMARKS),
-                   "plain_table": JumpPoint(table=True), "plain": JumpPoint(), "astar": AStar()}
+        t0 = time.perf_counter()
+        grid.bitboards
+        bits_ms = (time.perf_counter() - t0) * 1000.0
+        methods = {"table": JumpPoint(landmarks=LANDMARKS, table=True), "blocks": JumpPoint(landmarks=LANDMARKS),
+                   "jps": JumpPoint(landmarks=LANDMARKS, blocks=False), "plain_table": JumpPoint(table=True),
+                   "plain_blocks": JumpPoint(), "plain": JumpPoint(blocks=False), "astar": AStar()}
         times, exps, wrong = _interleaved(methods, grid, problems)
         jt, je, at, ae = times["jps"], exps["jps"], times["astar"], exps["astar"]
         tt, te, pt0, pe0 = times["table"], exps["table"], times["plain"], exps["plain"]
-        ptt = times["plain_table"]
+        ptt, bt, pbt = times["plain_table"], times["blocks"], times["plain_blocks"]
         map_rows = [
+            {"key": f"{name}/jump_point_blocks_time",
+             "figure": f"{name}: jump_point scanning 64 cells a word ({LANDMARKS} landmarks), query time median / p95 "
+                       f"(the bits: {bits_ms:.1f} ms once per map)",
+             "value": f"{np.median(bt):.4f} / {np.percentile(bt, 95):.4f}", "unit": "ms", "target": "",
+             "reference": "jump_point scanning cell by cell, median", "reference_value": round(float(np.median(jt)), 4),
+             "ratio": round(float(np.median(bt) / np.median(jt)), 3)},
+            {"key": f"{name}/jump_point_blocks_octile",
+             "figure": f"{name}: jump_point scanning 64 cells a word, octile only, query time median / expansions",
+             "value": f"{np.median(pbt):.4f} ms / {np.median(exps['plain_blocks']):.0f}", "unit": "", "target": "",
+             "reference": "jump_point scanning cell by cell, octile only, median",
+             "reference_value": round(float(np.median(pt0)), 4), "ratio": round(float(np.median(pbt) / np.median(pt0)), 3)},
             {"key": f"{name}/jump_point_table_time",
              "figure": f"{name}: jump_point on the JPS+ table with {LANDMARKS} landmarks, query time median / p95 "
                        f"(interleaved, {PASSES} passes)",
@@ -191,9 +207,9 @@ def run(per_map: int = 200) -> list[dict]:
             {"key": f"{name}/jump_point_table_octile",
              "figure": f"{name}: jump_point on the JPS+ table, octile only, query time median / expansions",
              "value": f"{np.median(ptt):.4f} ms / {np.median(exps['plain_table']):.0f}", "unit": "", "target": "",
-             "reference": "scanning jump_point, octile only, median time", "reference_value": round(float(np.median(pt0)), 4),
+             "reference": "jump_point scanning cell by cell, octile only, median time", "reference_value": round(float(np.median(pt0)), 4),
              "ratio": round(float(np.median(ptt) / np.median(pt0)), 3)},
-            {"key": f"{name}/jump_point_time", "figure": f"{name}: jump_point scanning ({LANDMARKS} landmarks) query time, median / p95",
+            {"key": f"{name}/jump_point_time", "figure": f"{name}: jump_point scanning cell by cell ({LANDMARKS} landmarks) query time, median / p95",
              "value": f"{np.median(jt):.3f} / {np.percentile(jt, 95):.3f}", "unit": "ms",
              "target": "<= 10 (random512)",
              "reference": "our astar, median", "reference_value": round(float(np.median(at)), 3),

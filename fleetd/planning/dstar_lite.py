@@ -345,8 +345,8 @@ class IncrementalSearch:
         self._searches: dict[tuple, DStarLite] = {}   # (shape, goal) -> search, oldest first
         self.last_repaired = False                     # whether the last search was a repair
 
-    def search(self, grid, start, goal, heuristic_grid=None):
-        """``heuristic_grid`` is accepted for a common signature and not used (octile keys)."""
+    def search(self, grid, start, goal, heuristic_grid=None, tables=True):
+        """``heuristic_grid`` and ``tables`` are accepted for a common signature and not used (octile keys)."""
         from fleetd.planning.grid_search import AStar, Cancelled, GridPath, NoPath, check_cells
 
         if not grid.uniform:

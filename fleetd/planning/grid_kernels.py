@@ -8,6 +8,7 @@ cell it enters (>= 1); JPS needs uniform cost and is exact only then.
 JPS (Harabor & Grastien, AAAI 2011) in its no-corner-cutting form: a straight scan stops at
 a cell with a forced neighbour (a free cell beside it whose cell one step back is
 blocked); a diagonal scan stops where either of its two straight scans finds something.
+Straight scans go cell by cell, or 64 cells a step on the grid's bits (`fleetd.planning.bitboard`).
 Each jump point is a search node; the cells between are never expanded, which is why it
 expands far fewer nodes than A* and still returns an optimal path.  Given a JPS+ jump table
 (`fleetd.planning.jump_table`, Harabor & Grastien, ICAPS 2014), `jps_kernel` reads each scan
@@ -26,7 +27,13 @@ import math
 import numpy as np
 from numba import njit
 
+from fleetd.planning.bitboard import block_jump_straight
+
 SQRT2 = math.sqrt(2.0)
+# A block scan's first steps go cell by cell: on dense maps most scans end within them.  One step
+# measured best here (`bench.run --only planning`, rows ``jump_point_blocks_*``; 2 and 4 were
+# slower on rooms and streets and gained little on random512).
+SCALAR_STEPS = 1
 
 
 @njit(cache=True, inline="always")
@@ -70,13 +77,13 @@ def _octile(r0, c0, r1, c1):
 
 @njit(cache=True, inline="always")
 def _heuristic(r, c, w, gr, gc, lm):
-    """The octile distance, raised by the differential heuristic of the landmarks ``lm`` (k x cells,
-    each row one landmark's distances; k may be 0): |d(L, goal) - d(L, n)| <= d(n, goal) for every
+    """The octile distance, raised by the differential heuristic of the landmarks ``lm`` (cells x k,
+    each column one landmark's distances; k may be 0): |d(L, goal) - d(L, n)| <= d(n, goal) for every
     landmark L by the triangle inequality, so the max stays admissible and consistent."""
     h = _octile(r, c, gr, gc)
     n, goal = r * w + c, gr * w + gc
-    for i in range(lm.shape[0]):
-        a, b = lm[i, goal], lm[i, n]
+    for i in range(lm.shape[1]):
+        a, b = lm[goal, i], lm[n, i]
         if a < math.inf and b < math.inf:
             d = abs(a - b)
             if d > h:
@@ -213,11 +220,28 @@ def _jump_straight(blocked, r, c, dr, dc, gr, gc):
             return r, c
 
 
-@njit(cache=True)
-def _jump(blocked, r, c, dr, dc, gr, gc):
-    """The jump point reached from (r, c) going (dr, dc), or (-1, -1)."""
-    if dr == 0 or dc == 0:
+@njit(cache=True, inline="always")
+def _straight(blocked, bits, r, c, dr, dc, gr, gc):
+    """A straight scan cell by cell (``bits`` None) or 64 cells a word (`bitboard.block_jump_straight`)
+    after ``SCALAR_STEPS`` cell by cell."""
+    if bits is None:
         return _jump_straight(blocked, r, c, dr, dc, gr, gc)
+    for _ in range(SCALAR_STEPS):
+        r += dr
+        c += dc
+        if not _free(blocked, r, c):
+            return -1, -1
+        if (r == gr and c == gc) or _forced(blocked, r, c, dr, dc):
+            return r, c
+    return block_jump_straight(bits, r, c, dr, dc, gr, gc)
+
+
+@njit(cache=True)
+def _jump(blocked, r, c, dr, dc, gr, gc, bits):
+    """The jump point reached from (r, c) going (dr, dc), or (-1, -1); ``bits``: the grid's
+    `bitboard.bitboards` for block-based straight scans, or None."""
+    if dr == 0 or dc == 0:
+        return _straight(blocked, bits, r, c, dr, dc, gr, gc)
     while True:
         if not (_free(blocked, r + dr, c) and _free(blocked, r, c + dc) and _free(blocked, r + dr, c + dc)):
             return -1, -1
@@ -225,7 +249,8 @@ def _jump(blocked, r, c, dr, dc, gr, gc):
         c += dc
         if r == gr and c == gc:
             return r, c
-        if _jump_straight(blocked, r, c, 0, dc, gr, gc)[0] != -1 or _jump_straight(blocked, r, c, dr, 0, gr, gc)[0] != -1:
+        if _straight(blocked, bits, r, c, 0, dc, gr, gc)[0] != -1 or \
+                _straight(blocked, bits, r, c, dr, 0, gr, gc)[0] != -1:
             return r, c
 
 
@@ -305,9 +330,10 @@ def _table_jump(table, r, c, dr, dc, gr, gc):
 
 
 @njit(cache=True)
-def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf, lm, table):
-    """JPS; ``table`` None scans the grid (`_jump`), a JPS+ jump table is read instead
-    (`_table_jump`): the same nodes in the same order either way, so the same path."""
+def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf, lm, table, bits):
+    """JPS; ``table`` None scans the grid (`_jump`: cell by cell, or with ``bits`` 64 cells a word), a
+    JPS+ jump table is read instead (`_table_jump`): the same nodes in the same order every way, so
+    the same path."""
     h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
     g, parent, seen, closed, gen, keys, vals, n, start, goal = _start_search(buf, sr, sc, gr, gc, w)
     expansions = 0
@@ -326,7 +352,7 @@ def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf, lm, table):
         k = _pruned_directions(blocked, r, c, parent[node], w, dirs)
         for i in range(k):
             if table is None:
-                jr, jc = _jump(blocked, r, c, dirs[i, 0], dirs[i, 1], gr, gc)
+                jr, jc = _jump(blocked, r, c, dirs[i, 0], dirs[i, 1], gr, gc, bits)
             else:
                 jr, jc = _table_jump(table, r, c, dirs[i, 0], dirs[i, 1], gr, gc)
             if jr < 0:
@@ -344,10 +370,10 @@ def jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf, lm, table):
 
 
 @njit(cache=True)
-def jps_route(blocked, sr, sc, gr, gc, max_expansions, buf, lm, table):
+def jps_route(blocked, sr, sc, gr, gc, max_expansions, buf, lm, table, bits):
     """`jps_kernel` and the path's cells (n x 2, `unwind_kernel`; 0 x 2 when there is none) in one
     call from Python: (length, cells, expansions)."""
-    length, parent, expansions = jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf, lm, table)
+    length, parent, expansions = jps_kernel(blocked, sr, sc, gr, gc, max_expansions, buf, lm, table, bits)
     if length < 0:
         return length, np.empty((0, 2), np.int64), expansions
     w = blocked.shape[1] - 2
@@ -410,13 +436,14 @@ def dijkstra_kernel(blocked, sr, sc):
 
 
 def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
-    """``k`` landmarks' distance rows (k x cells) for the differential heuristic, placed by farthest
-    points: each new landmark is the reachable cell farthest from those already chosen, starting
-    from the cell farthest from the middle free cell (in raster order).  Fewer rows when fewer
-    cells are reachable; (0 x cells) when ``k`` is 0 or the grid has no free cell."""
+    """``k`` landmarks' distances (cells x k: a cell's k distances side by side, one or two cache
+    lines a heuristic evaluation) for the differential heuristic, placed by farthest points: each
+    new landmark is the reachable cell farthest from those already chosen, starting from the cell
+    farthest from the middle free cell (in raster order).  Fewer columns when fewer cells are
+    reachable; (cells x 0) when ``k`` is 0 or the grid has no free cell."""
     h, w = blocked_padded.shape[0] - 2, blocked_padded.shape[1] - 2
     free = np.flatnonzero(blocked_padded[1:-1, 1:-1].ravel() == 0)
-    out = np.empty((0, h * w))
+    out = np.empty((h * w, 0))
     if k <= 0 or len(free) == 0:
         return out
     start = int(free[len(free) // 2])
@@ -430,7 +457,7 @@ def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
         d = dijkstra_kernel(blocked_padded, cell // w, cell % w)
         rows.append(d)
         nearest = np.minimum(nearest, np.where(np.isfinite(d), d, np.inf))
-    return np.array(rows) if rows else out
+    return np.ascontiguousarray(np.array(rows).T) if rows else out
 
 
 @njit(cache=True)

@@ -72,8 +72,16 @@ class PlanningGrid:
 
         return pad(self.blocked)
 
+    @cached_property
+    def bitboards(self) -> tuple[np.ndarray, np.ndarray]:
+        """The padded mask as 64-bit words, by rows and by columns (`bitboard.bitboards`), for the
+        block-based scans."""
+        from fleetd.planning.bitboard import bitboards
+
+        return bitboards(self.padded)
+
     def landmarks(self, k: int) -> np.ndarray:
-        """The differential heuristic's table for ``k`` landmarks (k x cells, see
+        """The differential heuristic's table for ``k`` landmarks (cells x k, see
         `grid_kernels.landmarks`), computed once per grid and ``k``."""
         cache = self.__dict__.setdefault("_landmarks", {})
         if k not in cache:
@@ -193,8 +201,9 @@ class AStar:
     def __init__(self, max_expansions: int = 0):
         self.max_expansions = max_expansions   # 0: no limit; beyond it the search is `Cancelled`
 
-    def search(self, grid: PlanningGrid, start: Cell, goal: Cell, heuristic_grid: PlanningGrid | None = None) -> GridPath:
-        """``heuristic_grid`` is accepted for a common signature and not used (octile only)."""
+    def search(self, grid: PlanningGrid, start: Cell, goal: Cell, heuristic_grid: PlanningGrid | None = None,
+               tables: bool = True) -> GridPath:
+        """``heuristic_grid`` and ``tables`` are accepted for a common signature and not used (octile only)."""
         check_cells(grid, start, goal)
         length, parent, expansions = astar_kernel(grid.padded, grid.cost, start[0], start[1], goal[0], goal[1],
                                                   self.max_expansions, grid.buffers)
@@ -214,17 +223,24 @@ class JumpPoint:
     the first search of a grid) instead of scanning: the same path, in fewer steps a query.
     An overlay's search uses the map's table with the overlay's changes swapped in for the
     search and out after it (`PlanningGrid.jump_patch`): one search at a time, as with the
-    shared buffers."""
+    shared buffers.
+
+    Without a table the straight scans go 64 cells a step on the grid's bits
+    (`PlanningGrid.bitboards`; ``blocks=False``: cell by cell): the same jump points either way.
+
+    ``tables=False`` in `search` leaves both tables alone (neither made nor read): the plain
+    search, octile heuristic and scans, for a grid whose tables are still being built."""
 
     name = "jump_point"
 
-    def __init__(self, max_expansions: int = 0, landmarks: int = 0, table: bool = False):
+    def __init__(self, max_expansions: int = 0, landmarks: int = 0, table: bool = False, blocks: bool = True):
         self.max_expansions = max_expansions
         self.landmarks = landmarks
         self.table = table
+        self.blocks = blocks
 
     def search(self, grid: PlanningGrid, start: Cell, goal: Cell,
-               heuristic_grid: PlanningGrid | None = None) -> GridPath:
+               heuristic_grid: PlanningGrid | None = None, tables: bool = True) -> GridPath:
         if not grid.uniform:
             return AStar(self.max_expansions).search(grid, start, goal)   # JPS is exact only on uniform cost
         check_cells(grid, start, goal)
@@ -232,19 +248,20 @@ class JumpPoint:
         if base is not grid and not grid.comes_from(base):
             if base.blocked.shape != grid.blocked.shape or np.any(base.blocked > grid.blocked):
                 raise ValueError("heuristic_grid must block a subset of the searched grid's cells")
-        lm = base.landmarks(self.landmarks)
+        lm = base.landmarks(self.landmarks if tables else 0)
         args = (grid.padded, start[0], start[1], goal[0], goal[1], self.max_expansions, grid.buffers, lm)
-        patch = None if not self.table or grid.has_jump_table else grid.jump_patch()
-        if not self.table:
-            length, route, expansions = jps_route(*args, None)
+        use_table = self.table and tables
+        patch = None if not use_table or grid.has_jump_table else grid.jump_patch()
+        if not use_table:
+            length, route, expansions = jps_route(*args, None, grid.bitboards if self.blocks else None)
         elif patch is None:
-            length, route, expansions = jps_route(*args, grid.jump_table())
+            length, route, expansions = jps_route(*args, grid.jump_table(), None)
         else:
             # the map's table, patched for the overlay's cells for this search and restored after it
             table = grid.__dict__["_table_source"][0].jump_table()
             swap_patch(table, *patch)
             try:
-                length, route, expansions = jps_route(*args, table)
+                length, route, expansions = jps_route(*args, table, None)
             finally:
                 swap_patch(table, *patch)
         if length < 0:

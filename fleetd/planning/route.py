@@ -6,10 +6,18 @@ and reused.  The search (`AStar` or `JumpPoint`) runs between the cells of the s
 goal; a start inside the inflation (a robot that drifted close to an obstacle) searches from
 the nearest free cell.  The grid path is shortened by line-of-sight shortcuts on the same
 inflated grid, and the route is the kept vertices' centres, ending exactly at the goal.
+
+The grid's precomputed tables (`JumpPoint`'s landmarks and jump table) are made with the grid,
+or, for a planner with ``background`` set (the station's), in a thread beside the caller
+(`TableBuild`): the plain search serves until the caller adopts the finished tables
+(`GridRoutePlanner.adopt_tables`), at a moment of its choosing, so that a recorded station
+and its replay switch at the same input.
 """
 from __future__ import annotations
 
 import math
+import threading
+import time
 from collections import deque
 
 import numpy as np
@@ -51,16 +59,52 @@ def nearest_free(blocked: np.ndarray, cell: tuple[int, int], max_cells: int = 20
     return None
 
 
+class TableBuild:
+    """A grid's precomputed tables, ``landmarks`` rows of the differential heuristic and (``table``)
+    the jump table, made in a daemon thread.  Their kernels are ``nogil``: the caller's loop runs
+    on beside the build (a second core, or between the kernels' time slices on one).
+    ``seconds``: the build's wall time once done; ``error``: why it failed, or None."""
+
+    def __init__(self, grid: PlanningGrid, landmarks: int, table: bool):
+        self.grid, self.landmarks, self.table = grid, landmarks, table
+        self.seconds: float | None = None
+        self.error: str | None = None
+        self._thread = threading.Thread(target=self._run, name="planning-tables", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        t0 = time.perf_counter()
+        try:
+            self.grid.landmarks(self.landmarks)
+            if self.table:
+                self.grid.jump_table()
+        except Exception as exc:    # noqa: BLE001 -- the plain search serves on; the caller reports it
+            self.error = f"{type(exc).__name__}: {exc}"
+        self.seconds = time.perf_counter() - t0
+
+    @property
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+    def wait(self) -> None:
+        self._thread.join()
+
+
 class GridRoutePlanner:
     """``search`` on the world map's grid; the lidar's and the drone's cells come as an overlay
     that only adds blocked cells, so a heuristic table of the map (`JumpPoint`'s landmarks)
-    serves every plan on it."""
+    serves every plan on it.  With ``background`` its tables are built beside the caller
+    (see the module's docstring)."""
 
-    def __init__(self, search, res_m: float = 0.25, inflate_m: float = 0.6):
+    def __init__(self, search, res_m: float = 0.25, inflate_m: float = 0.6, background: bool = False):
         self.search = search
         self.name = search.name
         self.res_m, self.inflate_m = res_m, inflate_m
+        self.background = background
         self._grid: tuple[WorldMap, PlanningGrid] | None = None
+        self._build: TableBuild | None = None
+        self._tables_for: PlanningGrid | None = None    # the grid whose tables the searches read
+        self._adopted: TableBuild | None = None          # the last build handed to `adopt_tables`
         self.last_expansions = 0
 
     @staticmethod
@@ -92,17 +136,50 @@ class GridRoutePlanner:
         extra = np.zeros((3, 3), np.uint8)
         extra[1, 1] = 1    # the same goal again after a change: the repair kernels (D* Lite's, the jump table's)
         self.search.search(tiny.blocking(extra), (0, 1), (2, 2), heuristic_grid=tiny)
+        self.search.search(tiny, (0, 0), (2, 2), tables=False)    # the plain search, while tables are built
 
     def grid(self, world: WorldMap) -> PlanningGrid:
         """The world map's grid (no overlay), built once per map, with its heuristic table and, for a
-        search that reads one, its jump table (an overlay's is this one repaired)."""
+        search that reads one, its jump table (an overlay's is this one repaired): made here, or
+        with ``background`` started in a `TableBuild`."""
         if self._grid is None or self._grid[0] != world:
             grid = world_grid(world, self.res_m, self.inflate_m)
-            grid.landmarks(getattr(self.search, "landmarks", 0))
-            if getattr(self.search, "table", False) and grid.uniform:
-                grid.jump_table()
+            k = getattr(self.search, "landmarks", 0)
+            table = getattr(self.search, "table", False) and grid.uniform
+            if self.background and (k or table):
+                self._build = TableBuild(grid, k, table)
+            else:
+                grid.landmarks(k)
+                if table:
+                    grid.jump_table()
+                self._tables_for = grid
             self._grid = (world, grid)
         return self._grid[1]
+
+    @property
+    def tables_ready(self) -> bool:
+        """Whether the searches read the current grid's tables (else the plain search serves)."""
+        return self._grid is not None and self._tables_for is self._grid[1]
+
+    def tables_built(self) -> TableBuild | None:
+        """The current grid's background build, once it has finished and until it is adopted."""
+        b = self._build
+        if b is None or not b.done or b is self._adopted or self._grid is None or b.grid is not self._grid[1]:
+            return None
+        return b
+
+    def adopt_tables(self) -> TableBuild | None:
+        """From now on the searches read the current grid's tables, built in the background (waited
+        for if still running); the build, or None when there is none to adopt.  A build that
+        failed (``error``) is not adopted: the plain search serves on."""
+        b = self._build
+        if b is None or b is self._adopted or self._grid is None or b.grid is not self._grid[1]:
+            return None
+        b.wait()
+        self._adopted = b
+        if b.error is None:
+            self._tables_for = b.grid
+        return b
 
     def plan(self, world: WorldMap, start: Point, goal: Point, overlay: np.ndarray | None = None) -> list[Point]:
         grid = self.with_overlay(self.grid(world), overlay)
@@ -114,7 +191,8 @@ class GridRoutePlanner:
         if not (0 <= g_cell[0] < h and 0 <= g_cell[1] < w) or grid.blocked[g_cell]:
             raise Occupied(f"goal ({goal[0]:.2f}, {goal[1]:.2f}) is within {self.inflate_m:g} m of an obstacle "
                            f"or outside the map")
-        path = self.search.search(grid, free_start, g_cell, heuristic_grid=self.grid(world))
+        base = self.grid(world)
+        path = self.search.search(grid, free_start, g_cell, heuristic_grid=base, tables=self._tables_for is base)
         self.last_expansions = path.expansions
         kept = shortcut(path.cells, grid.blocked)
         route = [grid.centre_of(c) for c in kept[1:-1]] + [goal]
@@ -134,4 +212,4 @@ def dstar_lite_route(landmarks: int = 0, **options: float) -> GridRoutePlanner:
     return GridRoutePlanner(GRID_PLANNERS["dstar_lite"](), **options)
 
 
-__all__ = ["GridRoutePlanner", "astar_route", "dstar_lite_route", "jump_point_route", "world_grid"]
+__all__ = ["GridRoutePlanner", "TableBuild", "astar_route", "dstar_lite_route", "jump_point_route", "world_grid"]

@@ -129,7 +129,7 @@ class Run:
 def run(tape: Tape, cfg: StationConfig, warmup: list[Tape] = ()) -> Run:
     """Feed ``warmup``'s inputs and then ``tape``'s into a fresh station built from ``cfg``."""
     station = Station(cfg, stopwatch=time.perf_counter, epoch=int(tape.meta.get("epoch", "0")),
-                      version=tape.meta.get("version", "unknown"))
+                      version=tape.meta.get("version", "unknown"), background_tables=True)
     out = Run(cfg)
     t0 = time.perf_counter()
     for w in warmup:

@@ -48,10 +48,11 @@ class StationRuntime:
 
             self.recorder = StationRecorder(cfg, epoch, version, "bus", files=cfg.recording.enabled)
             self.station = TapedStation(cfg, self.recorder.tape, stopwatch=time.perf_counter, epoch=epoch,
-                                        version=version)
+                                        version=version, background_tables=True)
             self._tap_bus()
         else:
-            self.station = Station(cfg, stopwatch=time.perf_counter, epoch=epoch, version=version)
+            self.station = Station(cfg, stopwatch=time.perf_counter, epoch=epoch, version=version,
+                                   background_tables=True)
         self.scans: Counter[str] = Counter()
         self.sim_online = False
         self._stop = threading.Event()
@@ -259,6 +260,8 @@ class StationRuntime:
         with self.lock:
             now = self.now()
             telemetry = self._note_drone(now) if self.drone is not None else None
+            if self.station.route.tables_built():     # built beside the loop: in use from this step on
+                self.station.on_planning_tables(now)
             out = self.station.step(now)
             self.ticks += 1
             if self.recorder is not None:

@@ -152,6 +152,32 @@ class PlanFailed(Event):
 
 
 @dataclass(frozen=True)
+class PlanningTablesReady(Event):
+    """The map grid's precomputed tables, built beside the loop since the grid was made (the
+    landmarks' heuristic, the jump table: docs/planning.md), are read by every plan from now on;
+    the plain search served until now.  With ``error`` the build failed and the plain search serves on."""
+
+    kind: ClassVar[str] = "planning_tables"
+    rows: int
+    cols: int
+    landmarks: int
+    jump_table: bool
+    build_ms: float | None
+    error: str | None = None
+
+    @property
+    def level(self) -> str:       # type: ignore[override]
+        return "warning" if self.error else "info"
+
+    def summary(self) -> str:
+        if self.error:
+            return f"planning tables of the {self.rows} x {self.cols} grid failed: {self.error}; the plain search serves"
+        parts = [f"{self.landmarks} landmarks"] + (["the jump table"] if self.jump_table else [])
+        return f"planning tables of the {self.rows} x {self.cols} grid in use: {' and '.join(parts)}, built in " \
+               f"{self.build_ms:.0f} ms"
+
+
+@dataclass(frozen=True)
 class ReformStalled(Event):
     """A re-form ended with ``robot_ids`` short of their slots: none had come nearer for ``stall_s``
     (a slot behind an obstacle, a robot boxed in); keeping formation takes them the rest of the way."""

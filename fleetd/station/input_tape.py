@@ -9,7 +9,7 @@ in the same order takes the same decisions.
 
 Inputs are robot states and scans, agents' builds, presence, collisions, the drone map's
 layers and S5 ties, the operator's commands, the clock's resets, the mission restored at
-start-up, and each `step`.  Queries (``slam_map``, ``camera_fixes``) change nothing and are
+start-up, the moment the planner's background-built tables came into use, and each `step`.  Queries (``slam_map``, ``camera_fixes``) change nothing and are
 not taped.
 """
 from __future__ import annotations
@@ -34,7 +34,7 @@ Tape = Callable[[str, float, tuple], None]
 REFUSALS = (CommandRefused, GoalRejected, ValueError)
 OPERATOR_INPUTS = ("set_goals", "start", "pause", "resume", "stop", "rejoin", "set_formation")
 INPUT_KINDS = ("robot_state", "scan", "agent_info", "presence", "collision", "map_layers", "map_tie",
-               "clock_reset", "restore", "step", *OPERATOR_INPUTS)
+               "clock_reset", "planning_tables", "restore", "step", *OPERATOR_INPUTS)
 # Inputs that may be taped as the bus message they came in (``{"wire": bytes}``, see `apply_input`).
 WIRE_MODELS = {"robot_state": RobotState, "agent_info": AgentInfo, "scan": LidarScan}
 
@@ -95,6 +95,11 @@ class TapedStation(Station):
         now = whole_ns(now)
         self.tape("clock_reset", now, ())
         super().on_clock_reset(now)
+
+    def on_planning_tables(self, now: float) -> None:
+        now = whole_ns(now)
+        self.tape("planning_tables", now, ())
+        super().on_planning_tables(now)
 
     def restore(self, snap: dict, now: float) -> None:
         now = whole_ns(now)
@@ -214,6 +219,8 @@ def apply_input(station: Station, kind: str, now: float, p: dict):
         return station.on_map_tie(outcome, now)
     if kind == "clock_reset":
         return station.on_clock_reset(now)
+    if kind == "planning_tables":
+        return station.on_planning_tables(now)
     if kind == "restore":
         return station.restore(p["snapshot"], now)
     if kind == "step":

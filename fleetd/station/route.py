@@ -30,7 +30,7 @@ from fleetd.planning import PlanningError, make_planner
 from fleetd.planning.planner import PlanInfo
 from fleetd.planning.smoothing import in_sight
 from fleetd.planning.trajectory import Trajectory, TrajectoryLimits, plan_trajectory
-from fleetd.station.events import EventLog, PlanFailed, RoutePlanned
+from fleetd.station.events import EventLog, PlanFailed, PlanningTablesReady, RoutePlanned
 from fleetd.station.speed_governor import lag_factor
 
 Point = tuple[float, float]
@@ -39,13 +39,17 @@ PLAN_RETRY_S = 1.0
 
 class LeaderRoute:
     def __init__(self, cfg: StationConfig, world: WorldMap, events: EventLog,
-                 stopwatch: Callable[[], float] | None = None):
+                 stopwatch: Callable[[], float] | None = None, background_tables: bool = False):
+        """``background_tables``: the grid planner's precomputed tables are built beside the caller,
+        and used from `adopt_tables` on (the plain search serves until then); else made here."""
         self.cfg, self.world = cfg, world
         self._events = events
         self._stopwatch = stopwatch
         pc = cfg.planning
         self.planner = make_planner(cfg.planner, res_m=pc.res_m, inflate_m=pc.inflate_m, landmarks=pc.landmarks)
         self.layer: LocalLayer | None = None
+        if hasattr(self.planner, "background"):
+            self.planner.background = background_tables
         if hasattr(self.planner, "warm_up"):
             self.planner.warm_up()
         if hasattr(self.planner, "grid"):
@@ -62,6 +66,22 @@ class LeaderRoute:
         self.replans = 0              # re-plans because the layer blocked the route, found or not
         self.replan_ms_max: float | None = None
         self.replan_ms: deque[float] = deque(maxlen=100)   # each one's wall time (ms), oldest first
+
+    def tables_built(self) -> bool:
+        """Whether the grid planner's background build has finished and waits to be adopted."""
+        return hasattr(self.planner, "tables_built") and self.planner.tables_built() is not None
+
+    def adopt_tables(self, now: float) -> None:
+        """Every plan from now on reads the tables built in the background (waited for if still being
+        built); recorded as `PlanningTablesReady`.  Nothing when there is no build to adopt."""
+        build = self.planner.adopt_tables() if hasattr(self.planner, "adopt_tables") else None
+        if build is None:
+            return
+        rows, cols = build.grid.blocked.shape
+        # the rows made (fewer when fewer cells are reachable); a failed build is not asked again
+        k = build.landmarks if build.error else build.grid.landmarks(build.landmarks).shape[1]
+        ms = None if build.seconds is None else build.seconds * 1e3
+        self._events.record(PlanningTablesReady(rows, cols, k, build.table, ms, build.error), now)
 
     # -- goals --------------------------------------------------------------------------
     def check_goals(self, goals: list[Point], start: Point | None, appended: bool) -> None:

@@ -79,16 +79,18 @@ class StationOutput:
 
 class Station:
     def __init__(self, cfg: StationConfig, stopwatch: Callable[[], float] | None = None, epoch: int = 0,
-                 version: str = "unknown"):
+                 version: str = "unknown", background_tables: bool = False):
         """``stopwatch`` (seconds, e.g. ``time.perf_counter``, passed in by the runtime) times each plan;
         ``epoch``: this session's, chosen by the runtime at start (`Safety`); ``version``: the
-        station's build, which the robots' builds are compared with (`AgentBuilds`)."""
+        station's build, which the robots' builds are compared with (`AgentBuilds`);
+        ``background_tables``: the planner's tables are built beside the loop and used from
+        `on_planning_tables` on (`LeaderRoute`), else built here."""
         self.cfg = cfg
         self.world = cfg.map.world_map()
         self.events = EventLog()
         self.fleet = Fleet(self.events, cfg.fleet.members(), cfg.fleet.forget_after_s)
         self.mission = Mission(self.events)
-        self.route = LeaderRoute(cfg, self.world, self.events, stopwatch)
+        self.route = LeaderRoute(cfg, self.world, self.events, stopwatch, background_tables)
         self.group = Group(cfg.mission, cfg.planning, self.world, self.events)
         self.coordinator = Coordination(self.events)
         self.safety = Safety(cfg.safety, cfg.station_id, self.events, epoch)
@@ -370,6 +372,11 @@ class Station:
         if was in (CS.REFORM.value, CS.KEEP_FORMATION.value, CS.STOP.value) and self.mission.remaining > 0:
             self.coordinator.restore(CS.STOP, now)
             self.events.record(MissionRestored(len(goals), self.mission.index, was), now)
+
+    def on_planning_tables(self, now: float) -> None:
+        """The planner's tables, built in the background, are used from now on (the runtime calls this
+        once `route.tables_built()`; a replay at the recorded input, waiting for its own build)."""
+        self.route.adopt_tables(now)
 
     def on_clock_reset(self, now: float) -> None:
         """The simulator restarted: the clock is back at ``now``.  The heartbeat and the group command

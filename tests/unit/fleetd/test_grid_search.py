@@ -225,7 +225,7 @@ def _scanned_table(blocked):
             for c in range(w):
                 if blocked[r, c]:
                     continue
-                jr, jc = _jump.py_func(padded, r, c, dr, dc, -9, -9)
+                jr, jc = _jump.py_func(padded, r, c, dr, dc, -9, -9, None)
                 if jr >= 0:
                     out[k, r, c] = max(abs(jr - r), abs(jc - c))
                     continue
@@ -322,16 +322,56 @@ def test_an_overlay_s_jump_table_is_the_map_s_repaired_and_searches_stay_optimal
 
 
 @pytest.mark.parametrize("landmarks", [0, 16])
-def test_jps_plus_finds_the_very_path_scanning_jps_finds(shared_data, landmarks):
-    """Same nodes in the same order: the same cells and expansions as the scanning kernel, so the
-    station's routes do not change with the table (every 5th problem of each map)."""
+def test_jps_plus_and_block_scans_find_the_very_path_cell_by_cell_jps_finds(shared_data, landmarks):
+    """Same nodes in the same order: the same cells and expansions as the kernel scanning cell by
+    cell, so the station's routes do not change with the table or the bits (every 5th problem of
+    each map)."""
     for name in ("den312d", "Boston_0_256", "random512-40-5"):
         grid, problems = _benchmark(shared_data, name, 5 if name != "random512-40-5" else 25)
-        scan, table = JumpPoint(landmarks=landmarks), JumpPoint(landmarks=landmarks, table=True)
+        cells = JumpPoint(landmarks=landmarks, blocks=False)
+        others = JumpPoint(landmarks=landmarks, table=True), JumpPoint(landmarks=landmarks)
         for p in problems:
-            a, b = scan.search(grid, p.start, p.goal), table.search(grid, p.start, p.goal)
-            assert np.array_equal(a.route, b.route) and a.expansions == b.expansions and a.length == b.length, \
-                (name, p.start, p.goal)
+            a = cells.search(grid, p.start, p.goal)
+            for other in others:
+                b = other.search(grid, p.start, p.goal)
+                assert np.array_equal(a.route, b.route) and a.expansions == b.expansions and a.length == b.length, \
+                    (name, p.start, p.goal, other.table)
+
+
+def test_a_block_scan_ends_where_the_cell_by_cell_scan_ends():
+    """`bitboard.block_jump_straight` against `grid_kernels._jump_straight`, from every free cell in
+    the four straight directions, on random grids up to 3 words wide, with a goal on the grid."""
+    from numba import njit
+
+    from fleetd.planning.bitboard import bitboards, block_jump_straight
+    from fleetd.planning.grid_kernels import _jump_straight, pad
+
+    @njit
+    def mismatches(blocked, bits, gr, gc):
+        bad = 0
+        for r in range(blocked.shape[0] - 2):
+            for c in range(blocked.shape[1] - 2):
+                if blocked[r + 1, c + 1]:
+                    continue
+                for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+                    a = _jump_straight(blocked, r, c, dr, dc, gr, gc)
+                    b = block_jump_straight(bits, r, c, dr, dc, gr, gc)
+                    bad += a[0] != b[0] or a[1] != b[1]
+        return bad
+
+    rng = np.random.default_rng(8)
+    checked = 0
+    for _ in range(60):
+        h, w = rng.integers(1, 200, 2)
+        blocked = (rng.random((h, w)) < rng.choice([0.0, 0.05, 0.2, 0.45])).astype(np.uint8)
+        free = np.argwhere(blocked == 0)
+        if len(free) == 0:
+            continue
+        gr, gc = free[rng.integers(len(free))]
+        padded = pad(blocked)
+        assert mismatches(padded, bitboards(padded), gr, gc) == 0, (h, w)
+        checked += 1
+    assert checked > 50
 
 
 def test_the_landmarks_dijkstra_gives_a_star_s_lengths():

@@ -47,6 +47,7 @@ def test_every_kind_has_a_name_a_summary_and_plain_data():
         "goal_reached": ev.GoalReached(0, (1.0, 2.0), 1),
         "route_planned": ev.RoutePlanned((1.0, 2.0), "jump_point", "new goal", False, 3, 12.5, 1.2, 40),
         "plan_failed": ev.PlanFailed((1.0, 2.0), "astar", "new goal", "no_path: none"),
+        "planning_tables": ev.PlanningTablesReady(400, 320, 16, True, 120.0),
         "formation_chosen": ev.FormationChosen("column", "wedge", "auto", 1.0, 1.2),
         "robots_assigned": ev.RobotsAssigned("wedge", (("r2", -2.0, 2.0),)),
         "turn_reform": ev.TurnReform(1, (0.0, 4.0), 156.0),
