@@ -440,7 +440,15 @@ def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
     lines a heuristic evaluation) for the differential heuristic, placed by farthest points: each
     new landmark is the reachable cell farthest from those already chosen, starting from the cell
     farthest from the middle free cell (in raster order).  Fewer columns when fewer cells are
-    reachable; (cells x 0) when ``k`` is 0 or the grid has no free cell."""
+    reachable; (cells x 0) when ``k`` is 0 or the grid has no free cell.
+
+    float64, 8 bytes a landmark a cell.  Fixed point was tried and measured (bench.run --only
+    planning, 2026-12-24), kept exactly consistent by reading q = floor(d / s) as q s / (1 + 2 s):
+    16-bit steps (s ~ 0.015 cells on random512-40-5) took its median query from 1.1 to 3.1 ms,
+    and even 32-bit steps (s = 2^-16, a heuristic weaker by 3e-5) from 1.1 to 1.6 ms, median
+    expansions 1670 -> 2786: on a map whose heuristic is exact along the optimal paths, f ties
+    there, and a heuristic weaker in proportion to its value (any consistent rounding) turns the
+    tie-break toward the shallow nodes."""
     h, w = blocked_padded.shape[0] - 2, blocked_padded.shape[1] - 2
     free = np.flatnonzero(blocked_padded[1:-1, 1:-1].ravel() == 0)
     out = np.empty((h * w, 0))

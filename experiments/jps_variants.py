@@ -1,0 +1,66 @@
+"""`jump_point`'s variants alone, without A* between them: ``python experiments/jps_variants.py [--problems 200]``.
+
+On den312d, Boston_0_256 and random512-40-5 (../shared/data/movingai), the same spread of
+problems as `bench.planning`: scanning cell by cell, scanning 64 cells a word and on the JPS+
+table, each with 16 landmarks and with the octile distance only, interleaved problem by
+problem over 3 passes, every length checked against the benchmark's optimum.  Prints one
+line a map: the median query time (ms) of each and the median expansions.  The benchmark
+(`bench.run --only planning`) runs our A* between these, whose buffers evict the caches; this
+shows the variants as a station runs them, one after another on a warm grid.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fleetd.datasets.movingai import load
+from fleetd.planning.grid_search import JumpPoint, PlanningGrid
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared/data/movingai"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--problems", type=int, default=200)
+    args = ap.parse_args(argv)
+    if not DATA.is_dir():
+        print(f"jps_variants: the Moving AI maps are not there: {DATA} (../shared/data)", file=sys.stderr)
+        return 2
+    for name in ("den312d", "Boston_0_256", "random512-40-5"):
+        blocked, problems = load(DATA / f"{name}.map", DATA / f"{name}.map.scen")
+        idx = np.linspace(0, len(problems) - 1, min(args.problems, len(problems))).round().astype(int)
+        problems = [problems[i] for i in idx]
+        grid = PlanningGrid.from_blocked(blocked)
+        grid.landmarks(16), grid.jump_table(), grid.bitboards
+        methods = {"cells+16": JumpPoint(landmarks=16, blocks=False), "blocks+16": JumpPoint(landmarks=16),
+                   "table+16": JumpPoint(landmarks=16, table=True), "cells": JumpPoint(blocks=False),
+                   "blocks": JumpPoint(), "table": JumpPoint(table=True)}
+        names = list(methods)
+        times = {n: [] for n in names}
+        exps = {n: [] for n in names}
+        wrong = 0
+        for m in methods.values():       # compile outside the timings
+            m.search(grid, problems[0].start, problems[0].goal)
+        for k in range(3):
+            for i, p in enumerate(problems):
+                for j in range(len(names)):
+                    n = names[(i + j + k) % len(names)]
+                    t0 = time.perf_counter()
+                    path = methods[n].search(grid, p.start, p.goal)
+                    times[n].append(time.perf_counter() - t0)
+                    if k == 0:
+                        exps[n].append(path.expansions)
+                        wrong += abs(path.length - p.optimal) > 1e-4
+        print(f"{name}: " + "  ".join(f"{n} {1000 * np.median(times[n]):.4f} ms ({np.median(exps[n]):.0f})"
+                                      for n in names) + (f"  WRONG {wrong}" if wrong else ""))
+        if wrong:
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
