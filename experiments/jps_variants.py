@@ -12,15 +12,15 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-from fleetd.datasets.movingai import load
-from fleetd.planning.grid_search import JumpPoint, PlanningGrid
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the checkout's bench package
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared/data/movingai"
+from bench.planning import DATA, MAPS, _interleaved  # noqa: E402
+from fleetd.datasets.movingai import load  # noqa: E402
+from fleetd.planning.grid_search import JumpPoint, PlanningGrid  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     if not DATA.is_dir():
         print(f"jps_variants: the Moving AI maps are not there: {DATA} (../shared/data)", file=sys.stderr)
         return 2
-    for name in ("den312d", "Boston_0_256", "random512-40-5"):
+    for name in MAPS:
         blocked, problems = load(DATA / f"{name}.map", DATA / f"{name}.map.scen")
         idx = np.linspace(0, len(problems) - 1, min(args.problems, len(problems))).round().astype(int)
         problems = [problems[i] for i in idx]
@@ -39,24 +39,11 @@ def main(argv: list[str] | None = None) -> int:
         methods = {"cells+16": JumpPoint(landmarks=16, blocks=False), "blocks+16": JumpPoint(landmarks=16),
                    "table+16": JumpPoint(landmarks=16, table=True), "cells": JumpPoint(blocks=False),
                    "blocks": JumpPoint(), "table": JumpPoint(table=True)}
-        names = list(methods)
-        times = {n: [] for n in names}
-        exps = {n: [] for n in names}
-        wrong = 0
         for m in methods.values():       # compile outside the timings
             m.search(grid, problems[0].start, problems[0].goal)
-        for k in range(3):
-            for i, p in enumerate(problems):
-                for j in range(len(names)):
-                    n = names[(i + j + k) % len(names)]
-                    t0 = time.perf_counter()
-                    path = methods[n].search(grid, p.start, p.goal)
-                    times[n].append(time.perf_counter() - t0)
-                    if k == 0:
-                        exps[n].append(path.expansions)
-                        wrong += abs(path.length - p.optimal) > 1e-4
-        print(f"{name}: " + "  ".join(f"{n} {1000 * np.median(times[n]):.4f} ms ({np.median(exps[n]):.0f})"
-                                      for n in names) + (f"  WRONG {wrong}" if wrong else ""))
+        times, exps, wrong = _interleaved(methods, grid, problems)
+        print(f"{name}: " + "  ".join(f"{n} {np.median(times[n]):.4f} ms ({np.median(exps[n]):.0f})"
+                                      for n in methods) + (f"  WRONG {len(wrong)}" if wrong else ""))
         if wrong:
             return 1
     return 0

@@ -208,16 +208,26 @@ def _forced(blocked, r, c, dr, dc):
            (_free(blocked, r, c + 1) and not _free(blocked, r - dr, c + 1))
 
 
+@njit(cache=True, inline="always")
+def _scan_step(blocked, r, c, dr, dc, gr, gc):
+    """A straight scan's step onto (r, c), reached going (dr, dc): -1 blocked (the scan ends with
+    nothing), 1 the goal or a forced neighbour (the scan ends here), 0 on."""
+    if not _free(blocked, r, c):
+        return -1
+    if (r == gr and c == gc) or _forced(blocked, r, c, dr, dc):
+        return 1
+    return 0
+
+
 @njit(cache=True)
 def _jump_straight(blocked, r, c, dr, dc, gr, gc):
     """Scan from (r, c) along a straight direction; the jump point's (row, col), or (-1, -1)."""
     while True:
         r += dr
         c += dc
-        if not _free(blocked, r, c):
-            return -1, -1
-        if (r == gr and c == gc) or _forced(blocked, r, c, dr, dc):
-            return r, c
+        step = _scan_step(blocked, r, c, dr, dc, gr, gc)
+        if step != 0:
+            return (r, c) if step > 0 else (-1, -1)
 
 
 @njit(cache=True, inline="always")
@@ -229,10 +239,9 @@ def _straight(blocked, bits, r, c, dr, dc, gr, gc):
     for _ in range(SCALAR_STEPS):
         r += dr
         c += dc
-        if not _free(blocked, r, c):
-            return -1, -1
-        if (r == gr and c == gc) or _forced(blocked, r, c, dr, dc):
-            return r, c
+        step = _scan_step(blocked, r, c, dr, dc, gr, gc)
+        if step != 0:
+            return (r, c) if step > 0 else (-1, -1)
     return block_jump_straight(bits, r, c, dr, dc, gr, gc)
 
 
