@@ -11,8 +11,10 @@ import time
 import numpy as np
 
 from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
+from bench.precondition import PreconditionFailed
 from fleetd.config import StationConfig
 from fleetd.formation.auction import auction
+from fleetd.formation.wedge import wedge_offsets
 from fleetd.station import Station
 
 
@@ -56,7 +58,9 @@ def _station_with(n: int, frame: str = "leader") -> tuple[Station, float]:
     cfg = StationConfig.model_validate({"map": {"bounds_m": [-200, -200, 400, 200]},
                                         "mission": {"formation": "wedge", "formation_frame": frame}})
     st = Station(cfg)
-    offs = [(0.0, 0.0)] + [(-1.4 * ((k + 1) // 2), 1.4 * ((k + 1) // 2) * (1 if k % 2 else -1)) for k in range(1, n)]
+    # every robot on its wedge slot: at 1.4 m a rank (the slots are 1.414 m) the 50th robot stood
+    # 34 cm off its slot, and the group never left its re-form
+    offs = [(0.0, 0.0)] + wedge_offsets(n - 1, cfg.mission.spacing_m)
 
     def report(t: float, automaton: RobotAutomatonState, at_slot: bool) -> None:
         for k, (x, y) in enumerate(offs):
@@ -94,7 +98,8 @@ def _per_tick_ms(n: int, frame: str) -> float:
         _leader_at(st, now, 0.03 * k)
         st.step(now)
     ms = 1000.0 * (time.perf_counter() - t) / len(ticks)
-    assert st.coordinator.state.value == "keep_formation"
+    if st.coordinator.state.value != "keep_formation":
+        raise PreconditionFailed(f"{n} robots: the station is in {st.coordinator.state.value}, not keeping formation")
     return ms
 
 
