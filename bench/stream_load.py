@@ -45,9 +45,23 @@ def _p95(xs: list[float]) -> float:
     return sorted(xs)[int(0.95 * (len(xs) - 1))]
 
 
+ROWS = ("fleet_median", "fleet_p95", "frames_per_reader", "station_lost_halts")
+
+
 def run(load_s: float = 10.0) -> list[dict]:
-    """Droppers back a second later, then as fast as they can (a reconnect storm)."""
-    return _run(load_s, DROP_EVERY_S, "", "") + _run(load_s, 0.0, ", droppers reconnecting at once", "reconnecting/")
+    """Droppers back a second later, then as fast as they can (a reconnect storm).  A variant that
+    cannot finish (a request timing out under the storm) fails its rows with the reason; the other
+    keeps its figures."""
+    rows = []
+    for drop_every_s, label, key in ((DROP_EVERY_S, "", ""), (0.0, ", droppers reconnecting at once", "reconnecting/")):
+        try:
+            rows += _run(load_s, drop_every_s, label, key)
+        except Exception as exc:     # noqa: BLE001 -- the row says what went wrong
+            why = f"{type(exc).__name__}: {exc}"
+            rows += [{"key": key + name, "figure": f"stream load{label}: {name}", "value": None, "unit": "",
+                      "target": "", "reference": "", "reference_value": None, "ratio": None, "failed": why}
+                     for name in ROWS]
+    return rows
 
 
 def _run(load_s: float, drop_every_s: float, label: str, key: str) -> list[dict]:
