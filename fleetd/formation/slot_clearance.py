@@ -24,7 +24,8 @@ import math
 
 import numpy as np
 
-from fleetd.planning.grid_kernels import dijkstra_kernel, pad
+from fleetd.planning.grid_kernels import pad
+from fleetd.planning.landmarks import dijkstra_kernel
 from fleetd.planning.smoothing import in_sight
 
 Cell = tuple[int, int]

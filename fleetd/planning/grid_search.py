@@ -82,10 +82,10 @@ class PlanningGrid:
 
     def landmarks(self, k: int) -> np.ndarray:
         """The differential heuristic's table for ``k`` landmarks (cells x k, see
-        `grid_kernels.landmarks`), computed once per grid and ``k``."""
+        `landmarks.landmarks`), computed once per grid and ``k``."""
         cache = self.__dict__.setdefault("_landmarks", {})
         if k not in cache:
-            from fleetd.planning.grid_kernels import landmarks
+            from fleetd.planning.landmarks import landmarks
 
             cache[k] = landmarks(self.padded, k)
         return cache[k]

@@ -8,17 +8,16 @@ the nearest free cell.  The grid path is shortened by line-of-sight shortcuts on
 inflated grid, and the route is the kept vertices' centres, ending exactly at the goal.
 
 The grid's precomputed tables (`JumpPoint`'s landmarks and jump table) are made with the grid,
-or, for a planner with ``background`` set (the station's), in a thread beside the caller
-(`TableBuild`): the plain search serves until the caller adopts the finished tables
-(`GridRoutePlanner.adopt_tables`), at a moment of its choosing, so that a recorded station
-and its replay switch at the same input.
+or, for a planner given a ``background`` runner (the station's, from the runtime: a thread,
+`fleetd.runtime.table_thread`), beside the caller (`TableBuild`): the plain search serves
+until the caller adopts the finished tables (`GridRoutePlanner.adopt_tables`), at a moment of
+its choosing, so that a recorded station and its replay switch at the same input.
 """
 from __future__ import annotations
 
 import math
-import threading
-import time
 from collections import deque
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -59,44 +58,51 @@ def nearest_free(blocked: np.ndarray, cell: tuple[int, int], max_cells: int = 20
     return None
 
 
+class Runner(Protocol):
+    """What runs a `TableBuild` beside its caller (a thread): alive until the build is done."""
+
+    def is_alive(self) -> bool: ...
+
+    def join(self) -> None: ...
+
+
 class TableBuild:
-    """A grid's precomputed tables, ``landmarks`` rows of the differential heuristic and (``table``)
-    the jump table, made in a daemon thread.  Their kernels are ``nogil``: the caller's loop runs
-    on beside the build (a second core, or between the kernels' time slices on one).
-    ``seconds``: the build's wall time once done; ``error``: why it failed, or None."""
+    """A grid's precomputed tables to make beside the caller: ``landmarks`` columns of the
+    differential heuristic and (``table``) the jump table.  `run` makes them (their kernels are
+    ``nogil``); the ``runner`` that runs it (a thread, `fleetd.runtime.table_thread`) says when
+    it is done and sets ``seconds``, its wall time; ``error``: why it failed, or None."""
 
     def __init__(self, grid: PlanningGrid, landmarks: int, table: bool):
         self.grid, self.landmarks, self.table = grid, landmarks, table
         self.seconds: float | None = None
         self.error: str | None = None
-        self._thread = threading.Thread(target=self._run, name="planning-tables", daemon=True)
-        self._thread.start()
+        self.runner: Runner | None = None
 
-    def _run(self) -> None:
-        t0 = time.perf_counter()
+    def run(self) -> None:
         try:
             self.grid.landmarks(self.landmarks)
             if self.table:
                 self.grid.jump_table()
         except Exception as exc:    # noqa: BLE001 -- the plain search serves on; the caller reports it
             self.error = f"{type(exc).__name__}: {exc}"
-        self.seconds = time.perf_counter() - t0
 
     @property
     def done(self) -> bool:
-        return not self._thread.is_alive()
+        return self.runner is not None and not self.runner.is_alive()
 
     def wait(self) -> None:
-        self._thread.join()
+        if self.runner is not None:
+            self.runner.join()
 
 
 class GridRoutePlanner:
     """``search`` on the world map's grid; the lidar's and the drone's cells come as an overlay
     that only adds blocked cells, so a heuristic table of the map (`JumpPoint`'s landmarks)
-    serves every plan on it.  With ``background`` its tables are built beside the caller
-    (see the module's docstring)."""
+    serves every plan on it.  Given ``background`` (a runner: it starts a `TableBuild` and
+    returns what runs it) its tables are built beside the caller (see the module's docstring)."""
 
-    def __init__(self, search, res_m: float = 0.25, inflate_m: float = 0.6, background: bool = False):
+    def __init__(self, search, res_m: float = 0.25, inflate_m: float = 0.6,
+                 background: Callable[[TableBuild], Runner] | None = None):
         self.search = search
         self.name = search.name
         self.res_m, self.inflate_m = res_m, inflate_m
@@ -141,13 +147,14 @@ class GridRoutePlanner:
     def grid(self, world: WorldMap) -> PlanningGrid:
         """The world map's grid (no overlay), built once per map, with its heuristic table and, for a
         search that reads one, its jump table (an overlay's is this one repaired): made here, or
-        with ``background`` started in a `TableBuild`."""
+        with ``background`` started as a `TableBuild`."""
         if self._grid is None or self._grid[0] != world:
             grid = world_grid(world, self.res_m, self.inflate_m)
             k = getattr(self.search, "landmarks", 0)
             table = getattr(self.search, "table", False) and grid.uniform
-            if self.background and (k or table):
+            if self.background is not None and (k or table):
                 self._build = TableBuild(grid, k, table)
+                self._build.runner = self.background(self._build)
             else:
                 grid.landmarks(k)
                 if table:

@@ -26,6 +26,7 @@ from agents.config.loading import parse_config, set_dotted
 from fleetd.config import StationConfig
 from fleetd.recording.reading import fleetd_metadata, read
 from fleetd.recording.station_recorder import INPUT_PREFIX, TAPED_ON_THE_BUS
+from fleetd.runtime.table_thread import run_beside
 from fleetd.station import Station
 from fleetd.station.input_tape import apply_input
 
@@ -129,7 +130,7 @@ class Run:
 def run(tape: Tape, cfg: StationConfig, warmup: list[Tape] = ()) -> Run:
     """Feed ``warmup``'s inputs and then ``tape``'s into a fresh station built from ``cfg``."""
     station = Station(cfg, stopwatch=time.perf_counter, epoch=int(tape.meta.get("epoch", "0")),
-                      version=tape.meta.get("version", "unknown"), background_tables=True)
+                      version=tape.meta.get("version", "unknown"), background_tables=run_beside)
     out = Run(cfg)
     t0 = time.perf_counter()
     for w in warmup:

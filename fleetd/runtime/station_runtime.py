@@ -24,6 +24,7 @@ from agents.wire.messages import CameraFix, CollisionEvent, LidarScan, RobotStat
 from fleetd.drone import DroneTelemetry
 from fleetd.config import StationConfig
 from fleetd.runtime.mission_store import MissionStore
+from fleetd.runtime.table_thread import run_beside
 from fleetd.station import Station
 from fleetd.station.events import DroneModeChanged, DroneTelemetryProblem
 
@@ -48,11 +49,11 @@ class StationRuntime:
 
             self.recorder = StationRecorder(cfg, epoch, version, "bus", files=cfg.recording.enabled)
             self.station = TapedStation(cfg, self.recorder.tape, stopwatch=time.perf_counter, epoch=epoch,
-                                        version=version, background_tables=True)
+                                        version=version, background_tables=run_beside)
             self._tap_bus()
         else:
             self.station = Station(cfg, stopwatch=time.perf_counter, epoch=epoch, version=version,
-                                   background_tables=True)
+                                   background_tables=run_beside)
         self.scans: Counter[str] = Counter()
         self.sim_online = False
         self._stop = threading.Event()

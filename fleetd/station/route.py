@@ -39,9 +39,10 @@ PLAN_RETRY_S = 1.0
 
 class LeaderRoute:
     def __init__(self, cfg: StationConfig, world: WorldMap, events: EventLog,
-                 stopwatch: Callable[[], float] | None = None, background_tables: bool = False):
-        """``background_tables``: the grid planner's precomputed tables are built beside the caller,
-        and used from `adopt_tables` on (the plain search serves until then); else made here."""
+                 stopwatch: Callable[[], float] | None = None, background_tables: Callable | None = None):
+        """``background_tables``: a runner (`fleetd.runtime.table_thread.run_beside`) that builds the grid
+        planner's precomputed tables beside the caller, used from `adopt_tables` on (the plain
+        search serves until then); None: made here."""
         self.cfg, self.world = cfg, world
         self._events = events
         self._stopwatch = stopwatch

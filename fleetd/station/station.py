@@ -79,12 +79,11 @@ class StationOutput:
 
 class Station:
     def __init__(self, cfg: StationConfig, stopwatch: Callable[[], float] | None = None, epoch: int = 0,
-                 version: str = "unknown", background_tables: bool = False):
+                 version: str = "unknown", background_tables: Callable | None = None):
         """``stopwatch`` (seconds, e.g. ``time.perf_counter``, passed in by the runtime) times each plan;
         ``epoch``: this session's, chosen by the runtime at start (`Safety`); ``version``: the
         station's build, which the robots' builds are compared with (`AgentBuilds`);
-        ``background_tables``: the planner's tables are built beside the loop and used from
-        `on_planning_tables` on (`LeaderRoute`), else built here."""
+        ``background_tables``: a runner building the planner's tables beside the loop (`LeaderRoute`)."""
         self.cfg = cfg
         self.world = cfg.map.world_map()
         self.events = EventLog()
@@ -374,8 +373,7 @@ class Station:
             self.events.record(MissionRestored(len(goals), self.mission.index, was), now)
 
     def on_planning_tables(self, now: float) -> None:
-        """The planner's tables, built in the background, are used from now on (the runtime calls this
-        once `route.tables_built()`; a replay at the recorded input, waiting for its own build)."""
+        """The planner's tables built beside the loop are used from now on (`route.tables_built()`)."""
         self.route.adopt_tables(now)
 
     def on_clock_reset(self, now: float) -> None:

@@ -375,9 +375,9 @@ def test_a_block_scan_ends_where_the_cell_by_cell_scan_ends():
 
 
 def test_the_landmarks_dijkstra_gives_a_star_s_lengths():
-    """Dial's buckets (`grid_kernels.dijkstra_kernel`): every cell's distance from a source is A*'s
+    """Dial's buckets (`landmarks.dijkstra_kernel`): every cell's distance from a source is A*'s
     length to it, and inf where A* finds no path."""
-    from fleetd.planning.grid_kernels import dijkstra_kernel
+    from fleetd.planning.landmarks import dijkstra_kernel
 
     rng = np.random.default_rng(9)
     for _ in range(15):

@@ -125,8 +125,10 @@ def test_background_tables_the_plain_search_serves_until_they_are_adopted():
     plain.plan(WORLD, start, goal)
     assert made.last_expansions < plain.last_expansions    # the landmarks do guide it here
 
+    from fleetd.runtime.table_thread import run_beside
+
     background = make_planner("jump_point", landmarks=4)
-    background.background = True
+    background.background = run_beside
     background.plan(WORLD, start, goal)                      # starts the build; this plan does not wait
     assert not background.tables_ready
     assert background.last_expansions == plain.last_expansions
@@ -146,9 +148,11 @@ def test_a_failed_background_build_leaves_the_plain_search(monkeypatch):
     def broken(self):
         raise MemoryError("no room for the table")
 
+    from fleetd.runtime.table_thread import run_beside
+
     monkeypatch.setattr(PlanningGrid, "jump_table", broken)
     planner = make_planner("jump_point", landmarks=2)
-    planner.background = True
+    planner.background = run_beside
     planner.grid(WORLD)
     build = _wait_built(planner)
     assert planner.adopt_tables() is build and "MemoryError: no room for the table" in build.error
@@ -161,6 +165,7 @@ def test_a_station_s_background_tables_come_into_use_at_a_taped_input_and_replay
     """The moment is an input: the replay adopts its own build there (waiting for it), so its plans
     before and after are the recorded ones."""
     from agents.wire.messages import Pose2D, RobotAutomatonState, RobotRole, RobotState
+    from fleetd.runtime.table_thread import run_beside
     from fleetd.station import Station
     from fleetd.station.input_tape import TapedStation, apply_input
 
@@ -168,7 +173,7 @@ def test_a_station_s_background_tables_come_into_use_at_a_taped_input_and_replay
         "bounds_m": [-2, -10, 22, 10], "obstacles": [{"name": "wall", "polygon_m": [[9, -6], [11, -6], [11, 6], [9, 6]]}]}})
     tape = []
     st = TapedStation(cfg, lambda kind, now, args: tape.append((kind, now, args)), stopwatch=lambda: 0.0,
-                      background_tables=True)
+                      background_tables=run_beside)
     leader = RobotState(stamp_s=0.0, robot_id="r1", role=RobotRole.LEADER, pose=Pose2D(x_m=0, y_m=-8, yaw_rad=0),
                         v_mps=0, omega_radps=0, var_x_m2=0.01, var_y_m2=0.01, var_yaw_rad2=0.01,
                         automaton=RobotAutomatonState.STATIONARY)
@@ -186,7 +191,7 @@ def test_a_station_s_background_tables_come_into_use_at_a_taped_input_and_replay
     assert ready[0].rows == 80 and ready[0].cols == 96 and "in use: 4 landmarks and the jump table" in ready[0].summary()
     assert [k for k, _, _ in tape].count("planning_tables") == 1
 
-    fresh = Station(cfg, stopwatch=lambda: 0.0, background_tables=True)
+    fresh = Station(cfg, stopwatch=lambda: 0.0, background_tables=run_beside)
     for kind, now, args in tape:
         apply_input(fresh, kind, now, {} if kind == "planning_tables" else _taped(kind, args))
     assert fresh.route.planner.tables_ready
