@@ -1,6 +1,6 @@
 """The transport floor of an agent: a process with the agent's subscriptions (the same
-mechanism: queued inboxes drained each tick, a callback for the clock and group
-commands) and publication rate (state and velocity each tick) but no logic (no fusion,
+mechanism: queued inboxes drained each tick, the clock's among them, and a callback for
+group commands) and publication rate (state and velocity each tick) but no logic (no fusion,
 automaton, control).  Reference for the agent's CPU figure.
 
 ``python -m bench.floor_agent ROBOT_ID BUS_TOML`` (a file with the ``[bus]`` table to join
@@ -27,10 +27,10 @@ def main() -> None:
     bus = Bus(cfg)
     keys = FleetKeys(cfg.fleet)
     inboxes = [bus.session.declare_subscriber(key, zenoh.handlers.RingChannel(64))
-               for key in (keys.sim_sensor(rid, "sensors"), keys.sim_sensor(rid, "scan"), keys.robot_cmd(rid),
-                           keys.station_heartbeat)]
-    for key in (keys.sim_clock, keys.group_cmd):
-        bus.subscribe_raw(key, lambda _k, _p: None)
+               for key in (keys.sim_clock, keys.sim_sensor(rid, "sensors"), keys.sim_sensor(rid, "scan"),
+                           keys.robot_cmd(rid), keys.station_heartbeat, keys.robot_camera_fix(rid),
+                           keys.robot_slam_fix(rid), keys.robot_rejoin(rid))]
+    bus.subscribe_raw(keys.group_cmd, lambda _k, _p: None)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     state, velocity = b"x" * 450, b"x" * 140   # the sizes of a RobotState and a VelocityCommand

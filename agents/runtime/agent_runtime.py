@@ -51,7 +51,7 @@ class AgentRuntime:
         self.clock: Clock = WallClock() if cfg.clock == "wall" else BusClock()
         if isinstance(self.clock, BusClock):
             bus_clock = self.clock
-            self.bus.subscribe(self.keys.sim_clock, SimClock, lambda _k, m: bus_clock.update(m.stamp_s, m.speed_factor, m.period_s, m.epoch))
+            bus_clock.follow(self.bus.inbox(self.keys.sim_clock, SimClock, capacity=4))
             bus_clock.on_reset.append(self._on_clock_reset)
         self.driver = driver or driver_factory(cfg.driver.name)(DriverContext(cfg, self.bus, self.clock))
         self._lock = threading.Lock()

@@ -33,6 +33,12 @@ class WallClock:
         return False
 
 
+class ClockQueue(Protocol):
+    """Clock messages waiting to be read: ``drain() -> [(key, SimClock)]`` (a bus `Inbox`)."""
+
+    def drain(self) -> list: ...
+
+
 class BusClock:
     """The simulator's clock as heard on the bus (`agents.wire.SimClock`), extrapolated in between.
 
@@ -54,6 +60,28 @@ class BusClock:
         self.resets = 0
         self.on_reset: list[Callable[[float], None]] = []
         self._cond = threading.Condition()
+        self._queue: ClockQueue | None = None
+
+    def follow(self, queue: ClockQueue) -> None:
+        """Take the clock's messages from ``queue`` (a bus `Inbox` of `SimClock`), drained by the
+        loop that waits on this clock, instead of ``update`` from a callback per message.
+
+        The waiting loop is then the only thread that wakes for the clock, once a tick when the
+        loop runs at the clock's rate (it sleeps until the next message is due): an agent's
+        process saves the callback thread's wake-up and its hand-over (issue 19).  Other
+        threads' ``now`` moves on as the loop drains (and extrapolates at most a period).
+        """
+        self._queue = queue
+
+    def _poll(self) -> None:
+        if self._queue is not None:
+            for _key, m in self._queue.drain():
+                self.update(m.stamp_s, m.speed_factor, m.period_s, m.epoch)
+
+    @property
+    def last_stamp(self) -> float | None:
+        """The newest message's time (s), or None before the first."""
+        return self._t
 
     def update(self, stamp_s: float, speed_factor: float = 1.0, period_s: float = 0.04, epoch: int = 0) -> None:
         reset = False
@@ -75,6 +103,8 @@ class BusClock:
 
     @property
     def started(self) -> bool:
+        if self._t is None:
+            self._poll()
         return self._t is not None
 
     def now(self) -> float:
@@ -89,6 +119,8 @@ class BusClock:
         return self._last
 
     def wait_until(self, t: float, stop: threading.Event) -> bool:
+        if self._queue is not None:
+            return self._wait_polled(t, stop)
         with self._cond:
             resets = self.resets
             while not stop.is_set():
@@ -102,6 +134,30 @@ class BusClock:
                     wall = max((t - now) / self._speed, 0.0005)
                 self._cond.wait(min(wall, 0.05))
         return False
+
+    def _wait_polled(self, t: float, stop: threading.Event) -> bool:
+        """`wait_until` on a followed queue: one sleep to the time, or to the message it needs."""
+        resets = self.resets
+        while not stop.is_set():
+            self._poll()
+            with self._cond:
+                now = self._now_locked()
+                if (self._t is not None and now >= t) or self.resets != resets:
+                    return True
+                if self._t is not None and t >= self._t + self._period:
+                    # the time comes with the next message: sleep until it is due (a late one: again)
+                    due = self._wall_at + self._period / self._speed - time.monotonic()
+                    # late: polled again soon, then less often (a stalled simulator is not spun on)
+                    wall = due + LATE_POLL_S if due > 0 else max(LATE_POLL_S, min(-due, 0.1) / 2)
+                elif self._t is not None:
+                    wall = max((t - now) / self._speed, 0.0005)
+                else:
+                    wall = LATE_POLL_S
+            time.sleep(min(wall, 0.05))     # a plain sleep: `stop` is seen within 50 ms
+        return False
+
+
+LATE_POLL_S = 0.002     # a followed clock's wait past a message's due time, and its least between polls for a late one (s)
 
 
 def run_periodic(clock: Clock, hz: float, stop: threading.Event, tick: Callable[[], None],
@@ -121,7 +177,7 @@ def run_periodic(clock: Clock, hz: float, stop: threading.Event, tick: Callable[
                     on_wait()
                 stop.wait(0.02)
                 continue
-            next_t = clock.now()
+            next_t = clock.last_stamp if isinstance(clock, BusClock) else clock.now()
         if not clock.wait_until(next_t, stop):
             break
         try:
