@@ -171,7 +171,7 @@ def run(per_map: int = 200) -> list[dict]:
         PlanningGrid.from_blocked(np.zeros((4, 4), np.uint8)).landmarks(1)   # compile outside the timings
         PlanningGrid.from_blocked(np.zeros((4, 4), np.uint8)).jump_table()
         t0 = time.perf_counter()
-        grid.landmarks(LANDMARKS)
+        lm_bytes = grid.landmarks(LANDMARKS).nbytes
         table_ms = (time.perf_counter() - t0) * 1000.0
         t0 = time.perf_counter()
         grid.jump_table()
@@ -222,7 +222,9 @@ def run(per_map: int = 200) -> list[dict]:
              "value": f"{np.median(pt0):.3f} ms / {np.median(pe0):.0f}", "unit": "", "target": "",
              "reference": "our astar, median time", "reference_value": round(float(np.median(at)), 3),
              "ratio": round(float(np.median(pt0) / np.median(at)), 3)},
-            {"key": f"{name}/landmark_table", "figure": f"{name}: the {LANDMARKS}-landmark table, once per map", "value": round(table_ms, 1),
+            {"key": f"{name}/landmark_table", "figure": f"{name}: the {LANDMARKS}-landmark table, once per map "
+                                                       f"({lm_bytes / 1e6:.1f} MB, {lm_bytes / blocked.size:.0f} bytes a cell)",
+             "value": round(table_ms, 1),
              "unit": "ms", "target": "", "reference": "one jump_point query, median",
              "reference_value": round(float(np.median(jt)), 3), "ratio": round(table_ms / float(np.median(jt)), 1)},
             {"key": f"{name}/jump_table", "figure": f"{name}: the JPS+ jump table, once per map "

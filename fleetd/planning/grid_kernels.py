@@ -77,17 +77,17 @@ def _octile(r0, c0, r1, c1):
 
 @njit(cache=True, inline="always")
 def _heuristic(r, c, w, gr, gc, lm):
-    """The octile distance, raised by the differential heuristic of the landmarks ``lm`` (cells x k,
-    each column one landmark's distances; k may be 0): |d(L, goal) - d(L, n)| <= d(n, goal) for every
-    landmark L by the triangle inequality, so the max stays admissible and consistent."""
+    """The octile distance, raised by the differential heuristic of the landmarks ``lm`` (cells x k x
+    2, each cell's straight and diagonal steps from each landmark, `landmarks.landmarks`; k may be
+    0): |d(L, goal) - d(L, n)| <= d(n, goal) for every landmark L by the triangle inequality, so the
+    max stays admissible and consistent."""
     h = _octile(r, c, gr, gc)
     n, goal = r * w + c, gr * w + gc
     for i in range(lm.shape[1]):
-        a, b = lm[goal, i], lm[n, i]
-        if a < math.inf and b < math.inf:
-            d = abs(a - b)
-            if d > h:
-                h = d
+        d = abs((np.float64(lm[n, i, 0]) - np.float64(lm[goal, i, 0]))
+                + (np.float64(lm[n, i, 1]) - np.float64(lm[goal, i, 1])) * SQRT2)
+        if d > h:
+            h = d
     return h
 
 

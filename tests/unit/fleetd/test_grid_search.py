@@ -396,3 +396,48 @@ def test_the_landmarks_dijkstra_gives_a_star_s_lengths():
             except NoPath:
                 assert d == math.inf
         assert np.all(dist[blocked.ravel() == 1] == math.inf)
+
+
+def test_the_landmarks_steps_are_their_distances_exactly():
+    """The table (`landmarks.landmarks`) holds each cell's straight and diagonal steps from each
+    landmark: a + b sqrt(2) is the Dijkstra's distance, and a cell the landmark cannot reach holds
+    the type's largest value in both."""
+    from fleetd.planning.landmarks import dijkstra_kernel, landmarks
+
+    rng = np.random.default_rng(12)
+    for _ in range(10):
+        h, w = rng.integers(5, 60, 2)
+        blocked = (rng.random((h, w)) < rng.uniform(0.1, 0.45)).astype(np.uint8)
+        grid = PlanningGrid.from_blocked(blocked)
+        table = landmarks(grid.padded, 6)
+        assert table.dtype == np.uint16 and table.shape[0] == h * w and table.shape[2] == 2
+        top = np.iinfo(table.dtype).max
+        for i in range(table.shape[1]):
+            a, b = table[:, i, 0].astype(float), table[:, i, 1].astype(float)
+            source = int(np.flatnonzero((a == 0) & (b == 0))[0])
+            dist = dijkstra_kernel(grid.padded, source // w, source % w)
+            reached = np.isfinite(dist)
+            assert np.allclose(a[reached] + b[reached] * math.sqrt(2.0), dist[reached], atol=1e-9)
+            assert np.all(table[~reached, i, :] == top)
+
+
+def test_landmarks_on_paths_of_more_than_65535_steps_and_across_components():
+    """A serpentine of 1-cell corridors whose far ends are 80 000 steps apart takes 32-bit steps;
+    the search with them gives A*'s lengths, and a goal in another component stays unreachable."""
+    n = 400
+    blocked = np.zeros((n, n), np.uint8)
+    blocked[1::2, :] = 1                      # walls on every odd row, each open at one end, in turn
+    blocked[1::4, -1] = 0
+    blocked[3::4, 0] = 0
+    island = blocked.copy()
+    island[-1, :] = 1                          # the last row cut off from the rest
+    island[-2, :] = 1
+    island[-1, 3:9] = 0
+    grid = PlanningGrid.from_blocked(island)
+    table = grid.landmarks(4)
+    assert table.dtype == np.uint32
+    jps, astar = JumpPoint(landmarks=4), AStar()
+    for start, goal in (((0, 0), (396, 5)), ((200, 17), (0, 399)), ((399, 3), (399, 8))):
+        assert jps.search(grid, start, goal).length == pytest.approx(astar.search(grid, start, goal).length, abs=1e-6)
+    with pytest.raises(NoPath):
+        jps.search(grid, (0, 0), (399, 5))
