@@ -4,7 +4,8 @@ On den312d, Boston_0_256 and random512-40-5 (../shared/data/movingai), the same 
 problems as `bench.planning`: scanning cell by cell, scanning 64 cells a word and on the JPS+
 table, each with 16 landmarks and with the octile distance only, interleaved problem by
 problem over 3 passes, every length checked against the benchmark's optimum.  Prints one
-line a map: the median query time (ms) of each and the median expansions.  The benchmark
+line a map: the median query time (ms) of each and the median expansions, and the 16 landmarks'
+table's build time (best of 3) and size.  The benchmark
 (`bench.run --only planning`) runs our A* between these, whose buffers evict the caches; this
 shows the variants as a station runs them, one after another on a warm grid.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +36,14 @@ def main(argv: list[str] | None = None) -> int:
         blocked, problems = load(DATA / f"{name}.map", DATA / f"{name}.map.scen")
         idx = np.linspace(0, len(problems) - 1, min(args.problems, len(problems))).round().astype(int)
         problems = [problems[i] for i in idx]
-        grid = PlanningGrid.from_blocked(blocked)
-        grid.landmarks(16), grid.jump_table(), grid.bitboards
+        PlanningGrid.from_blocked(np.zeros((4, 4), np.uint8)).landmarks(1)    # compile outside the timings
+        builds = []
+        for _ in range(3):
+            grid = PlanningGrid.from_blocked(blocked)
+            t0 = time.perf_counter()
+            lm = grid.landmarks(16)
+            builds.append(time.perf_counter() - t0)
+        grid.jump_table(), grid.bitboards
         methods = {"cells+16": JumpPoint(landmarks=16, blocks=False), "blocks+16": JumpPoint(landmarks=16),
                    "table+16": JumpPoint(landmarks=16, table=True), "cells": JumpPoint(blocks=False),
                    "blocks": JumpPoint(), "table": JumpPoint(table=True)}
@@ -43,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
             m.search(grid, problems[0].start, problems[0].goal)
         times, exps, wrong = _interleaved(methods, grid, problems)
         print(f"{name}: " + "  ".join(f"{n} {np.median(times[n]):.4f} ms ({np.median(exps[n]):.0f})"
-                                      for n in methods) + (f"  WRONG {len(wrong)}" if wrong else ""))
+                                      for n in methods) + (f"  WRONG {len(wrong)}" if wrong else "")
+              + f"  | 16 landmarks: built in {1e3 * min(builds):.0f} ms (best of 3), {lm.nbytes / 1e6:.1f} MB")
         if wrong:
             return 1
     return 0

@@ -98,8 +98,9 @@ def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
     both: between two such cells the landmark gives 0, and between cells of two components any
     value is admissible, as no path joins them (the moves are symmetric).  The pairs are the
     float64 distances without their rounding: the heuristic, its ties and the expansions are the
-    same as with float64 distances (8 bytes a landmark a cell), the building about 30 % slower
-    (counting the steps).  Fixed point in place of float64 was
+    same as with float64 distances (8 bytes a landmark a cell); counting the steps made the
+    building no slower on random512-40-5 and 1.6x slower on Boston_0_256 (docs/planning.md).
+    Fixed point in place of float64 was
     tried and measured (bench.run --only planning, 2026-12-24), kept exactly consistent by
     reading q = floor(d / s) as q s / (1 + 2 s): 16-bit steps (s ~ 0.015 cells on random512-40-5)
     took its median query from 1.1 to 3.1 ms, and even 32-bit steps (s = 2^-16, a heuristic weaker
@@ -115,16 +116,17 @@ def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
     # no landmark is further from a cell than twice the middle cell's eccentricity
     far = 2.0 * float(d0[np.isfinite(d0)].max())
     dtype = np.uint16 if far < np.iinfo(np.uint16).max - 1 else np.uint32
-    table = np.full((h * w, k, 2), np.iinfo(dtype).max, dtype)     # the largest: not reached
+    table = np.empty((h * w, k, 2), dtype)     # the type's largest: not reached
     nearest = np.where(np.isfinite(d0), d0, -1.0)   # distance to the nearest landmark so far
     n = 0
     for _ in range(k):
         cell = int(np.argmax(nearest))
         if nearest[cell] <= 0:
             break
-        steps = table[:, n, :]
+        steps = np.full((h * w, 2), np.iinfo(dtype).max, dtype)    # contiguous while the Dijkstra writes
         steps[cell] = 0
         d = _dijkstra(blocked_padded, cell // w, cell % w, steps)
+        table[:, n, :] = steps
         n += 1
         nearest = np.minimum(nearest, np.where(np.isfinite(d), d, np.inf))
     return table if n == k else np.ascontiguousarray(table[:, :n, :])

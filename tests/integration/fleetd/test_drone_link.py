@@ -223,7 +223,8 @@ def test_video_frames_are_posed_by_the_links_telemetry(linked, tmp_path):
         writer.write(np.full((48, 64, 3), 40 * k, np.uint8))
     writer.release()
     # A value the link has not had for stale_after_s reads NaN and leaves a frame unposed, and the
-    # streams come in separate MAVLink messages: wait for a frame taken while all were fresh.
+    # streams come in separate MAVLink messages: wait for a frame taken while all were fresh, and
+    # compare it with a reading that is fresh too (between the two, a stream may go stale).
     def posed_frame():
         src = TelemetryPosedSource(VideoFrameSource(path), link, CameraModel(64, 48, 50.0, 50.0), "drone1")
         try:
@@ -231,7 +232,8 @@ def test_video_frames_are_posed_by_the_links_telemetry(linked, tmp_path):
         finally:
             src.close()
         t = link.telemetry()
-        return f is not None and f.has_pose and (f, t)
+        fresh = math.isfinite(t.x_m) and math.isfinite(t.y_m)
+        return f is not None and f.has_pose and fresh and (f, t)
 
     frame, t = wait_for(posed_frame, 30, "a video frame posed by the link's telemetry")
     assert frame.has_pose and frame.source == "drone1" and frame.camera.fx_px == 50.0
