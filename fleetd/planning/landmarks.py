@@ -3,8 +3,8 @@
 `dijkstra_kernel` gives every cell's distance from a source under the movement rules of
 `fleetd.planning.grid_kernels` (8-connected, no corner cutting); `landmarks` places ``k``
 landmarks by farthest points and keeps their distances exactly, as straight and diagonal steps,
-a cell's k side by side.  Also used
-for the cells a follower can reach (`fleetd.formation.slot_clearance`).
+a cell's k side by side.  Also used for the cells a follower can reach
+(`fleetd.formation.slot_clearance`).
 """
 from __future__ import annotations
 
@@ -93,20 +93,21 @@ def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
     from the cell farthest from the middle free cell (in raster order).  Fewer columns when fewer
     cells are reachable; (cells x 0 x 2) when ``k`` is 0 or the grid has no free cell.
 
-    uint16, 4 bytes a landmark a cell (uint32, 8 bytes, on a grid with a path of 65535 steps or
-    more).  A cell the landmark cannot reach (another component) keeps the type's largest value in
+    uint16, 4 bytes a landmark a cell (uint32, 8 bytes, when twice the middle cell's eccentricity,
+    a bound on every landmark's distance, reaches 65535 steps).  A cell the landmark cannot reach (another component) keeps the type's largest value in
     both: between two such cells the landmark gives 0, and between cells of two components any
     value is admissible, as no path joins them (the moves are symmetric).  The pairs are the
     float64 distances without their rounding: the heuristic, its ties and the expansions are the
     same as with float64 distances (8 bytes a landmark a cell); counting the steps made the
     building no slower on random512-40-5 and 1.6x slower on Boston_0_256 (docs/planning.md).
-    Fixed point in place of float64 was
-    tried and measured (bench.run --only planning, 2026-12-24), kept exactly consistent by
-    reading q = floor(d / s) as q s / (1 + 2 s): 16-bit steps (s ~ 0.015 cells on random512-40-5)
-    took its median query from 1.1 to 3.1 ms, and even 32-bit steps (s = 2^-16, a heuristic weaker
-    by 3e-5) from 1.1 to 1.6 ms, median expansions 1670 -> 2786: on a map whose heuristic is exact
-    along the optimal paths, f ties there, and a heuristic weaker in proportion to its value (any
-    rounding that stays consistent) turns the tie-break toward the shallow nodes."""
+
+    Fixed point in place of float64 was tried and measured (bench.run --only planning,
+    2026-12-24), kept exactly consistent by reading q = floor(d / s) as q s / (1 + 2 s): 16-bit
+    steps (s ~ 0.015 cells on random512-40-5) took its median query from 1.1 to 3.1 ms, and even
+    32-bit steps (s = 2^-16, a heuristic weaker by 3e-5) from 1.1 to 1.6 ms, median expansions
+    1670 -> 2786: on a map whose heuristic is exact along the optimal paths, f ties there, and a
+    heuristic weaker in proportion to its value (any rounding that stays consistent) turns the
+    tie-break toward the shallow nodes."""
     h, w = blocked_padded.shape[0] - 2, blocked_padded.shape[1] - 2
     free = np.flatnonzero(blocked_padded[1:-1, 1:-1].ravel() == 0)
     if k <= 0 or len(free) == 0:
@@ -116,14 +117,16 @@ def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
     # no landmark is further from a cell than twice the middle cell's eccentricity
     far = 2.0 * float(d0[np.isfinite(d0)].max())
     dtype = np.uint16 if far < np.iinfo(np.uint16).max - 1 else np.uint32
-    table = np.empty((h * w, k, 2), dtype)     # the type's largest: not reached
+    table = np.empty((h * w, k, 2), dtype)
     nearest = np.where(np.isfinite(d0), d0, -1.0)   # distance to the nearest landmark so far
     n = 0
     for _ in range(k):
         cell = int(np.argmax(nearest))
         if nearest[cell] <= 0:
             break
-        steps = np.full((h * w, 2), np.iinfo(dtype).max, dtype)    # contiguous while the Dijkstra writes
+        # contiguous while the Dijkstra writes it (the table's strided column was 1.45x slower);
+        # the type's largest value where the landmark does not reach
+        steps = np.full((h * w, 2), np.iinfo(dtype).max, dtype)
         steps[cell] = 0
         d = _dijkstra(blocked_padded, cell // w, cell % w, steps)
         table[:, n, :] = steps
