@@ -1,15 +1,21 @@
 """Grid planners on the Moving AI maps (S6): query time and node expansions, 200 problems per map.
 
 Ours: ``jump_point`` (the constrained A*, scanning cell by cell or 64 cells a word, or reading
-the JPS+ jump table; guided by a 16-landmark differential heuristic and without it) and
-``astar`` (octile), all on compiled
+the JPS+ jump table; guided by a 16-landmark differential heuristic, by the station's
+default count on the table, and by the octile distance only) and ``astar`` (octile), all on compiled
 kernels, same movement rules as the benchmark (8-connected, diagonal sqrt(2), no corner
 cutting), run problem by problem in turn over 3 passes, every length checked against the
 benchmark's optimum (a wrong one fails the map's rows).  The landmark and jump tables are
 built once per map and timed apart.
-Reference in the same run: ``pyastar2d`` (C++ A*, from PyPI), when installed (``.[bench]``);
-it lets diagonal steps cut corners, so its paths can be shorter than the benchmark's optimum
-and its search is not the same problem — its times are a speed reference only.
+
+The Moving AI maps are a game map (den312d), city streets (Boston_0_256) and a random map
+(random512-40-5); the rooms (``rooms512-64``: 64 rooms of 64²) and the maze (``maze512-4``: 4-cell
+corridors) are generated like the benchmark's, from a seed, with SciPy's Dijkstra as their
+oracle (`fleetd.datasets.generated_maps`).
+References in the same run, when installed (``.[bench]``): python-tcod's C A* (`bench.tcod_reference`:
+the same movement rules, interleaved with ours and its answers checked), and ``pyastar2d`` (C++
+A*), which lets diagonal steps cut corners, so its paths can be shorter than the benchmark's
+optimum and its search is not the same problem — its times are a speed reference only.
 """
 from __future__ import annotations
 
@@ -19,12 +25,16 @@ from pathlib import Path
 import numpy as np
 
 from bench.precondition import PreconditionFailed
+from fleetd.config.station import PlanningConfig
 from fleetd.planning.grid_search import AStar, JumpPoint, PlanningGrid
+from fleetd.datasets.generated_maps import maze, rooms, scenario
 from fleetd.datasets.movingai import load
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/movingai"
 MAPS = ("den312d", "Boston_0_256", "random512-40-5")
+GENERATED = {"rooms512-64": lambda: rooms(512, 8, seed=0), "maze512-4": lambda: maze(512, 4, seed=0)}
 LANDMARKS = 16
+STATION_LANDMARKS = PlanningConfig().landmarks    # what the station's jump_point is guided by
 REPLAN_TRIALS = 20
 PASSES = 3
 
@@ -129,10 +139,10 @@ def replan_1000(rng: np.random.Generator, trials: int = 20) -> dict[str, float]:
         off = blocked.copy()
         off[850:880, 100:130] = 1                                     # and one far from it
         base = PlanningGrid.from_blocked(blocked)
-        base.landmarks(LANDMARKS)       # the map's tables, built when the map is (outside the timings)
+        base.landmarks(STATION_LANDMARKS)     # the map's tables, built when the map is (outside the timings)
         base.jump_table()
-        guided = JumpPoint(landmarks=LANDMARKS)
-        tabled = JumpPoint(landmarks=LANDMARKS, table=True)
+        guided = JumpPoint(landmarks=STATION_LANDMARKS)
+        tabled = JumpPoint(landmarks=STATION_LANDMARKS, table=True)
         t_off = timed("jpt_off", lambda: tabled.search(base.blocking(off ^ blocked), here, goal, heuristic_grid=base))
         t_on = timed("jpt_on", lambda: tabled.search(base.blocking((on | off) ^ blocked), here, goal,
                                                      heuristic_grid=base))
@@ -155,6 +165,18 @@ def replan_1000(rng: np.random.Generator, trials: int = 20) -> dict[str, float]:
     return out
 
 
+def _maps(per_map: int):
+    """(name, blocked mask, problems) of every map: the Moving AI ones (``per_map`` of each
+    scenario's problems, spread over its buckets), then the generated ones."""
+    for name in MAPS:
+        blocked, problems = load(DATA / f"{name}.map", DATA / f"{name}.map.scen")
+        idx = np.linspace(0, len(problems) - 1, min(per_map, len(problems))).round().astype(int)
+        yield name, blocked, [problems[i] for i in idx]
+    for name, make in GENERATED.items():
+        blocked = make()
+        yield name, blocked, scenario(blocked, starts=max(1, per_map // 10), per_start=10, seed=1)
+
+
 def run(per_map: int = 200) -> list[dict]:
     if not DATA.is_dir():
         raise PreconditionFailed(f"the Moving AI maps are not there: {DATA} (../shared/data, data/README.md)")
@@ -162,17 +184,21 @@ def run(per_map: int = 200) -> list[dict]:
         import pyastar2d
     except ImportError:
         pyastar2d = None
+    try:
+        from bench.tcod_reference import TcodAStar
+    except ImportError:
+        TcodAStar = None
     rows = []
-    for name in MAPS:
-        blocked, problems = load(DATA / f"{name}.map", DATA / f"{name}.map.scen")
-        idx = np.linspace(0, len(problems) - 1, min(per_map, len(problems))).round().astype(int)
-        problems = [problems[i] for i in idx]
+    for name, blocked, problems in _maps(per_map):
         grid = PlanningGrid.from_blocked(blocked)
         PlanningGrid.from_blocked(np.zeros((4, 4), np.uint8)).landmarks(1)   # compile outside the timings
         PlanningGrid.from_blocked(np.zeros((4, 4), np.uint8)).jump_table()
         t0 = time.perf_counter()
         lm_bytes = grid.landmarks(LANDMARKS).nbytes
         table_ms = (time.perf_counter() - t0) * 1000.0
+        t0 = time.perf_counter()
+        station_bytes = grid.landmarks(STATION_LANDMARKS).nbytes
+        station_table_ms = (time.perf_counter() - t0) * 1000.0
         t0 = time.perf_counter()
         grid.jump_table()
         jump_table_ms = (time.perf_counter() - t0) * 1000.0
@@ -181,8 +207,12 @@ def run(per_map: int = 200) -> list[dict]:
         bits_ms = (time.perf_counter() - t0) * 1000.0
         methods = {"table": JumpPoint(landmarks=LANDMARKS, table=True), "blocks": JumpPoint(landmarks=LANDMARKS),
                    "jps": JumpPoint(landmarks=LANDMARKS, blocks=False), "plain_table": JumpPoint(table=True),
-                   "plain_blocks": JumpPoint(), "plain": JumpPoint(blocks=False), "astar": AStar()}
-        times, exps, wrong = _interleaved(methods, grid, problems)
+                   "plain_blocks": JumpPoint(), "plain": JumpPoint(blocks=False), "astar": AStar(),
+                   "station": JumpPoint(landmarks=STATION_LANDMARKS, table=True)}
+        if TcodAStar is not None:
+            methods["tcod"] = TcodAStar(blocked)
+        times, exps, all_wrong = _interleaved(methods, grid, problems)
+        wrong = [w for w in all_wrong if w[0] != "tcod"]
         jt, je, at, ae = times["jps"], exps["jps"], times["astar"], exps["astar"]
         tt, te, pt0, pe0 = times["table"], exps["table"], times["plain"], exps["plain"]
         ptt, bt, pbt = times["plain_table"], times["blocks"], times["plain_blocks"]
@@ -204,6 +234,14 @@ def run(per_map: int = 200) -> list[dict]:
              "value": f"{np.median(tt):.4f} / {np.percentile(tt, 95):.4f}", "unit": "ms", "target": "",
              "reference": "our astar, median", "reference_value": round(float(np.median(at)), 4),
              "ratio": round(float(np.median(tt) / np.median(at)), 4)},
+            {"key": f"{name}/jump_point_table_station",
+             "figure": f"{name}: jump_point as the station runs it, on the JPS+ table with {STATION_LANDMARKS} "
+                       f"landmarks ({station_bytes / 1e6:.1f} MB, {station_bytes / blocked.size:.0f} bytes a cell, "
+                       f"built in {station_table_ms:.0f} ms), query time median / p95 / expansions",
+             "value": f"{np.median(times['station']):.4f} / {np.percentile(times['station'], 95):.4f} ms / "
+                      f"{np.median(exps['station']):.0f}", "unit": "", "target": "",
+             "reference": f"the JPS+ table with {LANDMARKS} landmarks, median", "reference_value": round(float(np.median(tt)), 4),
+             "ratio": round(float(np.median(times["station"]) / np.median(tt)), 3)},
             {"key": f"{name}/jump_point_table_octile",
              "figure": f"{name}: jump_point on the JPS+ table, octile only, query time median / expansions",
              "value": f"{np.median(ptt):.4f} ms / {np.median(exps['plain_table']):.0f}", "unit": "", "target": "",
@@ -237,6 +275,20 @@ def run(per_map: int = 200) -> list[dict]:
             for row in map_rows:
                 row["failed"] = f"{len(wrong)} answers differ from the benchmark's optimum, e.g. {wrong[0]}"
         rows += map_rows
+        if TcodAStar is not None:
+            ct = times["tcod"]
+            st = times["station"]
+            row = {"key": f"{name}/tcod", "figure": f"{name}: jump_point as the station runs it (JPS+ table, "
+                                                  f"{STATION_LANDMARKS} landmarks), median query time, against "
+                                                  f"python-tcod's C A* (no corner cutting, interleaved; its p95 "
+                                                  f"{np.percentile(ct, 95):.3f} ms)",
+                   "value": round(float(np.median(st)), 4), "unit": "ms", "target": "",
+                   "reference": "tcod.path.Pathfinder (libtcod A*), median", "reference_value": round(float(np.median(ct)), 4),
+                   "ratio": round(float(np.median(st) / np.median(ct)), 4)}
+            tcod_wrong = [w for w in all_wrong if w[0] == "tcod"]
+            if tcod_wrong:
+                row["failed"] = f"{len(tcod_wrong)} of tcod's answers differ from the optimum, e.g. {tcod_wrong[0]}"
+            rows.append(row)
         if pyastar2d is not None:
             weights = np.where(blocked > 0, np.inf, 1.0).astype(np.float32)
             pt, _ = _time(lambda p: (pyastar2d.astar_path(weights, p.start, p.goal, allow_diagonal=True), 0)[1],
@@ -257,9 +309,10 @@ def run(per_map: int = 200) -> list[dict]:
         what = "lands on the route" if where == "on" else "lands off the route"
         for key, name, who in ((f"replan_{where}/dstar_lite", "dsl", "dstar_lite repairing"),
                                (f"replan_{where}/jump_point_landmarks", "jpl",
-                                f"jump_point guided by the map's {LANDMARKS} landmarks"),
+                                f"jump_point guided by the map's {STATION_LANDMARKS} landmarks (the station's)"),
                                (f"replan_{where}/jump_point_table", "jpt",
-                                f"jump_point on the map's JPS+ table patched for the obstacle, {LANDMARKS} landmarks")):
+                                f"jump_point on the map's JPS+ table patched for the obstacle, {STATION_LANDMARKS} "
+                                f"landmarks (the station's)")):
             rows.append({"key": key, "figure": f"1000x1000 grid (10 % blocked): re-plan after an obstacle {what}, {who}: "
                                                f"p95 of {n} (median {rp[f'{name}_{where}']:.1f} ms; {rp['found']:.0%} "
                                                f"found a way)",

@@ -1,11 +1,13 @@
-"""`jump_point`'s variants alone, without A* between them: ``python experiments/jps_variants.py [--problems 200]``.
+"""`jump_point`'s variants alone, without A* between them: ``python experiments/jps_variants.py
+[--problems 200] [--counts 1,2,4,8]``.
 
-On den312d, Boston_0_256 and random512-40-5 (../shared/data/movingai), the same spread of
-problems as `bench.planning`: scanning cell by cell, scanning 64 cells a word and on the JPS+
-table, each with 16 landmarks and with the octile distance only, interleaved problem by
-problem over 3 passes, every length checked against the benchmark's optimum.  Prints one
-line a map: the median query time (ms) of each and the median expansions, and the 16 landmarks'
-table's build time (best of 3) and size.  The benchmark
+On the benchmark's maps (den312d, Boston_0_256 and random512-40-5 from ../shared/data/movingai,
+and the generated rooms and maze), the same problems as `bench.planning`: scanning cell by
+cell, scanning 64 cells a word and on the JPS+ table, each with 16 landmarks and with the
+octile distance only (and with ``--counts``, the table with each of those landmark counts),
+interleaved problem by problem over 3 passes, every length checked against the optimum.
+Prints one line a map: the median query time (ms) of each and the median expansions, and the
+16 landmarks' table's build time (best of 3) and size.  The benchmark
 (`bench.run --only planning`) runs our A* between these, whose buffers evict the caches; this
 shows the variants as a station runs them, one after another on a warm grid.
 """
@@ -20,22 +22,20 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the checkout's bench package
 
-from bench.planning import DATA, MAPS, _interleaved  # noqa: E402
-from fleetd.datasets.movingai import load  # noqa: E402
+from bench.planning import DATA, _interleaved, _maps  # noqa: E402
 from fleetd.planning.grid_search import JumpPoint, PlanningGrid  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--problems", type=int, default=200)
+    ap.add_argument("--counts", default="", help="landmark counts to run on the table too, e.g. 1,2,4,8")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"jps_variants: the Moving AI maps are not there: {DATA} (../shared/data)", file=sys.stderr)
         return 2
-    for name in MAPS:
-        blocked, problems = load(DATA / f"{name}.map", DATA / f"{name}.map.scen")
-        idx = np.linspace(0, len(problems) - 1, min(args.problems, len(problems))).round().astype(int)
-        problems = [problems[i] for i in idx]
+    counts = [int(k) for k in args.counts.split(",") if k.strip()]
+    for name, blocked, problems in _maps(args.problems):
         PlanningGrid.from_blocked(np.zeros((4, 4), np.uint8)).landmarks(1)    # compile outside the timings
         builds = []
         for _ in range(3):
@@ -47,6 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         methods = {"cells+16": JumpPoint(landmarks=16, blocks=False), "blocks+16": JumpPoint(landmarks=16),
                    "table+16": JumpPoint(landmarks=16, table=True), "cells": JumpPoint(blocks=False),
                    "blocks": JumpPoint(), "table": JumpPoint(table=True)}
+        methods.update({f"table+{k}": JumpPoint(landmarks=k, table=True) for k in counts})
         for m in methods.values():       # compile outside the timings
             m.search(grid, problems[0].start, problems[0].goal)
         times, exps, wrong = _interleaved(methods, grid, problems)

@@ -4,7 +4,7 @@
 solves the benchmark's problems with a grid planner, prints every problem whose length
 differs from the optimal one by more than 1e-4, the median and p95 query time and node
 expansions, and ends with ``N passed, M failed`` (exit 1 if any failed, 2 on unreadable
-input).  ``jump_point`` is guided by K landmarks (differential heuristic, default 16; the
+input).  ``jump_point`` is guided by K landmarks (differential heuristic, default 2 as the station's; the
 one-off table is timed and printed apart from the queries); ``--table`` reads its scans from
 the JPS+ jump table, as the station does.
 """
@@ -16,6 +16,7 @@ import time
 
 
 def main(argv: list[str]) -> int:
+    from fleetd.config.station import PlanningConfig
     from fleetd.planning.grid_search import GRID_PLANNERS
 
     ap = argparse.ArgumentParser(prog="fleetd plan", description="Grid planning tools.")
@@ -24,8 +25,9 @@ def main(argv: list[str]) -> int:
     mai.add_argument("map")
     mai.add_argument("scen")
     mai.add_argument("--planner", default="jump_point", choices=sorted(GRID_PLANNERS))
-    mai.add_argument("--landmarks", type=int, default=16,
-                     help="jump_point: landmarks of the differential heuristic (0: octile only); default 16")
+    mai.add_argument("--landmarks", type=int, default=PlanningConfig().landmarks,
+                     help="jump_point: landmarks of the differential heuristic (0: octile only); "
+                          "default the station's, %(default)s")
     mai.add_argument("--table", action="store_true",
                      help="jump_point: read the scans from the JPS+ jump table, as the station does (built once "
                           "per map, timed apart)")

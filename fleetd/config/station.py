@@ -263,8 +263,9 @@ class PlanningConfig(FrozenConfig):
     # The obstacles fleetd derives from the drone's frames (S3) block the planning grid too.
     drone_obstacles: bool = True
     # jump_point: landmarks of the differential heuristic, computed on the map's grid once per
-    # map (0: the octile distance only).  docs/planning.md.
-    landmarks: int = Field(default=16, ge=0, le=64)
+    # map (0: the octile distance only), 4 bytes a landmark a cell.  Two keep most of sixteen's
+    # speed at an eighth of the memory and build time (docs/planning.md, "How many landmarks").
+    landmarks: int = Field(default=2, ge=0, le=64)
 
 
 class OccupancyConfig(FrozenConfig):

@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 
+from fleetd.config.station import PlanningConfig
 from fleetd.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from fleetd.planning.grid_search import (
     AStar,
@@ -41,7 +42,15 @@ def jump_point_table_landmarks(**options):
 
 
 jump_point_table_landmarks.name = "jump_point_table_landmarks"
-PLANNERS = [AStar, JumpPoint, jump_point_landmarks, jump_point_table, jump_point_table_landmarks, IncrementalSearch]
+
+
+def jump_point_as_the_station(**options):
+    return JumpPoint(table=True, landmarks=PlanningConfig().landmarks, **options)
+
+
+jump_point_as_the_station.name = "jump_point_as_the_station"
+PLANNERS = [AStar, JumpPoint, jump_point_landmarks, jump_point_table, jump_point_table_landmarks,
+            jump_point_as_the_station, IncrementalSearch]
 
 
 def _benchmark(shared_data, name, every=1):
