@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import tcod.path
 
 STRAIGHT, DIAGONAL = 2378, 3363
 
@@ -28,9 +29,6 @@ class TcodAStar:
     from the blocked mask given here, once per map)."""
 
     def __init__(self, blocked: np.ndarray):
-        import tcod.path
-
-        self._path = tcod.path
         free = blocked == 0
         h, w = free.shape
         cost = free.astype(np.int8)
@@ -52,7 +50,7 @@ class TcodAStar:
         self._graph = graph
 
     def search(self, _grid, start: tuple[int, int], goal: tuple[int, int]) -> TcodPath:
-        finder = self._path.Pathfinder(self._graph)
+        finder = tcod.path.Pathfinder(self._graph)
         finder.add_root(start)
         cells = finder.path_to(goal)
         if len(cells) == 0 or tuple(cells[-1]) != tuple(goal):     # no way
