@@ -94,9 +94,10 @@ def landmarks(blocked_padded: np.ndarray, k: int) -> np.ndarray:
     cells are reachable; (cells x 0 x 2) when ``k`` is 0 or the grid has no free cell.
 
     uint16, 4 bytes a landmark a cell (uint32, 8 bytes, when twice the middle cell's eccentricity,
-    a bound on every landmark's distance, reaches 65535 steps).  A cell the landmark cannot reach (another component) keeps the type's largest value in
-    both: between two such cells the landmark gives 0, and between cells of two components any
-    value is admissible, as no path joins them (the moves are symmetric).  The pairs are the
+    a bound on every landmark's distance, reaches 65535 steps).  A cell the landmark cannot reach
+    (another component) keeps the type's largest value in both: between two such cells the
+    landmark gives 0, and between cells of two components any value is admissible, as no path
+    joins them (the moves are symmetric).  The pairs are the
     float64 distances without their rounding: the heuristic, its ties and the expansions are the
     same as with float64 distances (8 bytes a landmark a cell); counting the steps made the
     building no slower on random512-40-5 and 1.6x slower on Boston_0_256 (docs/planning.md).
